@@ -1,0 +1,51 @@
+"""fleetlight: virtual traffic lights for robot fleets.
+
+Robots plan their own paths; the :class:`Coordinator` detects conflicts between the
+planned paths, clusters them into zones and tells each robot STOP or GO.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from fleetlight.core import (
+    ArrivalEstimator,
+    Box,
+    Candidate,
+    Conflict,
+    Coordinator,
+    CoordinatorConfig,
+    InvalidReport,
+    NominalSpeedArrival,
+    PaperPolicy,
+    ResolutionPolicy,
+    RobotReport,
+    Signal,
+    SignalMap,
+    StaticZone,
+    Zone,
+    policy_from_name,
+)
+
+try:
+    __version__ = version("fleetlight")
+except PackageNotFoundError:  # running from a source tree without installing
+    __version__ = "0+unknown"
+
+__all__ = [
+    "ArrivalEstimator",
+    "Box",
+    "Candidate",
+    "Conflict",
+    "Coordinator",
+    "CoordinatorConfig",
+    "InvalidReport",
+    "NominalSpeedArrival",
+    "PaperPolicy",
+    "ResolutionPolicy",
+    "RobotReport",
+    "Signal",
+    "SignalMap",
+    "StaticZone",
+    "Zone",
+    "__version__",
+    "policy_from_name",
+]

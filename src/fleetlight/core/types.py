@@ -1,0 +1,196 @@
+"""Value types of the coordinator: what robots report and what they are told.
+
+Units are the caller's: one length unit (metres on robots, cells in the simulator)
+and seconds. Angles are radians.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import MISSING, dataclass, field
+from enum import Enum
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+Box = tuple[float, float, float, float]
+"""An axis-aligned box ``(xmin, ymin, xmax, ymax)``."""
+
+
+class InvalidReport(ValueError):
+    """A robot report that cannot be used; names the robot and the offending field."""
+
+    def __init__(self, robot_id: str, field: str, reason: str) -> None:
+        self.robot_id = robot_id
+        self.field = field
+        self.reason = reason
+        super().__init__(f"robot {robot_id!r}: {field}: {reason}")
+
+
+class Signal(Enum):
+    """What the virtual traffic light tells one robot."""
+
+    GO = "GO"
+    STOP = "STOP"
+
+
+def _finite(robot_id: str, name: str, value: Any) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InvalidReport(robot_id, name, f"expected a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise InvalidReport(robot_id, name, f"must be finite, got {x}")
+    return x
+
+
+def _point(robot_id: str, name: str, value: Any) -> tuple[float, float]:
+    try:
+        x, y = value
+    except (TypeError, ValueError):
+        raise InvalidReport(robot_id, name, f"expected (x, y), got {value!r}") from None
+    return (_finite(robot_id, f"{name}.x", x), _finite(robot_id, f"{name}.y", y))
+
+
+def _path(robot_id: str, value: Any) -> FloatArray | None:
+    if value is None:
+        return None
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidReport(robot_id, "path", "expected a sequence of (x, y) points") from None
+    if arr.size == 0:
+        raise InvalidReport(robot_id, "path", "is empty (pass path=None for no path)")
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise InvalidReport(robot_id, "path", f"expected shape (n, 2), got {arr.shape}")
+    if arr.shape[0] < 2:
+        raise InvalidReport(robot_id, "path", "needs at least two points")
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InvalidReport(robot_id, f"path[{i}]", f"must be finite, got {arr[i].tolist()}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class RobotReport:
+    """One robot's state and plan, as sent to the coordinator (paper, Section 3).
+
+    Validated on construction: bad values raise :class:`InvalidReport`.
+
+    >>> r = RobotReport(robot_id="a", position=(0, 0), heading=0.0, speed=0.0,
+    ...                 max_speed=1.0, radius=0.5, path=[(0, 0), (4, 0)], stamp=0.0)
+    >>> r.path.shape
+    (2, 2)
+    """
+
+    robot_id: str
+    position: tuple[float, float]
+    heading: float
+    speed: float
+    max_speed: float
+    radius: float
+    path: FloatArray | None
+    """Planned path, an ``(n, 2)`` polyline from the robot to its goal; ``None`` for no plan."""
+    stamp: float
+    """Time of the measurement, seconds, on the coordinator's clock."""
+    intent: str | None = None
+    """Optional movement label for static zones (for example ``"north:left"``)."""
+    path_version: int | None = field(default=None)
+    """Optional: a counter the robot bumps at every (re)plan. When given, the coordinator
+    recomputes path geometry only when it changes; otherwise it compares the points."""
+
+    def __post_init__(self) -> None:
+        rid = self.robot_id
+        if not isinstance(rid, str) or not rid:
+            raise InvalidReport(str(rid), "robot_id", "must be a non-empty string")
+        object.__setattr__(self, "position", _point(rid, "position", self.position))
+        object.__setattr__(self, "heading", _finite(rid, "heading", self.heading))
+        for name in ("speed", "max_speed", "radius"):
+            v = _finite(rid, name, getattr(self, name))
+            if v < 0:
+                raise InvalidReport(rid, name, f"must be >= 0, got {v}")
+            object.__setattr__(self, name, v)
+        if self.max_speed == 0:
+            raise InvalidReport(rid, "max_speed", "must be > 0")
+        object.__setattr__(self, "stamp", _finite(rid, "stamp", self.stamp))
+        object.__setattr__(self, "path", _path(rid, self.path))
+        if self.intent is not None and not isinstance(self.intent, str):
+            raise InvalidReport(rid, "intent", f"expected a string, got {self.intent!r}")
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any]) -> RobotReport:
+        """Build a report from a mapping (for example decoded JSON); unknown keys are an error."""
+        if not isinstance(data, Mapping):
+            raise InvalidReport("?", "report", f"expected a mapping, got {type(data).__name__}")
+        rid = str(data.get("robot_id", "?"))
+        allowed = set(cls.__dataclass_fields__)
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise InvalidReport(rid, unknown[0], "unknown field")
+        missing = sorted(
+            k for k, f in cls.__dataclass_fields__.items() if k not in data and f.default is MISSING
+        )
+        if missing:
+            raise InvalidReport(rid, missing[0], "missing")
+        return cls(**dict(data))
+
+
+class SignalMap(Mapping[str, Signal]):
+    """The result of one coordinator update: ``signals[robot_id]`` is GO or STOP.
+
+    Also carries what went wrong with this update's input (``problems``) and which
+    robots are only remembered (``stale``), so nothing is silently swallowed.
+    """
+
+    __slots__ = ("_signals", "problems", "stale")
+
+    def __init__(
+        self,
+        signals: Mapping[str, Signal],
+        problems: Sequence[InvalidReport] = (),
+        stale: frozenset[str] = frozenset(),
+    ) -> None:
+        self._signals = dict(signals)
+        self.problems: tuple[InvalidReport, ...] = tuple(problems)
+        self.stale = stale
+
+    def __getitem__(self, key: str) -> Signal:
+        return self._signals[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._signals)
+
+    def __len__(self) -> int:
+        return len(self._signals)
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{k!r}: {v.value}" for k, v in sorted(self._signals.items()))
+        return f"SignalMap({{{inner}}}, problems={len(self.problems)}, stale={sorted(self.stale)})"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Zone:
+    """A conflict zone (an "intersection" of the paper): one cluster's conflicts.
+
+    ``box`` covers the cluster's conflicts; ``stop_area`` is the box inflated by the
+    configured margin: robots inside it are queued for the zone.
+    """
+
+    zone_id: int | str
+    """Dynamic zones: an int, stable while the zone persists. Static zones: the caller's id."""
+    box: Box
+    stop_area: Box
+    robot_ids: frozenset[str]
+    """Robots of the cluster (their paths conflict directly or transitively)."""
+    occupied: bool = False
+    """Whether any robot's centre is inside ``box``."""
+    static: bool = False
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        return ((self.box[0] + self.box[2]) / 2, (self.box[1] + self.box[3]) / 2)

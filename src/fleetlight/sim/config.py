@@ -1,0 +1,113 @@
+"""Parameters of the paper's simulation study (Section 4), every one configurable.
+
+Defaults follow ``shared/REFERENCE.md`` section 2 (a public decentralized baseline with
+the paper's setup). Lengths are in grid cells (the paper's "pixels"), time in seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class WorldConfig:
+    """The paper world: a square grid with border walls and a grid of square pillars."""
+
+    size: int = 50
+    """Map width and height in cells."""
+    pillar_rows: int = 4
+    pillar_cols: int = 4
+    pillar_size: int = 3
+    """Pillar side in cells."""
+    pillar_gap: int = 7
+    """Free cells between neighbouring pillars; the layout is centred on the map."""
+    border: int = 1
+    """Wall thickness at the map border, cells."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RobotConfig:
+    """One robot: footprint, unicycle limits (dt is the simulation step)."""
+
+    diameter: float = 3.0
+    max_speed: float = 3.0
+    """Linear speed limit, cells/s."""
+    min_speed: float = 0.0
+    """Reverse driving is not used by the baseline."""
+    max_yaw_rate: float = 2.5
+    """rad/s"""
+    max_accel: float = 5.0
+    """cells/s^2"""
+    max_yaw_accel: float = 8.0
+    """rad/s^2"""
+
+    @property
+    def radius(self) -> float:
+        return self.diameter / 2
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class DWAParams:
+    """Dynamic Window Approach: sampling, rollout and scoring."""
+
+    predict_time: float = 1.5
+    v_resolution: float = 0.1
+    yaw_rate_resolution: float = 0.1
+    heading_weight: float = 0.15
+    clearance_weight: float = 0.25
+    velocity_weight: float = 0.2
+    lookahead: float = 3.0
+    """Target = the first path waypoint more than this far ahead."""
+    rotate_in_place_angle: float = math.radians(30.0)
+    """Turn on the spot (v = 0) while the heading error exceeds this."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LidarParams:
+    n_rays: int = 90
+    fov: float = math.radians(90.0)
+    max_range: float = 25.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlannerParams:
+    """Grid A* (8-connected, octile)."""
+
+    inflation_cells: int = 2
+    """Obstacle inflation, ceil(diameter / 2)."""
+    robot_block_radius: float = 3.0
+    """On a replan, other robots' current discs of this radius are blocked too (one diameter)."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ScenarioParams:
+    """How ``Scenario.paper`` draws starts and goals."""
+
+    min_goal_distance_fraction: float = 0.75
+    """Each goal lies at least this fraction of the map width from its start."""
+    min_separation_diameters: float = 2.0
+    """Starts (and goals) keep at least this many diameters from each other."""
+    max_draw_attempts: int = 10_000
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SimConfig:
+    """Everything one trial needs besides its seed."""
+
+    dt: float = 0.1
+    timeout: float = 135.0
+    goal_tolerance: float = 2.0
+    patience_min: float = 3.0
+    patience_max: float = 6.0
+    """Each robot draws a patience uniformly in [patience_min, patience_max] seconds."""
+    stuck_speed: float = 0.05
+    """A robot slower than this (cells/s) while it has a goal and is not held by STOP is stuck."""
+    deadlock_after: float = 3.0
+    """Every unfinished robot stopped at once for longer than this counts as a deadlock event."""
+    world: WorldConfig = field(default_factory=WorldConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    dwa: DWAParams = field(default_factory=DWAParams)
+    lidar: LidarParams = field(default_factory=LidarParams)
+    planner: PlannerParams = field(default_factory=PlannerParams)
+    scenario: ScenarioParams = field(default_factory=ScenarioParams)

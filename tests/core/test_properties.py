@@ -1,0 +1,73 @@
+"""Invariants of the coordinator, checked on random fleets (Hypothesis)."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import fleetlight as fl
+from fleetlight.core.geometry import polylines_within
+
+from ..strategies import fleet
+
+GO = fl.Signal.GO
+SETTINGS = settings(max_examples=150, deadline=None)
+
+
+def _run(reports: list[fl.RobotReport]) -> tuple[dict[str, fl.Signal], fl.Coordinator]:
+    coord = fl.Coordinator()
+    return dict(coord.update(reports, now=0.0)), coord
+
+
+def _zones(coord: fl.Coordinator) -> set[tuple[object, ...]]:
+    return {(z.box, z.stop_area, z.robot_ids) for z in coord.zones}
+
+
+@SETTINGS
+@given(fleet(), st.randoms(use_true_random=False))
+def test_decisions_do_not_depend_on_the_order_of_reports(
+    reports: list[fl.RobotReport], rnd: object
+) -> None:
+    shuffled = list(reports)
+    rnd.shuffle(shuffled)  # type: ignore[attr-defined]
+    s1, c1 = _run(reports)
+    s2, c2 = _run(shuffled)
+    assert s1 == s2
+    assert _zones(c1) == _zones(c2)
+
+
+@SETTINGS
+@given(fleet())
+def test_same_input_same_output(reports: list[fl.RobotReport]) -> None:
+    s1, c1 = _run(reports)
+    s2, c2 = _run(reports)
+    assert s1 == s2
+    assert [(z.zone_id, z.box, z.robot_ids) for z in c1.zones] == [
+        (z.zone_id, z.box, z.robot_ids) for z in c2.zones
+    ]
+
+
+@SETTINGS
+@given(fleet())
+def test_every_non_empty_cluster_lets_at_least_one_robot_go(
+    reports: list[fl.RobotReport],
+) -> None:
+    s, coord = _run(reports)
+    for z in coord.zones:
+        assert z.robot_ids
+        assert any(s[r] is GO for r in z.robot_ids)
+
+
+@SETTINGS
+@given(fleet())
+def test_no_two_go_robots_in_one_zone_have_conflicting_future_paths(
+    reports: list[fl.RobotReport],
+) -> None:
+    s, coord = _run(reports)
+    radius = {r.robot_id: r.radius for r in reports}
+    futures = coord.future_paths
+    for z in coord.zones:
+        queued = sorted(r for r in z.robot_ids if r in futures and s[r] is GO)
+        for i, a in enumerate(queued):
+            for b in queued[i + 1 :]:
+                assert not polylines_within(futures[a], futures[b], radius[a] + radius[b])

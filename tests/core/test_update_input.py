@@ -1,0 +1,92 @@
+"""Bad input inside ``update``: fail-safe STOP for the offender, the rest decided."""
+
+from __future__ import annotations
+
+import math
+
+import fleetlight as fl
+
+from .helpers import report
+
+GO, STOP = fl.Signal.GO, fl.Signal.STOP
+
+
+def _mapping(rid: str, **over: object) -> dict[str, object]:
+    base: dict[str, object] = dict(
+        robot_id=rid,
+        position=(2.0, 2.0),
+        heading=0.0,
+        speed=0.0,
+        max_speed=3.0,
+        radius=1.5,
+        path=[(2.0, 2.0), (2.0, 9.0)],
+        stamp=0.0,
+    )
+    base.update(over)
+    return base
+
+
+def test_invalid_mapping_gets_stop_and_is_reported_while_others_are_decided() -> None:
+    coord = fl.Coordinator()
+    coord.update([_mapping("bad"), report("ok", [(30, 30), (40, 30)])], now=0.0)
+    s = coord.update(
+        [_mapping("bad", position=(math.nan, 2.0), stamp=0.1), report("ok", [(30, 30), (40, 30)], stamp=0.1)],
+        now=0.1,
+    )
+    assert s["bad"] is STOP
+    assert s["ok"] is GO
+    (problem,) = s.problems
+    assert problem.robot_id == "bad" and problem.field == "position.x"
+
+
+def test_duplicate_ids_in_one_update_stop_that_robot() -> None:
+    coord = fl.Coordinator()
+    s = coord.update(
+        [report("a", [(2, 2), (2, 9)]), report("a", [(3, 2), (3, 9)]), report("b", [(30, 30), (40, 30)])],
+        now=0.0,
+    )
+    assert [p.field for p in s.problems] == ["robot_id"]
+    assert s.problems[0].robot_id == "a"
+    assert s["b"] is GO
+    # a has no accepted report yet: it is not in the picture at all
+    assert "a" not in s or s["a"] is STOP
+
+
+def test_timestamp_going_backwards_is_rejected_and_robot_held() -> None:
+    coord = fl.Coordinator()
+    coord.update([report("a", [(2, 2), (2, 9)], stamp=1.0)], now=1.0)
+    s = coord.update([report("a", [(2, 2), (2, 9)], stamp=0.5)], now=1.1)
+    assert s["a"] is STOP
+    assert s.problems[0].field == "stamp"
+    # a good report afterwards clears the hold
+    s = coord.update([report("a", [(2, 2), (2, 9)], stamp=1.2)], now=1.2)
+    assert s["a"] is GO and not s.problems
+
+
+def test_failed_robot_stays_an_occupant_at_its_last_good_position() -> None:
+    coord = fl.Coordinator()
+    coord.update([report("x", [(25, 25), (25, 26)])], now=0.0)
+    s = coord.update(
+        [_mapping("x", radius=-1.0, stamp=0.1), report("b", [(20, 25), (40, 25)], stamp=0.1)],
+        now=0.1,
+    )
+    assert s["x"] is STOP
+    # b's path runs through x's last position and b is close: it is held
+    assert s["b"] is STOP
+
+
+def test_stale_robot_is_flagged_kept_as_occupant_and_told_stop() -> None:
+    coord = fl.Coordinator(fl.CoordinatorConfig(stale_after=1.0))
+    coord.update([report("x", [(25, 25), (25, 40)])], now=0.0)
+    s = coord.update([report("b", [(20, 25), (40, 25)], stamp=2.0)], now=2.0)
+    assert s.stale == {"x"}
+    assert s["x"] is STOP
+    assert s["b"] is STOP  # the stale robot sits on b's path
+    assert "x" in coord.robot_ids
+
+
+def test_not_a_mapping_is_reported_not_raised() -> None:
+    coord = fl.Coordinator()
+    s = coord.update([42, report("b", [(30, 30), (40, 30)])], now=0.0)  # type: ignore[list-item]
+    assert s["b"] is GO
+    assert len(s.problems) == 1
