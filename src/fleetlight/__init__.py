@@ -22,6 +22,7 @@ from fleetlight.core import (
     SignalMap,
     StaticZone,
     Zone,
+    ZoneQueue,
     policy_from_name,
 )
 
@@ -46,6 +47,7 @@ __all__ = [
     "SignalMap",
     "StaticZone",
     "Zone",
+    "ZoneQueue",
     "__version__",
     "policy_from_name",
 ]

@@ -10,21 +10,19 @@ GO, STOP = fl.Signal.GO, fl.Signal.STOP
 
 
 def test_x_crossing_at_equal_arrival_times_stops_exactly_one() -> None:
-    s, coord = decide(
-        [report("a", [(20, 25), (40, 25)]), report("b", [(25, 20), (25, 40)])]
-    )
+    s, coord = decide([report("a", [(20, 25), (40, 25)]), report("b", [(25, 20), (25, 40)])])
     assert sorted([s["a"], s["b"]], key=lambda v: v.value) == [GO, STOP]
     assert len(coord.zones) == 1
     x0, y0, x1, y1 = coord.zones[0].box
-    assert x0 < 25 < x1 and y0 < 25 < y1
+    assert x0 < 25 < x1
+    assert y0 < 25 < y1
 
 
 def test_x_crossing_with_arrival_times_beyond_threshold_is_no_conflict() -> None:
     # a reaches the crossing in 5/3 s, b in 25/3 s: 6.7 s apart > 3 s threshold
-    s, coord = decide(
-        [report("a", [(20, 25), (40, 25)]), report("b", [(25, 0), (25, 40)])]
-    )
-    assert s["a"] is GO and s["b"] is GO
+    s, coord = decide([report("a", [(20, 25), (40, 25)]), report("b", [(25, 0), (25, 40)])])
+    assert s["a"] is GO
+    assert s["b"] is GO
     assert coord.zones == ()
 
 
@@ -35,9 +33,7 @@ def test_threshold_is_configurable() -> None:
 
 
 def test_head_on_on_one_corridor_stops_one() -> None:
-    s, coord = decide(
-        [report("a", [(20, 25), (32, 25)]), report("b", [(30, 25), (18, 25)])]
-    )
+    s, coord = decide([report("a", [(20, 25), (32, 25)]), report("b", [(30, 25), (18, 25)])])
     assert {s["a"], s["b"]} == {GO, STOP}
     assert len(coord.zones) == 1
 
@@ -56,17 +52,14 @@ def test_t_junction_stops_one() -> None:
 
 def test_parallel_paths_just_outside_the_footprint_do_not_conflict() -> None:
     # centre lines 3.01 apart, radii 1.5 + 1.5 = 3.0
-    s, coord = decide(
-        [report("a", [(10, 25), (40, 25)]), report("b", [(10, 28.01), (40, 28.01)])]
-    )
-    assert s["a"] is GO and s["b"] is GO
+    s, coord = decide([report("a", [(10, 25), (40, 25)]), report("b", [(10, 28.01), (40, 28.01)])])
+    assert s["a"] is GO
+    assert s["b"] is GO
     assert coord.conflicts == ()
 
 
 def test_parallel_paths_just_inside_the_footprint_conflict() -> None:
-    _, coord = decide(
-        [report("a", [(10, 25), (40, 25)]), report("b", [(10, 27.99), (40, 27.99)])]
-    )
+    _, coord = decide([report("a", [(10, 25), (40, 25)]), report("b", [(10, 27.99), (40, 27.99)])])
     assert len(coord.conflicts) == 1
 
 
@@ -80,7 +73,8 @@ def test_chain_of_three_robots_is_one_cluster() -> None:
     _, coord = decide(reports, fl.CoordinatorConfig(arrival_threshold=5.0))
     pairs = {c.robot_ids for c in coord.conflicts}
     assert ("a", "c") not in pairs
-    assert ("a", "b") in pairs and ("b", "c") in pairs
+    assert ("a", "b") in pairs
+    assert ("b", "c") in pairs
     assert len(coord.zones) == 1
     assert coord.zones[0].robot_ids == {"a", "b", "c"}
 
@@ -109,13 +103,15 @@ def test_robot_inside_the_box_is_not_stopped() -> None:
     )
     (zone,) = coord.zones
     x0, y0, x1, y1 = zone.box
-    assert x0 <= 25 <= x1 and y0 <= 25 <= y1
+    assert x0 <= 25 <= x1
+    assert y0 <= 25 <= y1
     assert zone.occupied
-    assert s["a"] is GO and s["b"] is STOP
+    assert s["a"] is GO
+    assert s["b"] is STOP
 
 
 def test_robot_outside_every_stop_area_gets_go() -> None:
-    s, coord = decide(
+    s, _coord = decide(
         [
             report("a", [(20, 25), (40, 25)]),
             report("b", [(25, 20), (25, 40)]),

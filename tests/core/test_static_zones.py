@@ -13,8 +13,15 @@ APPROACH = [(-10.0, -10.0), (20.0, -10.0), (20.0, 20.0), (-10.0, 20.0)]
 
 def _at(rid: str, x: float, y: float, t: float, intent: str | None = None) -> fl.RobotReport:
     return fl.RobotReport(
-        robot_id=rid, position=(x, y), heading=0.0, speed=0.0, max_speed=1.0,
-        radius=0.2, path=None, stamp=t, intent=intent,
+        robot_id=rid,
+        position=(x, y),
+        heading=0.0,
+        speed=0.0,
+        max_speed=1.0,
+        radius=0.2,
+        path=None,
+        stamp=t,
+        intent=intent,
     )
 
 
@@ -37,7 +44,9 @@ def test_three_robots_are_served_in_order_of_arrival() -> None:
     s = coord.update([_at("c", 30, 5, 5.0), _at("a", 40, 5, 5.0), _at("b", 5, 15, 5.0)], now=5.0)
     assert s["b"] is GO
     (zone,) = coord.zones
-    assert zone.static and zone.zone_id == "X" and zone.robot_ids == {"b"}
+    assert zone.static
+    assert zone.zone_id == "X"
+    assert zone.robot_ids == {"b"}
 
 
 def test_ties_in_arrival_go_by_id() -> None:

@@ -64,3 +64,15 @@ def test_from_mapping_rejects_unknown_and_missing_fields() -> None:
 
 def test_path_none_means_no_plan() -> None:
     assert fl.RobotReport(**{**GOOD, "path": None}).path is None
+
+
+def test_frozen_array_path_is_taken_without_copy_but_still_checked() -> None:
+    import numpy as np
+
+    p = np.array([[0.0, 0.0], [1.0, 0.0]])
+    p.setflags(write=False)
+    assert fl.RobotReport(**{**GOOD, "path": p}).path is p
+    q = np.array([[0.0, 0.0], [np.nan, 0.0]])
+    q.setflags(write=False)
+    with pytest.raises(fl.InvalidReport, match=r"path\[1\]"):
+        fl.RobotReport(**{**GOOD, "path": q})

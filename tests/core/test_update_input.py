@@ -30,19 +30,27 @@ def test_invalid_mapping_gets_stop_and_is_reported_while_others_are_decided() ->
     coord = fl.Coordinator()
     coord.update([_mapping("bad"), report("ok", [(30, 30), (40, 30)])], now=0.0)
     s = coord.update(
-        [_mapping("bad", position=(math.nan, 2.0), stamp=0.1), report("ok", [(30, 30), (40, 30)], stamp=0.1)],
+        [
+            _mapping("bad", position=(math.nan, 2.0), stamp=0.1),
+            report("ok", [(30, 30), (40, 30)], stamp=0.1),
+        ],
         now=0.1,
     )
     assert s["bad"] is STOP
     assert s["ok"] is GO
     (problem,) = s.problems
-    assert problem.robot_id == "bad" and problem.field == "position.x"
+    assert problem.robot_id == "bad"
+    assert problem.field == "position.x"
 
 
 def test_duplicate_ids_in_one_update_stop_that_robot() -> None:
     coord = fl.Coordinator()
     s = coord.update(
-        [report("a", [(2, 2), (2, 9)]), report("a", [(3, 2), (3, 9)]), report("b", [(30, 30), (40, 30)])],
+        [
+            report("a", [(2, 2), (2, 9)]),
+            report("a", [(3, 2), (3, 9)]),
+            report("b", [(30, 30), (40, 30)]),
+        ],
         now=0.0,
     )
     assert [p.field for p in s.problems] == ["robot_id"]
@@ -60,7 +68,8 @@ def test_timestamp_going_backwards_is_rejected_and_robot_held() -> None:
     assert s.problems[0].field == "stamp"
     # a good report afterwards clears the hold
     s = coord.update([report("a", [(2, 2), (2, 9)], stamp=1.2)], now=1.2)
-    assert s["a"] is GO and not s.problems
+    assert s["a"] is GO
+    assert not s.problems
 
 
 def test_failed_robot_stays_an_occupant_at_its_last_good_position() -> None:

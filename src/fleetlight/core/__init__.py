@@ -4,7 +4,13 @@ from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict
 from fleetlight.core.coordinator import Coordinator
-from fleetlight.core.resolution import Candidate, PaperPolicy, ResolutionPolicy, policy_from_name
+from fleetlight.core.resolution import (
+    Candidate,
+    PaperPolicy,
+    ResolutionPolicy,
+    ZoneQueue,
+    policy_from_name,
+)
 from fleetlight.core.static_zones import StaticZone
 from fleetlight.core.types import Box, InvalidReport, RobotReport, Signal, SignalMap, Zone
 
@@ -24,5 +30,6 @@ __all__ = [
     "SignalMap",
     "StaticZone",
     "Zone",
+    "ZoneQueue",
     "policy_from_name",
 ]

@@ -23,6 +23,9 @@ class CoordinatorConfig:
     max_segment: float | None = None
     """Length: paths are subdivided into pieces no longer than this before conflict
     detection, so that a conflict's box is tight. ``None``: each robot's radius."""
+    simplify: float = 0.05
+    """Paths are simplified (Douglas-Peucker) with a tolerance of this fraction of the
+    robot's radius before detection; 0 keeps every vertex."""
     stale_after: float = 2.0
     """Seconds: a robot whose last report is older than this is stale: kept as a stopped
     occupant at its last position and told STOP."""
@@ -31,7 +34,13 @@ class CoordinatorConfig:
     arrival-time estimates drift apart (they do as soon as one robot is held)."""
 
     def __post_init__(self) -> None:
-        for name in ("arrival_threshold", "stop_margin_diameters", "horizon", "stale_after"):
+        for name in (
+            "arrival_threshold",
+            "stop_margin_diameters",
+            "horizon",
+            "stale_after",
+            "simplify",
+        ):
             v = getattr(self, name)
             if not v >= 0:
                 raise ValueError(f"CoordinatorConfig.{name} must be >= 0, got {v}")

@@ -47,8 +47,19 @@ class PathGeometry:
     line: shapely.Geometry
 
     @classmethod
-    def of_path(cls, path: FloatArray, radius: float, max_segment: float) -> PathGeometry:
-        pts = resample(np.asarray(path, dtype=np.float64), max_segment)
+    def of_path(
+        cls, path: FloatArray, radius: float, max_segment: float, tolerance: float = 0.0
+    ) -> PathGeometry:
+        """Prepare ``path``: drop vertices within ``tolerance`` of the simplified line
+        (Douglas-Peucker; dense planner output such as Nav2's 5 cm spacing carries no
+        information at footprint scale), then subdivide to ``max_segment``."""
+        pts = np.asarray(path, dtype=np.float64)
+        if tolerance > 0 and len(pts) > 2:
+            line = shapely.simplify(shapely.linestrings(pts), tolerance, preserve_topology=False)
+            simple = shapely.get_coordinates(line)
+            if len(simple) >= 2:
+                pts = simple
+        pts = resample(pts, max_segment)
         return cls(pts, cumulative_length(pts), radius, False, shapely.linestrings(pts))
 
     @classmethod
@@ -102,7 +113,16 @@ def near_entries(ga: PathGeometry, gb: PathGeometry) -> _Entries | None:
     keep = d < reach
     if not keep.any():
         return None
-    ia, ib, s, t = ia[keep], ib[keep], s[keep], t[keep]
+    ia, ib, s, t, d = ia[keep], ib[keep], s[keep], t[keep], d[keep]
+    # Keep, for every segment of either path, only its closest partner: the union of
+    # the kept segments is the same overlap (same box) with far fewer entries.
+    sel = np.zeros(len(ia), dtype=bool)
+    for own in (ia, ib):
+        order = np.lexsort((d, own))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = own[order][1:] != own[order][:-1]
+        sel[order[first]] = True
+    ia, ib, s, t = ia[sel], ib[sel], s[sel], t[sel]
     sa = ga.cum[ia] + s * (ga.cum[ia + 1] - ga.cum[ia])
     sb = gb.cum[ib] + t * (gb.cum[ib + 1] - gb.cum[ib])
     boxes = np.column_stack(
@@ -116,234 +136,268 @@ def near_entries(ga: PathGeometry, gb: PathGeometry) -> _Entries | None:
     return _Entries(ia.astype(np.int64), ib.astype(np.int64), sa, sb, boxes)
 
 
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ConflictSet:
+    """The conflicts of one update, as arrays over conflicting robot pairs (slot ids)."""
+
+    a: IntArray
+    b: IntArray
+    boxes: FloatArray
+    """(p, 4) box of each pair's conflict, padded by the larger radius."""
+    times: FloatArray
+    """(p, 2) estimated arrival times of a and b at their nearest conflicting place."""
+
+    @classmethod
+    def empty(cls) -> ConflictSet:
+        zi = np.zeros(0, dtype=np.int64)
+        return cls(a=zi, b=zi, boxes=np.zeros((0, 4)), times=np.zeros((0, 2)))
+
+    def __len__(self) -> int:
+        return len(self.a)
+
+    def as_conflicts(self, names: Sequence[str | None]) -> list[Conflict]:
+        out = []
+        for k in range(len(self.a)):
+            ra, rb = str(names[int(self.a[k])]), str(names[int(self.b[k])])
+            bx = self.boxes[k]
+            out.append(
+                Conflict(
+                    robot_ids=(ra, rb),
+                    box=(float(bx[0]), float(bx[1]), float(bx[2]), float(bx[3])),
+                    arrival_times=(float(self.times[k, 0]), float(self.times[k, 1])),
+                )
+            )
+        out.sort(key=lambda c: c.robot_ids)
+        return out
+
+
+_EMPTY_I = np.zeros(0, dtype=np.int64)
+
+
 class ConflictIndex:
     """Incremental conflict detection over a fleet; the coordinator owns one.
 
-    Call :meth:`set_paths` with the current geometry of every robot (unchanged objects
-    are recognised by identity and cost nothing), then :meth:`evaluate` every update.
+    Robots live in integer *slots* (stable while the robot is known). Call
+    :meth:`set_paths` with the current geometry of every robot (unchanged objects are
+    recognised by identity and cost nothing), then :meth:`evaluate` every update.
     """
 
     def __init__(self) -> None:
-        self._geoms: dict[str, PathGeometry] = {}
-        self._pairs: dict[tuple[str, str], _Entries] = {}
-        self._latched: dict[tuple[str, str], BoolArray] = {}
-        self._flat: _Flat | None = None
-        self._ids: list[str] = []
+        self.slot: dict[str, int] = {}
+        self.names: list[str | None] = []
+        self.geoms: list[PathGeometry | None] = []
+        self._free: list[int] = []
+        # flat entry table; a < b by robot id
+        self._a = _EMPTY_I
+        self._b = _EMPTY_I
+        self._sa = np.zeros(0)
+        self._sb = np.zeros(0)
+        self._end_a = np.zeros(0)
+        self._end_b = np.zeros(0)
+        self._boxes = np.zeros((0, 4))
+        self._latched = np.zeros(0, dtype=bool)
+        self.segments = SegmentTable([])
 
     @property
-    def robot_ids(self) -> list[str]:
-        return self._ids
+    def n_slots(self) -> int:
+        return len(self.names)
 
     def set_paths(self, geoms: Mapping[str, PathGeometry]) -> None:
         """Replace the fleet's path geometry; recompute only pairs touching changes."""
-        changed = sorted(rid for rid, g in geoms.items() if self._geoms.get(rid) is not g)
-        removed = [rid for rid in self._geoms if rid not in geoms]
+        removed = [rid for rid in self.slot if rid not in geoms]
+        changed = sorted(
+            rid
+            for rid, g in geoms.items()
+            if rid not in self.slot or self.geoms[self.slot[rid]] is not g
+        )
         if not changed and not removed:
             return
-        self._save_latches()
-        gone = set(changed) | set(removed)
-        for key in [k for k in self._pairs if k[0] in gone or k[1] in gone]:
-            del self._pairs[key]
-            self._latched.pop(key, None)
-        self._geoms = dict(geoms)
-        self._ids = sorted(self._geoms)
+        stale = [self.slot[r] for r in removed] + [self.slot[r] for r in changed if r in self.slot]
+        if stale and len(self._a):
+            bad = np.zeros(self.n_slots, dtype=bool)
+            bad[stale] = True
+            keep = ~(bad[self._a] | bad[self._b])
+            self._take(keep)
+        for rid in removed:
+            k = self.slot.pop(rid)
+            self.names[k] = None
+            self.geoms[k] = None
+            self._free.append(k)
+        self._free.sort(reverse=True)
+        for rid in changed:
+            if rid not in self.slot:
+                if self._free:
+                    k = self._free.pop()
+                else:
+                    k = len(self.names)
+                    self.names.append(None)
+                    self.geoms.append(None)
+                self.slot[rid] = k
+                self.names[k] = rid
+            self.geoms[self.slot[rid]] = geoms[rid]
+        self.segments = SegmentTable(self.geoms)
         if changed:
-            ids = self._ids
-            tree = shapely.STRtree([self._geoms[r].line for r in ids])
-            max_r = max(g.radius for g in self._geoms.values())
-            query = [self._geoms[r].line for r in changed]
-            dist = np.array([self._geoms[r].radius + max_r for r in changed])
-            qi, ti = tree.query(query, predicate="dwithin", distance=dist)
-            for q, t in zip(qi.tolist(), ti.tolist(), strict=True):
-                ra, rb = changed[q], ids[t]
-                if ra == rb:
-                    continue
-                key = (ra, rb) if ra < rb else (rb, ra)
-                if key in self._pairs:
-                    continue
-                e = near_entries(self._geoms[key[0]], self._geoms[key[1]])
-                if e is not None:
-                    self._pairs[key] = e
-        self._flat = None
+            self._add_entries(changed)
 
-    def _save_latches(self) -> None:
-        flat = self._flat
-        if flat is None:
+    def _take(self, keep: BoolArray) -> None:
+        self._a, self._b = self._a[keep], self._b[keep]
+        self._sa, self._sb = self._sa[keep], self._sb[keep]
+        self._end_a, self._end_b = self._end_a[keep], self._end_b[keep]
+        self._boxes, self._latched = self._boxes[keep], self._latched[keep]
+
+    def _add_entries(self, changed: Sequence[str]) -> None:
+        live = [k for k, g in enumerate(self.geoms) if g is not None]
+        lines = [g.line for g in self.geoms if g is not None]
+        tree = shapely.STRtree(lines)
+        max_r = max(g.radius for g in self.geoms if g is not None)
+        query = [self._geom(r).line for r in changed]
+        dist = np.array([self._geom(r).radius + max_r for r in changed])
+        qi, ti = tree.query(query, predicate="dwithin", distance=dist)
+        done: set[tuple[str, str]] = set()
+        parts: list[tuple[int, int, _Entries]] = []
+        for q, t in zip(qi.tolist(), ti.tolist(), strict=True):
+            ra = changed[q]
+            rb = self.names[live[t]]
+            assert rb is not None
+            if ra == rb:
+                continue
+            key = (ra, rb) if ra < rb else (rb, ra)
+            if key in done:
+                continue
+            done.add(key)
+            ga, gb = self._geom(key[0]), self._geom(key[1])
+            e = near_entries(ga, gb)
+            if e is not None:
+                parts.append((self.slot[key[0]], self.slot[key[1]], e))
+        if not parts:
             return
-        for n, key in enumerate(flat.keys):
-            self._latched[key] = flat.latched[flat.offsets[n] : flat.offsets[n + 1]].copy()
-
-    def _build(self) -> _Flat:
-        keys = sorted(self._pairs)
-        index = {rid: i for i, rid in enumerate(self._ids)}
-        if not keys:
-            return _Flat.empty(len(self._ids))
-        ents = [self._pairs[k] for k in keys]
-        counts = np.array([len(e.ia) for e in ents], dtype=np.int64)
-        offsets = np.concatenate([[0], np.cumsum(counts)])
-        pair = np.repeat(np.arange(len(keys)), counts)
-        a = np.repeat(np.array([index[k[0]] for k in keys], dtype=np.int64), counts)
-        b = np.repeat(np.array([index[k[1]] for k in keys], dtype=np.int64), counts)
-        ia = np.concatenate([e.ia for e in ents])
-        ib = np.concatenate([e.ib for e in ents])
+        n = [len(e.ia) for _, _, e in parts]
+        ga_cum = [self._geom_at(sa).cum for sa, _, _ in parts]
+        gb_cum = [self._geom_at(sb).cum for _, sb, _ in parts]
+        self._a = np.concatenate([self._a, np.repeat([p[0] for p in parts], n)])
+        self._b = np.concatenate([self._b, np.repeat([p[1] for p in parts], n)])
+        self._sa = np.concatenate([self._sa, *(e.sa for _, _, e in parts)])
+        self._sb = np.concatenate([self._sb, *(e.sb for _, _, e in parts)])
         # arc length at the end of each entry's segment: "ahead" means not yet passed
-        cum_end_a = np.concatenate(
-            [self._geoms[k[0]].cum[e.ia + 1] for k, e in zip(keys, ents, strict=True)]
+        self._end_a = np.concatenate(
+            [self._end_a, *(c[e.ia + 1] for c, (_, _, e) in zip(ga_cum, parts, strict=True))]
         )
-        cum_end_b = np.concatenate(
-            [self._geoms[k[1]].cum[e.ib + 1] for k, e in zip(keys, ents, strict=True)]
+        self._end_b = np.concatenate(
+            [self._end_b, *(c[e.ib + 1] for c, (_, _, e) in zip(gb_cum, parts, strict=True))]
         )
-        latched = np.concatenate(
-            [
-                self._latched.get(k, np.zeros(len(e.ia), dtype=bool))
-                for k, e in zip(keys, ents, strict=True)
-            ]
-        )
-        occ = np.array([self._geoms[r].occupant for r in self._ids], dtype=bool)
-        return _Flat(
-            keys=keys,
-            offsets=offsets,
-            pair=pair,
-            a=a,
-            b=b,
-            sa=np.concatenate([e.sa for e in ents]),
-            sb=np.concatenate([e.sb for e in ents]),
-            end_a=cum_end_a,
-            end_b=cum_end_b,
-            boxes=np.concatenate([e.boxes for e in ents]),
-            latched=latched,
-            occupant=occ,
-            ia=ia,
-            ib=ib,
-        )
+        self._boxes = np.concatenate([self._boxes, *(e.boxes for _, _, e in parts)])
+        self._latched = np.concatenate([self._latched, np.zeros(sum(n), dtype=bool)])
+
+    def _geom(self, rid: str) -> PathGeometry:
+        return self._geom_at(self.slot[rid])
+
+    def _geom_at(self, k: int) -> PathGeometry:
+        g = self.geoms[k]
+        assert g is not None
+        return g
 
     def evaluate(
         self,
-        progress: Mapping[str, float],
-        speed: Mapping[str, float],
-        max_speed: Mapping[str, float],
+        progress: FloatArray,
+        speed: FloatArray,
+        max_speed: FloatArray,
         *,
         threshold: float,
         estimator: ArrivalEstimator,
         latch: bool,
-    ) -> list[Conflict]:
-        """Conflicts now, given each robot's progress (arc length along its path)."""
-        if self._flat is None:
-            self._flat = self._build()
-        f = self._flat
-        if f.pair.size == 0:
-            return []
-        ids = self._ids
-        prog = np.array([progress[r] for r in ids])
-        v = np.array([speed[r] for r in ids])
-        vmax = np.array([max_speed[r] for r in ids])
-        pa, pb = prog[f.a], prog[f.b]
-        occ_a, occ_b = f.occupant[f.a], f.occupant[f.b]
+    ) -> ConflictSet:
+        """Conflicts now. Arrays are indexed by slot: progress is the arc length of each
+        robot along its path, speeds its current and nominal speed."""
+        if len(self._a) == 0:
+            return ConflictSet.empty()
+        a, b = self._a, self._b
+        occ = self.segments.occupant
+        pa, pb = progress[a], progress[b]
+        occ_a, occ_b = occ[a], occ[b]
         # an occupant never moves: only the other robot must still be before the place
-        ahead_a = occ_a | (f.end_a > pa)
-        ahead_b = occ_b | (f.end_b > pb)
-        active = ahead_a & ahead_b
-        ta = estimator(np.maximum(f.sa - pa, 0.0), v[f.a], vmax[f.a])
-        tb = estimator(np.maximum(f.sb - pb, 0.0), v[f.b], vmax[f.b])
-        dt = np.abs(ta - tb)
-        timely = (dt < threshold) | occ_a | occ_b
-        hit = active & (timely | f.latched) if latch else active & timely
-        f.latched = hit if latch else f.latched
-        if not hit.any():
-            return []
+        active = (occ_a | (self._end_a > pa)) & (occ_b | (self._end_b > pb))
+        ta = estimator(np.maximum(self._sa - pa, 0.0), speed[a], max_speed[a])
+        tb = estimator(np.maximum(self._sb - pb, 0.0), speed[b], max_speed[b])
+        timely = (np.abs(ta - tb) < threshold) | occ_a | occ_b
+        hit = active & (timely | self._latched) if latch else active & timely
+        if latch:
+            self._latched = hit
         idx = np.flatnonzero(hit)
-        pairs = f.pair[idx]
-        uniq, start = np.unique(pairs, return_index=True)
-        bx = f.boxes[idx]
+        if idx.size == 0:
+            return ConflictSet.empty()
+        key = a[idx] * self.n_slots + b[idx]
+        tmin = np.minimum(ta[idx], tb[idx])
+        order = np.lexsort((tmin, key))
+        idx, key = idx[order], key[order]
+        first = np.ones(len(key), dtype=bool)
+        first[1:] = key[1:] != key[:-1]
+        start = np.flatnonzero(first)
+        bx = self._boxes[idx]
         lo = np.minimum.reduceat(bx[:, :2], start, axis=0)
         hi = np.maximum.reduceat(bx[:, 2:], start, axis=0)
-        # nearest conflicting place of each pair: the entry with the earliest arrival
-        tmin = np.minimum(ta, tb)[idx]
-        order = np.lexsort((tmin, pairs))
-        first = order[np.searchsorted(pairs[order], uniq)]
-        out: list[Conflict] = []
-        for n, p in enumerate(uniq.tolist()):
-            ka, kb = f.keys[p]
-            pad = max(self._geoms[ka].radius, self._geoms[kb].radius)
-            j = idx[first[n]]
-            out.append(
-                Conflict(
-                    robot_ids=(ka, kb),
-                    box=(
-                        float(lo[n, 0] - pad),
-                        float(lo[n, 1] - pad),
-                        float(hi[n, 0] + pad),
-                        float(hi[n, 1] + pad),
-                    ),
-                    arrival_times=(float(ta[j]), float(tb[j])),
-                )
-            )
-        return out
-
-
-@dataclass(slots=True, kw_only=True, eq=False)
-class _Flat:
-    keys: list[tuple[str, str]]
-    offsets: IntArray
-    pair: IntArray
-    a: IntArray
-    b: IntArray
-    sa: FloatArray
-    sb: FloatArray
-    end_a: FloatArray
-    end_b: FloatArray
-    boxes: FloatArray
-    latched: BoolArray
-    occupant: BoolArray
-    ia: IntArray
-    ib: IntArray
-
-    @classmethod
-    def empty(cls, n: int) -> _Flat:
-        zi = np.zeros(0, dtype=np.int64)
-        zf = np.zeros(0)
-        return cls(
-            keys=[],
-            offsets=np.zeros(1, dtype=np.int64),
-            pair=zi,
-            a=zi,
-            b=zi,
-            sa=zf,
-            sb=zf,
-            end_a=zf,
-            end_b=zf,
-            boxes=np.zeros((0, 4)),
-            latched=np.zeros(0, dtype=bool),
-            occupant=np.zeros(n, dtype=bool),
-            ia=zi,
-            ib=zi,
+        pa_, pb_ = a[idx[start]], b[idx[start]]
+        pad = np.maximum(self.segments.radius[pa_], self.segments.radius[pb_])[:, None]
+        j = idx[start]  # the earliest entry of each pair (sorted by tmin within a pair)
+        return ConflictSet(
+            a=pa_,
+            b=pb_,
+            boxes=np.hstack([lo - pad, hi + pad]),
+            times=np.column_stack([ta[j], tb[j]]),
         )
 
 
 class SegmentTable:
-    """All segments of a fleet's paths stacked, for per-update projections."""
+    """All segments of a fleet's paths stacked by slot, for per-update projections."""
 
-    def __init__(self, geoms: Sequence[PathGeometry]) -> None:
+    def __init__(self, geoms: Sequence[PathGeometry | None]) -> None:
         self.n = len(geoms)
-        counts = np.array([len(g.points) - 1 for g in geoms], dtype=np.int64)
+        live = [g for g in geoms if g is not None]
+        counts = np.array([0 if g is None else len(g.points) - 1 for g in geoms], dtype=np.int64)
+        self.counts = counts
         self.owner = np.repeat(np.arange(self.n), counts)
         self.starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        empty = [np.zeros((0, 2))]
-        self.a = np.concatenate([g.points[:-1] for g in geoms] or empty)
-        self.b = np.concatenate([g.points[1:] for g in geoms] or empty)
-        self.c0 = np.concatenate([g.cum[:-1] for g in geoms] or [np.zeros(0)])
-        self.c1 = np.concatenate([g.cum[1:] for g in geoms] or [np.zeros(0)])
+        self.has = counts > 0
+        self.radius = np.array([0.0 if g is None else g.radius for g in geoms])
+        self.occupant = np.array([g is not None and g.occupant for g in geoms], dtype=bool)
+        self.a = np.concatenate([g.points[:-1] for g in live] or [np.zeros((0, 2))])
+        self.b = np.concatenate([g.points[1:] for g in live] or [np.zeros((0, 2))])
+        self.c0 = np.concatenate([g.cum[:-1] for g in live] or [np.zeros(0)])
+        self.c1 = np.concatenate([g.cum[1:] for g in live] or [np.zeros(0)])
 
     def progress(self, positions: FloatArray) -> FloatArray:
-        """Arc length of each robot's position projected on its own path, vectorised.
-
-        Each robot takes its nearest segment, the earliest one along the path on ties.
-        """
-        if self.n == 0:
-            return np.zeros(0)
+        """Arc length of each slot's position projected on its own path (0 for empty
+        slots); each robot takes its nearest segment, the earliest on ties."""
+        out = np.zeros(self.n)
+        if len(self.owner) == 0:
+            return out
         d, t = point_segment(positions[self.owner], self.a, self.b)
-        dmin = np.minimum.reduceat(d, self.starts)
+        st = self.starts[self.has]
+        dmin = np.full(self.n, np.inf)
+        dmin[self.has] = np.minimum.reduceat(d, st)
         cand = np.flatnonzero(d <= dmin[self.owner] + 1e-12)
-        _, first = np.unique(self.owner[cand], return_index=True)
+        own, first = np.unique(self.owner[cand], return_index=True)
         best = cand[first]
-        return np.asarray(self.c0[best] + t[best] * (self.c1[best] - self.c0[best]))
+        out[own] = self.c0[best] + t[best] * (self.c1[best] - self.c0[best])
+        return out
+
+    def futures(
+        self, members: IntArray, progress: FloatArray, reach: FloatArray
+    ) -> tuple[IntArray, FloatArray, FloatArray]:
+        """The path of each slot in ``members`` between its progress and progress + reach.
+
+        Returns (owner slot, start point, end point) of the clipped segments, grouped by
+        owner in slot order. An occupant's future is its position.
+        """
+        want = np.zeros(self.n, dtype=bool)
+        want[members] = True
+        o = self.owner
+        p = progress[o]
+        sel = want[o] & (self.occupant[o] | ((self.c1 >= p) & (self.c0 <= p + reach[o])))
+        idx = np.flatnonzero(sel)
+        o = o[idx]
+        c0, c1 = self.c0[idx], self.c1[idx]
+        ln = np.maximum(c1 - c0, 1e-12)
+        t0 = np.clip((progress[o] - c0) / ln, 0.0, 1.0)
+        t1 = np.clip((progress[o] + reach[o] - c0) / ln, 0.0, 1.0)
+        a, d = self.a[idx], self.b[idx] - self.a[idx]
+        return o, a + d * t0[:, None], a + d * t1[:, None]

@@ -17,11 +17,16 @@ from typing import Any
 import numpy as np
 
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
-from fleetlight.core.clustering import assign_zone_ids, cluster_conflicts
+from fleetlight.core.clustering import Clusters, assign_zone_ids, cluster_pairs
 from fleetlight.core.config import CoordinatorConfig
-from fleetlight.core.conflicts import Conflict, ConflictIndex, PathGeometry, SegmentTable
-from fleetlight.core.geometry import box_contains, clip_arc, inflate_box
-from fleetlight.core.resolution import Candidate, PaperPolicy, ResolutionPolicy
+from fleetlight.core.conflicts import Conflict, ConflictIndex, ConflictSet, PathGeometry
+from fleetlight.core.resolution import (
+    Candidate,
+    PaperPolicy,
+    ResolutionPolicy,
+    ZoneQueue,
+    future_conflicts,
+)
 from fleetlight.core.static_zones import StaticZone, StaticZoneState, Visitor, resolve_static
 from fleetlight.core.types import FloatArray, InvalidReport, RobotReport, Signal, SignalMap, Zone
 
@@ -38,12 +43,12 @@ class _Robot:
     """Its latest input was invalid: held (STOP) as an occupant until a good report."""
 
 
-@dataclass(slots=True, eq=False)
+@dataclass(slots=True, eq=False, kw_only=True)
 class _Snapshot:
     zones: tuple[Zone, ...] = ()
-    conflicts: tuple[Conflict, ...] = ()
+    found: ConflictSet = field(default_factory=ConflictSet.empty)
     signals: SignalMap = field(default_factory=lambda: SignalMap({}))
-    futures: dict[str, FloatArray] = field(default_factory=dict)
+    queues: list[ZoneQueue] = field(default_factory=list)
 
 
 class Coordinator:
@@ -79,8 +84,6 @@ class Coordinator:
         self._static_state = {z.zone_id: StaticZoneState() for z in static_zones}
         self._robots: dict[str, _Robot] = {}
         self._index = ConflictIndex()
-        self._segments = SegmentTable([])
-        self._segment_geoms: tuple[PathGeometry, ...] = ()
         self._zone_members: dict[int, frozenset[str]] = {}
         self._next_zone_id = 1
         self._last = _Snapshot()
@@ -93,16 +96,26 @@ class Coordinator:
 
     @property
     def conflicts(self) -> tuple[Conflict, ...]:
-        return self._last.conflicts
+        """Conflicts of the last update, sorted by robot pair."""
+        return tuple(self._last.found.as_conflicts(self._index.names))
 
     @property
     def signals(self) -> SignalMap:
         return self._last.signals
 
     @property
-    def future_paths(self) -> Mapping[str, FloatArray]:
+    def queues(self) -> tuple[ZoneQueue, ...]:
+        """Each dynamic zone's queue of the last update (same order as ``zones``)."""
+        return tuple(self._last.queues)
+
+    @property
+    def future_paths(self) -> dict[str, FloatArray]:
         """Future paths (over the horizon) of the robots queued in a zone last update."""
-        return self._last.futures
+        return {
+            c.robot_id: f
+            for q in self._last.queues
+            for c, f in zip(q.candidates, q.futures, strict=True)
+        }
 
     @property
     def robot_ids(self) -> list[str]:
@@ -124,82 +137,154 @@ class Coordinator:
         """
         problems = self._accept(reports)
         cfg = self.config
+        robots = self._robots
         stale = frozenset(
-            rid for rid, rb in self._robots.items() if now - rb.report.stamp > cfg.stale_after
+            rid for rid, rb in robots.items() if now - rb.report.stamp > cfg.stale_after
         )
-        ids = sorted(self._robots)
-        for rid in ids:
-            self._refresh_geometry(rid, occupant=rid in stale or self._robots[rid].failed)
-        geoms = {rid: g for rid in ids if (g := self._robots[rid].geom) is not None}
-        self._index.set_paths(geoms)
-        geom_ids = self._index.robot_ids
-        progress = self._progress(geom_ids, geoms)
+        held = stale | {rid for rid, rb in robots.items() if rb.failed}
+        geoms: dict[str, PathGeometry] = {}
+        for rid, rb in robots.items():
+            g = self._refresh_geometry(rb, occupant=rid in held)
+            if g is not None:
+                geoms[rid] = g
+        index = self._index
+        index.set_paths(geoms)
 
-        reps = {rid: self._robots[rid].report for rid in ids}
-        conflicts = self._index.evaluate(
+        # per-slot state arrays
+        n = index.n_slots
+        pos = np.zeros((n, 2))
+        speed = np.zeros(n)
+        vmax = np.ones(n)
+        for rid, k in index.slot.items():
+            r = robots[rid].report
+            pos[k] = r.position
+            speed[k] = r.speed
+            vmax[k] = r.max_speed
+        progress = index.segments.progress(pos)
+        found = index.evaluate(
             progress,
-            {r: reps[r].speed for r in geom_ids},
-            {r: reps[r].max_speed for r in geom_ids},
+            speed,
+            vmax,
             threshold=cfg.arrival_threshold,
             estimator=self.arrival,
             latch=cfg.latch,
         )
-        clusters = cluster_conflicts(conflicts)
+        clusters = cluster_pairs(found.a, found.b, found.boxes, n, index.names)
+        member_ids = [frozenset(str(index.names[k]) for k in m) for m in clusters.members]
         zone_ids, self._next_zone_id = assign_zone_ids(
-            clusters, self._zone_members, self._next_zone_id
+            member_ids, self._zone_members, self._next_zone_id
         )
-        signals: dict[str, Signal] = {rid: Signal.GO for rid in ids}
-        for rid in stale | {r for r in ids if self._robots[r].failed}:
-            signals[rid] = Signal.STOP
 
-        pos = np.array([reps[r].position for r in geom_ids]).reshape(-1, 2)
-        zones: list[Zone] = []
-        futures: dict[str, FloatArray] = {}
-        for cl, zid in sorted(zip(clusters, zone_ids, strict=True), key=lambda p: p[1]):
-            margin = cfg.stop_margin
-            if margin is None:
-                margin = cfg.stop_margin_diameters * 2 * max(geoms[r].radius for r in cl.robot_ids)
-            stop_area = inflate_box(cl.box, margin)
-            in_stop = box_contains(stop_area, pos)
-            in_box = box_contains(cl.box, pos)
-            zone = Zone(
-                zone_id=zid,
-                box=cl.box,
-                stop_area=stop_area,
-                robot_ids=cl.robot_ids,
-                occupied=bool(in_box.any()),
-            )
-            zones.append(zone)
-            cx, cy = zone.centre
-            cands = []
-            # the zone's queue: the cluster's robots inside its stop area. Other robots
-            # there do not conflict in time (else they would be in the cluster).
-            for i in np.flatnonzero(in_stop).tolist():
-                rid = geom_ids[i]
-                if rid not in cl.robot_ids:
-                    continue
-                g = geoms[rid]
-                if rid not in futures:
-                    futures[rid] = self._future(reps[rid], g, progress[rid])
-                cands.append(
-                    Candidate(
-                        robot_id=rid,
-                        distance=float(np.hypot(pos[i, 0] - cx, pos[i, 1] - cy)),
-                        inside_box=bool(in_box[i]),
-                        occupant=g.occupant,
-                        future=futures[rid],
-                        radius=g.radius,
-                    )
-                )
-            for rid, sig in self.policy.resolve(zone, cands).items():
+        signals: dict[str, Signal] = dict.fromkeys(sorted(robots), Signal.GO)
+        for rid in held:
+            signals[rid] = Signal.STOP
+        zones, queues = self._queues(clusters, member_ids, zone_ids, pos, progress, vmax)
+        for zone, queue in zip(zones, queues, strict=True):
+            for rid, sig in self.policy.resolve(zone, queue).items():
                 if sig is Signal.STOP:
                     signals[rid] = Signal.STOP
-        self._zone_members = dict(zip(sorted(zone_ids), [z.robot_ids for z in zones], strict=True))
+        self._zone_members = {int(z.zone_id): z.robot_ids for z in zones}
+        order = sorted(range(len(zones)), key=lambda i: int(zones[i].zone_id))
+        zones = [zones[i] for i in order]
+        queues = [queues[i] for i in order]
+        reps = {rid: rb.report for rid, rb in robots.items()}
         zones.extend(self._resolve_static(reps, signals))
 
         result = SignalMap(signals, problems, stale)
-        self._last = _Snapshot(tuple(zones), tuple(conflicts), result, futures)
+        self._last = _Snapshot(zones=tuple(zones), found=found, signals=result, queues=queues)
         return result
+
+    def _queues(
+        self,
+        clusters: Clusters,
+        member_ids: Sequence[frozenset[str]],
+        zone_ids: Sequence[int],
+        pos: FloatArray,
+        progress: FloatArray,
+        vmax: FloatArray,
+    ) -> tuple[list[Zone], list[ZoneQueue]]:
+        """Zones with their stop areas, and each zone's queue: the cluster's robots inside
+        its stop area. Other robots there do not conflict in time (else they would be in
+        the cluster), so they are not queued."""
+        cfg = self.config
+        index = self._index
+        seg = index.segments
+        nc = len(clusters.members)
+        if nc == 0:
+            return [], []
+        boxes = clusters.boxes
+        if cfg.stop_margin is not None:
+            margin = np.full(nc, cfg.stop_margin)
+        else:
+            margin = np.array(
+                [
+                    cfg.stop_margin_diameters * 2 * seg.radius[list(m)].max()
+                    for m in clusters.members
+                ]
+            )
+        stops = boxes + np.column_stack([-margin, -margin, margin, margin])
+        mem = np.flatnonzero(clusters.label >= 0)
+        lab = clusters.label[mem]
+        p = pos[mem]
+        in_stop = _inside(p, stops[lab])
+        in_box = _inside(p, boxes[lab])
+        centre = (boxes[:, :2] + boxes[:, 2:]) / 2
+        dist = np.hypot(*(p - centre[lab]).T)
+        occupied = np.zeros(nc, dtype=bool)
+        np.logical_or.at(occupied, lab, in_box)
+
+        cand = mem[in_stop]
+        cand_lab = lab[in_stop]
+        reach = np.maximum(cfg.horizon * vmax, 2 * seg.radius)
+        owner, p0, p1 = seg.futures(cand, progress, reach)
+        pairs = future_conflicts(owner, p0, p1, cand, cand_lab, seg.radius)
+
+        # group candidates per cluster (cand is ascending by slot)
+        per: list[list[int]] = [[] for _ in range(nc)]
+        for i, c in enumerate(cand_lab.tolist()):
+            per[c].append(i)
+        adj: dict[int, set[int]] = {}
+        for i, j in pairs:
+            adj.setdefault(i, set()).add(j)
+            adj.setdefault(j, set()).add(i)
+        starts = np.searchsorted(owner, cand)
+        ends = np.searchsorted(owner, cand, side="right")
+        cin_box = in_box[in_stop]
+        cdist = dist[in_stop]
+        zones: list[Zone] = []
+        queues: list[ZoneQueue] = []
+        for c in range(nc):
+            b = boxes[c]
+            st = stops[c]
+            zones.append(
+                Zone(
+                    zone_id=zone_ids[c],
+                    box=(float(b[0]), float(b[1]), float(b[2]), float(b[3])),
+                    stop_area=(float(st[0]), float(st[1]), float(st[2]), float(st[3])),
+                    robot_ids=member_ids[c],
+                    occupied=bool(occupied[c]),
+                )
+            )
+            idx = sorted(per[c], key=lambda i: str(index.names[cand[i]]))
+            local = {g: li for li, g in enumerate(idx)}
+            cands = tuple(
+                Candidate(
+                    robot_id=str(index.names[cand[i]]),
+                    distance=float(cdist[i]),
+                    inside_box=bool(cin_box[i]),
+                    occupant=bool(seg.occupant[cand[i]]),
+                    radius=float(seg.radius[cand[i]]),
+                )
+                for i in idx
+            )
+            neighbours = tuple(
+                frozenset(local[j] for j in adj.get(i, ()) if j in local) for i in idx
+            )
+            futures = tuple(
+                np.vstack([p0[starts[i] : ends[i]], p1[ends[i] - 1 : ends[i]]]) for i in idx
+            )
+            queues.append(ZoneQueue(candidates=cands, neighbours=neighbours, futures=futures))
+        return zones, queues
 
     # -- stages ----------------------------------------------------------------------
     def _accept(self, reports: Iterable[RobotReport | Mapping[str, Any]]) -> list[InvalidReport]:
@@ -247,8 +332,7 @@ class Coordinator:
         if rb is not None:
             rb.failed = True
 
-    def _refresh_geometry(self, rid: str, *, occupant: bool) -> None:
-        rb = self._robots[rid]
+    def _refresh_geometry(self, rb: _Robot, *, occupant: bool) -> PathGeometry | None:
         r = rb.report
         g = rb.geom
         if occupant:
@@ -258,23 +342,8 @@ class Coordinator:
             rb.geom = None
         elif g is None or g.occupant:
             seg = self.config.max_segment or max(r.radius, 1e-6)
-            rb.geom = PathGeometry.of_path(r.path, r.radius, seg)
-
-    def _progress(self, ids: Sequence[str], geoms: Mapping[str, PathGeometry]) -> dict[str, float]:
-        order = tuple(geoms[r] for r in ids)
-        if len(order) != len(self._segment_geoms) or any(
-            a is not b for a, b in zip(order, self._segment_geoms, strict=True)
-        ):
-            self._segments = SegmentTable(order)
-            self._segment_geoms = order
-        pos = np.array([self._robots[r].report.position for r in ids]).reshape(-1, 2)
-        return dict(zip(ids, self._segments.progress(pos).tolist(), strict=True))
-
-    def _future(self, r: RobotReport, g: PathGeometry, progress: float) -> FloatArray:
-        if g.occupant:
-            return g.points
-        reach = max(self.config.horizon * r.max_speed, 2 * r.radius)
-        return clip_arc(g.points, g.cum, progress, progress + reach)
+            rb.geom = PathGeometry.of_path(r.path, r.radius, seg, self.config.simplify * r.radius)
+        return rb.geom
 
     def _resolve_static(
         self, reps: Mapping[str, RobotReport], signals: dict[str, Signal]
@@ -303,6 +372,16 @@ class Coordinator:
                     signals[rid] = Signal.STOP
             views.append(view)
         return views
+
+
+def _inside(xy: FloatArray, boxes: FloatArray) -> np.ndarray:
+    """Row-wise: is point i inside box i (closed)?"""
+    return np.asarray(
+        (xy[:, 0] >= boxes[:, 0])
+        & (xy[:, 0] <= boxes[:, 2])
+        & (xy[:, 1] >= boxes[:, 1])
+        & (xy[:, 1] <= boxes[:, 3])
+    )
 
 
 def _same_path(old: RobotReport, new: RobotReport) -> bool:

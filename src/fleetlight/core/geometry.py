@@ -128,17 +128,26 @@ def clip_arc(path: FloatArray, cum: FloatArray, s0: float, s1: float) -> FloatAr
 
 def polylines_within(p: FloatArray, q: FloatArray, distance: float) -> bool:
     """Whether polylines ``p`` and ``q`` ((n, 2), (m, 2)) come closer than ``distance``."""
-    a0, a1 = p[:-1, None, :], p[1:, None, :]
-    b0, b1 = q[None, :-1, :], q[None, 1:, :]
-    # cheap box rejection before the exact test
-    lo_a = np.minimum(a0, a1)
-    hi_a = np.maximum(a0, a1)
-    lo_b = np.minimum(b0, b1)
-    hi_b = np.maximum(b0, b1)
-    near = ((lo_a - distance <= hi_b) & (lo_b - distance <= hi_a)).all(axis=-1)
-    if not near.any():
+    lo_p, hi_p = np.minimum(p[:-1], p[1:]), np.maximum(p[:-1], p[1:])
+    lo_q, hi_q = np.minimum(q[:-1], q[1:]), np.maximum(q[:-1], q[1:])
+    # whole-polyline box rejection, then per segment pair on x, then y
+    if (
+        lo_p[:, 0].min() - distance > hi_q[:, 0].max()
+        or lo_q[:, 0].min() - distance > hi_p[:, 0].max()
+        or lo_p[:, 1].min() - distance > hi_q[:, 1].max()
+        or lo_q[:, 1].min() - distance > hi_p[:, 1].max()
+    ):
         return False
+    near = (lo_p[:, None, 0] - distance <= hi_q[None, :, 0]) & (
+        lo_q[None, :, 0] - distance <= hi_p[:, None, 0]
+    )
     ia, ib = np.nonzero(near)
+    if ia.size == 0:
+        return False
+    ny = (lo_p[ia, 1] - distance <= hi_q[ib, 1]) & (lo_q[ib, 1] - distance <= hi_p[ia, 1])
+    ia, ib = ia[ny], ib[ny]
+    if ia.size == 0:
+        return False
     d, _, _ = segment_segment(p[:-1][ia], p[1:][ia], q[:-1][ib], q[1:][ib])
     return bool((d < distance).any())
 

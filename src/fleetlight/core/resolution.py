@@ -1,20 +1,26 @@
 """Resolution (paper, Section 3): per zone, every update, decide STOP or GO.
 
-Policies are pluggable behind :class:`ResolutionPolicy`; :class:`PaperPolicy` is the
-paper's prioritised queue and the default.
+The coordinator prepares, for every zone, a :class:`ZoneQueue`: the cluster's robots
+inside the zone's stop area, with their distance to the zone centre and which of their
+future paths (over the horizon) conflict. Policies are pluggable behind
+:class:`ResolutionPolicy`; :class:`PaperPolicy` is the paper's prioritised queue and
+the default.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Protocol
 
-from fleetlight.core.geometry import polylines_within
+import numpy as np
+import shapely
+
+from fleetlight.core.geometry import segment_segment
 from fleetlight.core.types import FloatArray, Signal, Zone
 
 
-@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Candidate:
     """A robot inside a zone's stop area, as seen by a policy."""
 
@@ -22,17 +28,25 @@ class Candidate:
     distance: float
     """From the robot's centre to the zone centre."""
     inside_box: bool
-    """Its centre is inside the zone's box: it must never be stopped there."""
+    """Its centre is inside the zone's box: it must not be stranded there."""
     occupant: bool
     """A stale or failed robot kept as an obstacle: it will not move."""
-    future: FloatArray
-    """Its path over the resolution horizon, (n, 2); a point repeated for an occupant."""
     radius: float
 
 
-def futures_conflict(a: Candidate, b: Candidate) -> bool:
-    """Whether two candidates' future paths come within the sum of their radii."""
-    return polylines_within(a.future, b.future, a.radius + b.radius)
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ZoneQueue:
+    """One zone's candidates and the conflicts among their future paths."""
+
+    candidates: tuple[Candidate, ...]
+    """Sorted by robot id."""
+    neighbours: tuple[frozenset[int], ...]
+    """``neighbours[i]``: indices of candidates whose future path conflicts with i's."""
+    futures: tuple[FloatArray, ...] = field(repr=False)
+    """Each candidate's future path over the horizon, (n, 2)."""
+
+    def conflicts(self, i: int, j: int) -> bool:
+        return j in self.neighbours[i]
 
 
 class ResolutionPolicy(Protocol):
@@ -41,9 +55,8 @@ class ResolutionPolicy(Protocol):
     @property
     def name(self) -> str: ...
 
-    def resolve(self, zone: Zone, candidates: Sequence[Candidate]) -> Mapping[str, Signal]:
-        """Return a signal for every candidate. Must be a pure function of its inputs
-        and must not depend on the order of ``candidates``."""
+    def resolve(self, zone: Zone, queue: ZoneQueue) -> Mapping[str, Signal]:
+        """Return a signal for every candidate; a pure function of its inputs."""
         ...
 
 
@@ -63,22 +76,29 @@ class PaperPolicy:
 
     name = "paper"
 
-    def resolve(self, zone: Zone, candidates: Sequence[Candidate]) -> dict[str, Signal]:
-        queue = sorted(
-            candidates,
-            key=lambda c: (not c.occupant, not c.inside_box, c.distance, c.robot_id),
+    def resolve(self, zone: Zone, queue: ZoneQueue) -> dict[str, Signal]:
+        cands = queue.candidates
+        order = sorted(
+            range(len(cands)),
+            key=lambda i: (
+                not cands[i].occupant,
+                not cands[i].inside_box,
+                cands[i].distance,
+                cands[i].robot_id,
+            ),
         )
-        cleared: list[Candidate] = []
+        cleared: set[int] = set()
         out: dict[str, Signal] = {}
-        for c in queue:
+        for i in order:
+            c = cands[i]
             if c.occupant:
                 out[c.robot_id] = Signal.STOP
-                cleared.append(c)
-            elif any(futures_conflict(c, k) for k in cleared):
+                cleared.add(i)
+            elif queue.neighbours[i] & cleared:
                 out[c.robot_id] = Signal.STOP
             else:
                 out[c.robot_id] = Signal.GO
-                cleared.append(c)
+                cleared.add(i)
         return out
 
     def __repr__(self) -> str:
@@ -90,3 +110,55 @@ def policy_from_name(name: str) -> ResolutionPolicy:
     if name == "paper":
         return PaperPolicy()
     raise ValueError(f"unknown resolution policy {name!r}; known: 'paper'")
+
+
+def future_conflicts(
+    owner: np.ndarray,
+    p0: FloatArray,
+    p1: FloatArray,
+    slots: np.ndarray,
+    group: np.ndarray,
+    radius: FloatArray,
+) -> list[tuple[int, int]]:
+    """Pairs (i, j), i < j, of ``slots`` (indices into it) in the same ``group`` whose
+    future paths come within the sum of their radii.
+
+    Futures are given as clipped segments ``p0 -> p1`` grouped by ``owner`` slot. A
+    box tree finds pairs whose padded future boxes overlap; the exact test runs over
+    all their segment pairs in one vectorised call.
+    """
+    k = len(slots)
+    if k < 2:
+        return []
+    pos = np.searchsorted(owner, slots)
+    cnt = np.searchsorted(owner, slots, side="right") - pos
+    lo_seg = np.minimum(p0, p1)
+    hi_seg = np.maximum(p0, p1)
+    lo = np.minimum.reduceat(lo_seg, pos, axis=0)
+    hi = np.maximum.reduceat(hi_seg, pos, axis=0)
+    r = radius[slots][:, None]
+    lo, hi = lo - r, hi + r
+    if k <= 64:  # a dense overlap test is cheaper than building a tree
+        ov = (lo[:, None, :] <= hi[None, :, :]).all(-1) & (lo[None, :, :] <= hi[:, None, :]).all(-1)
+        qi, qj = np.nonzero(np.triu(ov, 1))
+    else:
+        boxes = shapely.box(*lo.T, *hi.T)
+        qi, qj = shapely.STRtree(boxes).query(boxes, predicate="intersects")
+    keep = (qi < qj) & (group[qi] == group[qj])
+    qi, qj = qi[keep], qj[keep]
+    if qi.size == 0:
+        return []
+    ni, nj = cnt[qi], cnt[qj]
+    sizes = ni * nj
+    total = int(sizes.sum())
+    offs = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    local = np.arange(total) - offs
+    nj_rep = np.repeat(nj, sizes)
+    si = np.repeat(pos[qi], sizes) + local // nj_rep
+    sj = np.repeat(pos[qj], sizes) + local % nj_rep
+    d, _, _ = segment_segment(p0[si], p1[si], p0[sj], p1[sj])
+    reach = np.repeat(radius[slots][qi] + radius[slots][qj], sizes)
+    hit = (d < reach).astype(np.int8)
+    starts = np.cumsum(sizes) - sizes
+    any_hit = np.maximum.reduceat(hit, starts) > 0
+    return list(zip(qi[any_hit].tolist(), qj[any_hit].tolist(), strict=True))

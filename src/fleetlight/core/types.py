@@ -58,6 +58,22 @@ def _point(robot_id: str, name: str, value: Any) -> tuple[float, float]:
 def _path(robot_id: str, value: Any) -> FloatArray | None:
     if value is None:
         return None
+    if (
+        isinstance(value, np.ndarray)
+        and value.dtype == np.float64
+        and value.ndim == 2
+        and value.shape[1] == 2
+        and len(value) >= 2
+        and not value.flags.writeable
+    ):
+        # an already frozen array (e.g. the same plan re-sent every step): no copy, so
+        # the coordinator recognises an unchanged path by identity
+        if not np.isfinite(value).all():
+            bad = int(np.flatnonzero(~np.isfinite(value).all(axis=1))[0])
+            raise InvalidReport(
+                robot_id, f"path[{bad}]", f"must be finite, got {value[bad].tolist()}"
+            )
+        return value
     try:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -68,9 +84,9 @@ def _path(robot_id: str, value: Any) -> FloatArray | None:
         raise InvalidReport(robot_id, "path", f"expected shape (n, 2), got {arr.shape}")
     if arr.shape[0] < 2:
         raise InvalidReport(robot_id, "path", "needs at least two points")
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
+    finite = np.isfinite(arr).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
         raise InvalidReport(robot_id, f"path[{i}]", f"must be finite, got {arr[i].tolist()}")
     arr.setflags(write=False)
     return arr

@@ -89,6 +89,9 @@ class ScenarioParams:
     min_separation_diameters: float = 2.0
     """Starts (and goals) keep at least this many diameters from each other."""
     max_draw_attempts: int = 10_000
+    """Pair draws per robot before the whole draw starts again."""
+    max_redraws: int = 100
+    """Whole draws before ``Scenario.paper`` gives up with a ValueError."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -1,0 +1,91 @@
+"""What a trial produces: per-robot records and the trial summary (paper, Section 4).
+
+Speeds are in cells per step (the paper's "pixels per step"), times in seconds,
+lengths in cells.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from enum import Enum
+from typing import Any
+
+
+class Mode(Enum):
+    """Which system drives the robots."""
+
+    DECENTRALIZED = "decentralized"
+    """No coordinator: robots avoid each other with DWA and LIDAR only."""
+    HYBRID = "hybrid"
+    """The paper's system: robots report to the coordinator and obey STOP/GO."""
+
+    @classmethod
+    def parse(cls, value: Mode | str) -> Mode:
+        if isinstance(value, Mode):
+            return value
+        try:
+            return cls(value.lower())
+        except ValueError:
+            known = ", ".join(m.value for m in cls)
+            raise ValueError(f"unknown mode {value!r}; known: {known}") from None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RobotRecord:
+    """One robot's outcome in one trial."""
+
+    robot: int
+    reached: bool
+    time_to_goal: float | None
+    """Seconds from the start until it reached its goal; None if it did not."""
+    path_length: float
+    """Length of its first global path (cells)."""
+    distance: float
+    """Distance actually driven (cells)."""
+    steps: int
+    """Steps from the start until it reached its goal or the trial timed out."""
+    mean_speed: float
+    """distance / steps: the paper's average speed in cells per step."""
+    replans: int
+    collisions: int
+    """Contact events this robot took part in (robot-robot and robot-obstacle)."""
+    stop_time: float
+    """Seconds it was held by a STOP signal."""
+    min_separation: float
+    """Smallest centre distance to any other robot minus both radii (cells); inf if alone."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TrialResult:
+    """One simulated trial: summary metrics, per-robot records, and what produced them."""
+
+    mode: Mode
+    n_robots: int
+    seed: int | None
+    success_rate: float
+    """Fraction 0..1 of robots that reached their goal before the timeout."""
+    collisions: int
+    """Contact events, each robot pair or robot-obstacle pair counted once per contact."""
+    robot_collisions: int
+    obstacle_collisions: int
+    replans: int
+    mean_speed: float
+    """Mean over robots of their average speed, cells per step."""
+    makespan: float | None
+    """Seconds until the last robot reached its goal; None if any did not."""
+    deadlocks: int
+    """Events where every unfinished robot stood still for longer than the configured time."""
+    steps: int
+    sim_time: float
+    wall_time: float
+    robots: tuple[RobotRecord, ...]
+    config: dict[str, Any] = field(default_factory=dict)
+    """The exact SimConfig and coordinator config, as nested dicts."""
+    scenario: dict[str, Any] = field(default_factory=dict)
+    """Starts, goals and patience (``Scenario.to_dict``)."""
+
+    def summary(self) -> dict[str, Any]:
+        """The scalar metrics as a flat dict (JSON-friendly)."""
+        d = {k: v for k, v in asdict(self).items() if k not in ("robots", "config", "scenario")}
+        d["mode"] = self.mode.value
+        return d
