@@ -184,8 +184,8 @@ def _draw_positions(
     pair is uniform among the valid ones. Pairs are drawn and tested ``_BATCH`` at a time (the
     first valid one wins), which changes only speed. A robot gets ``max_draw_attempts`` pair
     draws; when earlier robots leave it none that fit, the whole draw is rejected and repeated,
-    ``config.scenario.max_redraws`` times at most. Explicit points are placed first and constrain the drawn
-    ones; an explicit start or goal stays fixed in its robot's pair.
+    ``config.scenario.max_redraws`` times at most. Explicit points are placed first and
+    constrain the drawn ones; an explicit start or goal stays fixed in its robot's pair.
     """
     sc = config.scenario
     if sc.max_draw_attempts < 1:
@@ -331,8 +331,8 @@ class Scenario:
         the draw; they must lie in the map but need not meet the draw's constraints (drawn
         points still keep clear of them). Raises ValueError on bad input or when the
         constraints cannot be met: ``config.scenario.max_draw_attempts`` (start, goal) pair
-        draws per robot, ``config.scenario.max_redraws`` whole draws. Rejection sampling, vectorised: about
-        1 ms for 10 robots on the paper world.
+        draws per robot, ``config.scenario.max_redraws`` whole draws. Rejection sampling,
+        vectorised: about 1 ms for 10 robots on the paper world.
 
         >>> sc = Scenario.paper(2, seed=0, goals=[(10.5, 45.5), (45.5, 10.5)])
         >>> sc.goals.tolist()

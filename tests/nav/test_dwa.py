@@ -1,0 +1,283 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fleetlight.nav._dwa_kernel import _window_samples
+from fleetlight.nav.astar import plan_path
+from fleetlight.nav.dwa import (
+    DWA,
+    DWAConfig,
+    DWAMode,
+    DWAResult,
+    evaluate,
+    select_target,
+    window_samples,
+)
+from fleetlight.nav.grid import inflate
+from fleetlight.nav.kinematics import UnicycleLimits, dynamic_window, step
+from fleetlight.nav.lidar import scan_points
+
+from .worlds import paper_boxes, paper_grid
+
+LIMITS = UnicycleLimits()
+CONFIG = DWAConfig()
+DT = 0.1
+RADIUS = 1.5
+PLANNER = DWA(LIMITS, CONFIG, DT, RADIUS)
+BLOCKED = inflate(paper_grid(), 2)
+NO_POINTS = np.empty((0, 2))
+Scene = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _box_distance(x: float, y: float, boxes: np.ndarray) -> float:
+    dx = np.maximum(np.maximum(boxes[:, 0] - x, x - boxes[:, 2]), 0.0)
+    dy = np.maximum(np.maximum(boxes[:, 1] - y, y - boxes[:, 3]), 0.0)
+    return float(np.hypot(dx, dy).min())
+
+
+def _scene(seed: int) -> Scene:
+    """A collision-free robot in the paper world, its LIDAR points and an A* path."""
+    rng = np.random.default_rng(seed)
+    boxes = paper_boxes()
+    while True:
+        x, y = rng.uniform(2.5, 47.5, size=2)
+        if _box_distance(x, y, boxes) >= RADIUS:
+            break
+    others: list[tuple[float, float, float]] = []
+    while len(others) < 6:
+        ox, oy = rng.uniform(2.5, 47.5, size=2)
+        if _box_distance(ox, oy, boxes) >= RADIUS and math.hypot(ox - x, oy - y) >= 2 * RADIUS:
+            others.append((ox, oy, RADIUS))
+    # Some discs right next to the robot so that the samples disagree about admissibility.
+    a = rng.uniform(-math.pi, math.pi)
+    others.append((x + 3.2 * math.cos(a), y + 3.2 * math.sin(a), RADIUS))
+    state = np.array(
+        [x, y, rng.uniform(-math.pi, math.pi), rng.uniform(0, 3.0), rng.uniform(-2.5, 2.5)]
+    )
+    points = scan_points(x, y, state[2], boxes, np.array(others))
+    # Points from outside the reach of every rollout too, to exercise the filtering.
+    points = np.vstack([points, rng.uniform(0, 50, size=(20, 2))])
+    goal = rng.uniform(3, 47, size=2)
+    path = plan_path(BLOCKED, (x, y), (goal[0], goal[1]))
+    if path is None:
+        path = np.array([[x, y], goal])
+    return state, path, points
+
+
+SEEDS = range(120)
+
+
+def _facing_scene(seed: int) -> Scene:
+    """Like `_scene` but with the target within the rotate-in-place angle, so DWA scores."""
+    state, path, points = _scene(seed)
+    idx = select_target(path, state[0], state[1], CONFIG.lookahead)
+    tx, ty = path[idx]
+    state[2] = math.atan2(ty - state[1], tx - state[0]) + (seed % 7 - 3) * 0.15
+    return state, path, points
+
+
+def _within_window(result: DWAResult, state: np.ndarray) -> bool:
+    v_lo, v_hi, w_lo, w_hi = dynamic_window(state, DT, LIMITS)
+    return v_lo <= result.v <= v_hi and w_lo <= result.omega <= w_hi
+
+
+def test_config_defaults_match_reference_section_2() -> None:
+    assert (CONFIG.predict_time, CONFIG.v_resolution, CONFIG.yaw_rate_resolution) == (1.5, 0.1, 0.1)
+    assert (CONFIG.heading_weight, CONFIG.clearance_weight, CONFIG.velocity_weight) == (
+        0.15,
+        0.25,
+        0.2,
+    )
+    assert CONFIG.lookahead == 3.0
+    assert CONFIG.rotate_in_place_angle == pytest.approx(math.radians(30))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_command_within_limits_and_acceleration_window(seed: int) -> None:
+    for scene in (_scene(seed), _facing_scene(seed)):
+        state, path, points = scene
+        result = PLANNER.control(state, path, points)
+        assert _within_window(result, state)
+        assert LIMITS.min_speed <= result.v <= LIMITS.max_speed
+        assert abs(result.omega) <= LIMITS.max_yaw_rate
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_never_picks_a_rollout_it_scored_as_colliding(seed: int) -> None:
+    state, path, points = _facing_scene(seed)
+    result = PLANNER.control(state, path, points)
+    ev = PLANNER.evaluate(state, result.target, points)
+    assert result.n_samples == len(ev.scores)
+    assert result.n_admissible == int(ev.admissible.sum())
+    if result.mode is DWAMode.BLOCKED:
+        assert not ev.admissible.any()
+        return
+    assert result.mode is DWAMode.TRACK
+    chosen = np.flatnonzero((ev.samples[:, 0] == result.v) & (ev.samples[:, 1] == result.omega))
+    assert len(chosen) == 1
+    assert ev.admissible[chosen[0]]
+    assert ev.scores[chosen[0]] == result.score == ev.scores.max()
+
+
+def test_random_scenes_have_mixed_admissibility() -> None:
+    # Guards the test above against scenes where every rollout is trivially free.
+    mixed = 0
+    for seed in SEEDS:
+        state, path, points = _facing_scene(seed)
+        result = PLANNER.control(state, path, points)
+        mixed += 0 < result.n_admissible < result.n_samples
+    assert mixed >= 20
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_evaluate_kernel_equals_numpy_reference(seed: int) -> None:
+    state, path, points = _facing_scene(seed)
+    target = (float(path[-1, 0]), float(path[-1, 1]))
+    ev = PLANNER.evaluate(state, target, points)
+    ref = PLANNER.evaluate_reference(state, target, points)
+    assert np.array_equal(ev.samples, ref.samples)
+    assert np.array_equal(ev.admissible, ref.admissible)
+    ok = ref.admissible
+    np.testing.assert_allclose(ev.scores[ok], ref.scores[ok], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ev.clearance[ok], ref.clearance[ok], rtol=0, atol=1e-9)
+    assert np.all(ev.scores[~ok] == -np.inf)
+    assert np.all(ev.clearance[~ok] < RADIUS)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_control_kernel_equals_numpy_reference(seed: int) -> None:
+    for state, path, points in (_scene(seed), _facing_scene(seed)):
+        got = PLANNER.control(state, path, points)
+        ref = PLANNER.control_reference(state, path, points)
+        assert (got.mode, got.target, got.target_index) == (ref.mode, ref.target, ref.target_index)
+        assert (got.n_samples, got.n_admissible) == (ref.n_samples, ref.n_admissible)
+        if got.mode is DWAMode.TRACK:
+            # Near-ties may break differently by rounding: the choice must be optimal.
+            ev = PLANNER.evaluate_reference(state, ref.target, points)
+            pick = (ev.samples[:, 0] == got.v) & (ev.samples[:, 1] == got.omega)
+            assert ev.scores[pick][0] == pytest.approx(ref.score, abs=1e-9)
+        else:
+            assert (got.v, got.omega) == pytest.approx((ref.v, ref.omega), abs=1e-12)
+
+
+def test_window_samples_kernel_equals_numpy() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(2000):
+        current = float(rng.choice([rng.uniform(-3, 3), round(rng.uniform(-3, 3), 1)]))
+        reach = float(rng.choice([0.5, 0.8, 0.33]))
+        lo, hi = max(current - reach, -2.5), min(current + reach, 3.0)
+        if lo > hi:
+            continue
+        res = float(rng.choice([0.1, 0.05, 0.25]))
+        ref = window_samples(current, lo, hi, res)
+        assert np.array_equal(_window_samples(current, lo, hi, res), ref)
+        assert ref[0] == lo
+        assert ref[-1] == hi
+        assert np.all(np.diff(ref) > 0)
+
+
+def test_window_samples_include_zero_edges_and_current() -> None:
+    s = window_samples(0.37, -0.43, 1.17, 0.1)
+    for value in (-0.43, 0.0, 0.37, 1.17):
+        assert value in s
+    assert len(s) == 19
+    assert window_samples(2.0, 1.5, 2.5, 0.1).tolist() == pytest.approx(
+        [1.5 + 0.1 * k for k in range(11)]
+    )
+
+
+def test_free_space_drives_towards_target() -> None:
+    path = np.array([[0.0, 0.0], [5.0, 1.0], [10.0, 2.0]])
+    state = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+    first = PLANNER.control(state, path, NO_POINTS)
+    assert first.mode is DWAMode.TRACK
+    assert first.v == LIMITS.max_accel * DT
+    assert first.omega > 0.0  # the target lies to the left
+    distances = []
+    for _ in range(45):
+        r = PLANNER.control(state, path, NO_POINTS)
+        state = step(state, r.v, r.omega, DT, LIMITS)
+        distances.append(math.hypot(state[0] - 10.0, state[1] - 2.0))
+    assert np.all(np.diff(distances) < 0.0)
+    assert distances[-1] < 2.0  # the simulator's goal tolerance
+
+
+def test_wall_of_points_ahead_is_not_driven_into() -> None:
+    wall = np.column_stack([np.full(201, 6.0), np.linspace(-10.0, 10.0, 201)])
+    path = np.array([[0.0, 0.0], [20.0, 0.0]])  # a stale global path straight through it
+    state = np.array([0.0, 0.0, 0.0, 3.0, 0.0])
+    for _ in range(80):
+        r = PLANNER.control(state, path, wall)
+        state = step(state, r.v, r.omega, DT, LIMITS)
+        assert np.hypot(*(wall - state[:2]).T).min() >= RADIUS
+    assert state[0] < 6.0 - RADIUS
+
+
+def test_all_rollouts_colliding_brakes() -> None:
+    angles = np.linspace(-math.pi, math.pi, 72, endpoint=False)
+    ring = np.column_stack([np.cos(angles), np.sin(angles)]) * 1.2
+    state = np.array([0.0, 0.0, 0.0, 2.0, 1.0])
+    r = PLANNER.control(state, np.array([[0.0, 0.0], [10.0, 0.0]]), ring)
+    assert r.mode is DWAMode.BLOCKED
+    assert r.n_admissible == 0
+    assert math.isnan(r.score)
+    assert (r.v, r.omega) == pytest.approx((1.5, 0.2))  # braking as hard as allowed
+
+
+def test_rotates_in_place_when_target_is_behind() -> None:
+    path = np.array([[0.0, 0.0], [-10.0, 2.0]])
+    r = PLANNER.control(np.array([0.0, 0.0, 0.0, 0.0, 0.0]), path, NO_POINTS)
+    assert r.mode is DWAMode.ROTATE
+    assert r.v == 0.0
+    assert r.omega == pytest.approx(LIMITS.max_yaw_accel * DT)  # turning left, accelerating
+    assert r.n_samples == 0
+
+
+def test_rotation_first_brakes_a_moving_robot() -> None:
+    path = np.array([[0.0, 0.0], [0.0, -10.0]])
+    r = PLANNER.control(np.array([0.0, 0.0, 0.0, 2.0, -2.5]), path, NO_POINTS)
+    assert r.mode is DWAMode.ROTATE
+    assert (r.v, r.omega) == pytest.approx((1.5, -2.5))
+
+
+def test_rotation_ends_facing_the_target() -> None:
+    path = np.array([[0.0, 0.0], [-10.0, 2.0]])
+    state = np.zeros(5)
+    for _ in range(20):
+        r = PLANNER.control(state, path, NO_POINTS)
+        state = step(state, r.v, r.omega, DT, LIMITS)
+    heading_error = math.atan2(2.0, -10.0) - state[2]
+    assert abs(math.remainder(heading_error, 2 * math.pi)) <= CONFIG.rotate_in_place_angle
+
+
+def test_target_is_first_waypoint_beyond_lookahead_from_nearest() -> None:
+    path = np.column_stack([np.arange(11.0), np.zeros(11)])
+    assert select_target(path, 0.0, 0.0, 3.0) == 4
+    assert select_target(path, 5.2, 0.5, 3.0) == 9  # ahead, not the start behind
+    assert select_target(path, 9.0, 0.0, 3.0) == 10
+    assert select_target(path[:1], 4.0, 4.0, 3.0) == 0
+
+
+def test_control_target_matches_select_target() -> None:
+    path = np.column_stack([np.arange(11.0), np.zeros(11)])
+    r = PLANNER.control(np.array([5.2, 0.5, 0.0, 0.0, 0.0]), path, NO_POINTS)
+    assert (r.target_index, r.target) == (9, (9.0, 0.0))
+
+
+def test_points_beyond_reach_do_not_change_the_evaluation() -> None:
+    state, path, points = _facing_scene(3)
+    target = (float(path[-1, 0]), float(path[-1, 1]))
+    far = state[:2] + np.array([[20.0, 0.0], [0.0, -30.0]])
+    a = evaluate(state, target, points, limits=LIMITS, config=CONFIG, dt=DT, radius=RADIUS)
+    b = evaluate(
+        state, target, np.vstack([points, far]), limits=LIMITS, config=CONFIG, dt=DT, radius=RADIUS
+    )
+    assert np.array_equal(a.scores, b.scores)
+
+
+def test_empty_path_is_rejected() -> None:
+    with pytest.raises(ValueError, match="waypoint"):
+        PLANNER.control(np.zeros(5), np.empty((0, 2)), NO_POINTS)
