@@ -162,3 +162,31 @@ def test_stop_area_is_the_box_inflated_by_the_margin() -> None:
     )
     (z,) = coord.zones
     assert z.stop_area == (z.box[0] - 4, z.box[1] - 4, z.box[2] + 4, z.box[3] + 4)
+
+
+def _drive_through(latch: bool) -> fl.Signal:
+    """a drives through the crossing while b waits; b's signal when a is on the crossing."""
+    # a is 5/3 s from the crossing, b 8/3 s: 1 s apart, within the 1.5 s threshold
+    coord = fl.Coordinator(fl.CoordinatorConfig(arrival_threshold=1.5, latch=latch))
+    a_path, b_path = [(20, 25), (40, 25)], [(25, 17), (25, 40)]
+    first = coord.update([report("a", a_path), report("b", b_path)], now=0.0)
+    assert first["a"] is GO
+    assert first["b"] is STOP
+    s = first
+    for k in range(1, 9):  # a reaches x = 25 at t = 5/3 s
+        t = 0.2 * k
+        s = coord.update(
+            [
+                report("a", a_path, position=(20 + 3.0 * t, 25), stamp=t),
+                report("b", b_path, stamp=t),
+            ],
+            now=t,
+        )
+    return s["b"]
+
+
+def test_latched_conflict_holds_the_waiting_robot_while_the_other_crosses() -> None:
+    # once b is held its arrival estimate stays put while a's shrinks: without the latch
+    # the estimates drift apart and b would be released with a on the crossing
+    assert _drive_through(latch=True) is STOP
+    assert _drive_through(latch=False) is GO

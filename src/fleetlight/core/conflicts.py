@@ -187,9 +187,11 @@ class ConflictIndex:
         self.names: list[str | None] = []
         self.geoms: list[PathGeometry | None] = []
         self._free: list[int] = []
-        # flat entry table; a < b by robot id
+        # flat entry table; a < b by robot id; the entries of one pair are contiguous and
+        # ordered by a's segment index (evaluate's runs rely on it)
         self._a = _EMPTY_I
         self._b = _EMPTY_I
+        self._ia = _EMPTY_I
         self._sa = np.zeros(0)
         self._sb = np.zeros(0)
         self._end_a = np.zeros(0)
@@ -240,7 +242,7 @@ class ConflictIndex:
             self._add_entries(changed)
 
     def _take(self, keep: BoolArray) -> None:
-        self._a, self._b = self._a[keep], self._b[keep]
+        self._a, self._b, self._ia = self._a[keep], self._b[keep], self._ia[keep]
         self._sa, self._sb = self._sa[keep], self._sb[keep]
         self._end_a, self._end_b = self._end_a[keep], self._end_b[keep]
         self._boxes, self._latched = self._boxes[keep], self._latched[keep]
@@ -276,6 +278,7 @@ class ConflictIndex:
         gb_cum = [self._geom_at(sb).cum for _, sb, _ in parts]
         self._a = np.concatenate([self._a, np.repeat([p[0] for p in parts], n)])
         self._b = np.concatenate([self._b, np.repeat([p[1] for p in parts], n)])
+        self._ia = np.concatenate([self._ia, *(e.ia for _, _, e in parts)])
         self._sa = np.concatenate([self._sa, *(e.sa for _, _, e in parts)])
         self._sb = np.concatenate([self._sb, *(e.sb for _, _, e in parts)])
         # arc length at the end of each entry's segment: "ahead" means not yet passed
@@ -322,9 +325,20 @@ class ConflictIndex:
         hit = active & (timely | self._latched) if latch else active & timely
         if latch:
             self._latched = hit
-        idx = np.flatnonzero(hit)
-        if idx.size == 0:
+        if not hit.any():
             return ConflictSet.empty()
+        # The conflict's box covers the whole overlap the timely entries belong to: the
+        # run of consecutive segments of a (ahead of both robots) around them. Boxes of
+        # only the timely entries would breathe with the estimates from step to step.
+        act = np.flatnonzero(active)
+        key = a[act] * self.n_slots + b[act]
+        ia = self._ia[act]
+        new_run = np.ones(len(act), dtype=bool)
+        new_run[1:] = (key[1:] != key[:-1]) | (ia[1:] - ia[:-1] > 1)
+        run = np.cumsum(new_run) - 1
+        run_hit = np.zeros(int(run[-1]) + 1, dtype=bool)
+        np.logical_or.at(run_hit, run, hit[act])
+        idx = act[run_hit[run]]
         key = a[idx] * self.n_slots + b[idx]
         tmin = np.minimum(ta[idx], tb[idx])
         order = np.lexsort((tmin, key))

@@ -85,6 +85,8 @@ class Coordinator:
         self._robots: dict[str, _Robot] = {}
         self._index = ConflictIndex()
         self._zone_members: dict[int, frozenset[str]] = {}
+        self._cleared: dict[int, frozenset[str]] = {}
+        self._held: dict[int, frozenset[str]] = {}
         self._next_zone_id = 1
         self._last = _Snapshot()
 
@@ -178,11 +180,21 @@ class Coordinator:
         signals: dict[str, Signal] = dict.fromkeys(sorted(robots), Signal.GO)
         for rid in held:
             signals[rid] = Signal.STOP
-        zones, queues = self._queues(clusters, member_ids, zone_ids, pos, progress, vmax)
+        zones, queues = self._queues(clusters, found, member_ids, zone_ids, pos, progress, vmax)
+        cleared: dict[int, frozenset[str]] = {}
+        held_here: dict[int, frozenset[str]] = {}
         for zone, queue in zip(zones, queues, strict=True):
-            for rid, sig in self.policy.resolve(zone, queue).items():
+            decided = self.policy.resolve(zone, queue)
+            for rid, sig in decided.items():
                 if sig is Signal.STOP:
                     signals[rid] = Signal.STOP
+            cleared[int(zone.zone_id)] = frozenset(
+                r for r, sig in decided.items() if sig is Signal.GO
+            )
+            held_here[int(zone.zone_id)] = frozenset(
+                r for r, sig in decided.items() if sig is Signal.STOP
+            )
+        self._cleared, self._held = cleared, held_here
         self._zone_members = {int(z.zone_id): z.robot_ids for z in zones}
         order = sorted(range(len(zones)), key=lambda i: int(zones[i].zone_id))
         zones = [zones[i] for i in order]
@@ -197,6 +209,7 @@ class Coordinator:
     def _queues(
         self,
         clusters: Clusters,
+        found: ConflictSet,
         member_ids: Sequence[frozenset[str]],
         zone_ids: Sequence[int],
         pos: FloatArray,
@@ -205,7 +218,8 @@ class Coordinator:
     ) -> tuple[list[Zone], list[ZoneQueue]]:
         """Zones with their stop areas, and each zone's queue: the cluster's robots inside
         its stop area. Other robots there do not conflict in time (else they would be in
-        the cluster), so they are not queued."""
+        the cluster), so they are not queued. Two candidates are in each other's way if
+        their future paths over the horizon conflict or they are a detected conflict."""
         cfg = self.config
         index = self._index
         seg = index.segments
@@ -227,6 +241,18 @@ class Coordinator:
         lab = clusters.label[mem]
         p = pos[mem]
         in_stop = _inside(p, stops[lab])
+        # A robot the zone held at the last update stays queued while the zone lasts,
+        # even if the stop area shrank past it (boxes shrink as robots pass): else it
+        # would be let go and caught again a moment later.
+        names = index.names
+        held_before = [self._held.get(zone_ids[c], frozenset()) for c in range(nc)]
+        in_stop |= np.array(
+            [
+                str(names[m]) in held_before[c]
+                for m, c in zip(mem.tolist(), lab.tolist(), strict=True)
+            ],
+            dtype=bool,
+        )
         in_box = _inside(p, boxes[lab])
         centre = (boxes[:, :2] + boxes[:, 2:]) / 2
         dist = np.hypot(*(p - centre[lab]).T)
@@ -243,8 +269,17 @@ class Coordinator:
         per: list[list[int]] = [[] for _ in range(nc)]
         for i, c in enumerate(cand_lab.tolist()):
             per[c].append(i)
+        # Two robots in a detected conflict never both get GO while it stands, whatever
+        # their horizons say; without this a waiting robot is released as soon as its
+        # horizon clears the other's and then caught again: the signal flickers.
+        where = {int(k): i for i, k in enumerate(cand.tolist())}
+        direct = [
+            (where[x], where[y])
+            for x, y in zip(found.a.tolist(), found.b.tolist(), strict=True)
+            if x in where and y in where
+        ]
         adj: dict[int, set[int]] = {}
-        for i, j in pairs:
+        for i, j in [*pairs, *direct]:
             adj.setdefault(i, set()).add(j)
             adj.setdefault(j, set()).add(i)
         starts = np.searchsorted(owner, cand)
@@ -267,12 +302,14 @@ class Coordinator:
             )
             idx = sorted(per[c], key=lambda i: str(index.names[cand[i]]))
             local = {g: li for li, g in enumerate(idx)}
+            before = self._cleared.get(zone_ids[c], frozenset())
             cands = tuple(
                 Candidate(
-                    robot_id=str(index.names[cand[i]]),
+                    robot_id=(rid := str(index.names[cand[i]])),
                     distance=float(cdist[i]),
                     inside_box=bool(cin_box[i]),
                     occupant=bool(seg.occupant[cand[i]]),
+                    committed=rid in before,
                     radius=float(seg.radius[cand[i]]),
                 )
                 for i in idx

@@ -31,6 +31,8 @@ class Candidate:
     """Its centre is inside the zone's box: it must not be stranded there."""
     occupant: bool
     """A stale or failed robot kept as an obstacle: it will not move."""
+    committed: bool = False
+    """It was told GO in this zone's queue at the previous update."""
     radius: float
 
 
@@ -41,7 +43,8 @@ class ZoneQueue:
     candidates: tuple[Candidate, ...]
     """Sorted by robot id."""
     neighbours: tuple[frozenset[int], ...]
-    """``neighbours[i]``: indices of candidates whose future path conflicts with i's."""
+    """``neighbours[i]``: indices of the candidates in i's way: their future paths over
+    the horizon conflict with i's, or they and i are a detected conflict."""
     futures: tuple[FloatArray, ...] = field(repr=False)
     """Each candidate's future path over the horizon, (n, 2)."""
 
@@ -64,10 +67,13 @@ class PaperPolicy:
     """The paper's prioritised queue.
 
     Candidates are sorted by distance to the zone centre, ties by id. Occupants (they
-    will not move) come first, then robots already inside the box (they must be let out
-    rather than stranded in the intersection), then the rest. Walking the queue, a
-    robot gets STOP if its future path conflicts with that of any robot already cleared
-    this update, otherwise GO; so several non-conflicting robots may pass at once.
+    will not move) come first, then robots cleared in this zone at the previous update
+    (a green light is not taken back because another robot crept a little closer: that
+    would make decisions oscillate), then robots already inside the box (they must be
+    let out rather than stranded in the intersection), then the rest. Walking the
+    queue, a robot gets STOP if its future path conflicts with that of any robot
+    already cleared this update, otherwise GO; so several non-conflicting robots may
+    pass at once.
 
     A robot inside the box is therefore only stopped when another robot inside the same
     box, closer to the centre, conflicts with it: both inside and in each other's way is
@@ -82,6 +88,7 @@ class PaperPolicy:
             range(len(cands)),
             key=lambda i: (
                 not cands[i].occupant,
+                not cands[i].committed,
                 not cands[i].inside_box,
                 cands[i].distance,
                 cands[i].robot_id,

@@ -1,0 +1,38 @@
+"""The shipped policy conformance check passes the paper policy and catches bad ones."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import pytest
+
+import fleetlight as fl
+from fleetlight.testing import PolicyViolation, check_policy
+
+
+class AllGo:
+    name = "all-go"
+
+    def resolve(self, zone: fl.Zone, queue: fl.ZoneQueue) -> Mapping[str, fl.Signal]:
+        return {c.robot_id: fl.Signal.GO for c in queue.candidates}
+
+
+class AllStop:
+    name = "all-stop"
+
+    def resolve(self, zone: fl.Zone, queue: fl.ZoneQueue) -> Mapping[str, fl.Signal]:
+        return {c.robot_id: fl.Signal.STOP for c in queue.candidates}
+
+
+def test_paper_policy_conforms() -> None:
+    check_policy(fl.PaperPolicy(), cases=150)
+
+
+def test_letting_everybody_go_is_caught() -> None:
+    with pytest.raises(PolicyViolation, match="conflicting future paths"):
+        check_policy(AllGo(), cases=150)
+
+
+def test_stopping_everybody_is_caught() -> None:
+    with pytest.raises(PolicyViolation, match="lets nobody go"):
+        check_policy(AllStop(), cases=150)
