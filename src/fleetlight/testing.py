@@ -52,7 +52,8 @@ def check_policy(
 
     * every queued robot gets a signal and decisions do not depend on report order;
     * every zone with a queue lets at least one robot go (no policy-made deadlock);
-    * no two robots told GO in one zone have conflicting future paths.
+    * no two robots told GO in one zone have conflicting future paths, unless one of
+      them stands on the other's future path (holding it would block the other).
 
     Raises :class:`PolicyViolation` naming the case seed and the broken invariant.
     """
@@ -70,13 +71,14 @@ def check_policy(
             if ids and not any(signals[r] is Signal.GO for r in ids):
                 raise PolicyViolation(f"case {case}: zone {zone.zone_id} lets nobody go")
             go = [
-                (c.robot_id, f)
-                for c, f in zip(queue.candidates, queue.futures, strict=True)
+                (k, c.robot_id, f)
+                for k, (c, f) in enumerate(zip(queue.candidates, queue.futures, strict=True))
                 if signals[c.robot_id] is Signal.GO
             ]
-            for i, (a, fa) in enumerate(go):
-                for b, fb in go[i + 1 :]:
-                    if polylines_within(fa, fb, radius[a] + radius[b]):
+            for n, (i, a, fa) in enumerate(go):
+                for j, b, fb in go[n + 1 :]:
+                    blocking = queue.blocks(i, j) or queue.blocks(j, i)
+                    if not blocking and polylines_within(fa, fb, radius[a] + radius[b]):
                         raise PolicyViolation(
                             f"case {case}: zone {zone.zone_id}: {a} and {b} both GO"
                             " with conflicting future paths"

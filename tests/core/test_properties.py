@@ -63,11 +63,13 @@ def test_every_non_empty_cluster_lets_at_least_one_robot_go(
 def test_no_two_go_robots_in_one_zone_have_conflicting_future_paths(
     reports: list[fl.RobotReport],
 ) -> None:
+    # ... unless one stands on the other's future path: holding it would block the other
     s, coord = _run(reports)
-    radius = {r.robot_id: r.radius for r in reports}
-    futures = coord.future_paths
-    for z in coord.zones:
-        queued = sorted(r for r in z.robot_ids if r in futures and s[r] is GO)
-        for i, a in enumerate(queued):
-            for b in queued[i + 1 :]:
-                assert not polylines_within(futures[a], futures[b], radius[a] + radius[b])
+    for q in coord.queues:
+        go = [i for i, c in enumerate(q.candidates) if s[c.robot_id] is GO]
+        for n, i in enumerate(go):
+            for j in go[n + 1 :]:
+                a, b = q.candidates[i], q.candidates[j]
+                if q.blocks(i, j) or q.blocks(j, i):
+                    continue
+                assert not polylines_within(q.futures[i], q.futures[j], a.radius + b.radius)

@@ -311,6 +311,7 @@ class Coordinator:
                     occupant=bool(seg.occupant[cand[i]]),
                     committed=rid in before,
                     radius=float(seg.radius[cand[i]]),
+                    position=(float(pos[cand[i], 0]), float(pos[cand[i], 1])),
                 )
                 for i in idx
             )

@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 import shapely
 
-from fleetlight.core.geometry import segment_segment
+from fleetlight.core.geometry import point_segment, segment_segment
 from fleetlight.core.types import FloatArray, Signal, Zone
 
 
@@ -34,6 +34,7 @@ class Candidate:
     committed: bool = False
     """It was told GO in this zone's queue at the previous update."""
     radius: float
+    position: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -50,6 +51,14 @@ class ZoneQueue:
 
     def conflicts(self, i: int, j: int) -> bool:
         return j in self.neighbours[i]
+
+    def blocks(self, i: int, j: int) -> bool:
+        """Whether candidate i stands on j's future path: holding i would block j."""
+        ci, cj = self.candidates[i], self.candidates[j]
+        f = self.futures[j]
+        p = np.asarray(ci.position, dtype=np.float64)
+        d, _ = point_segment(p, f[:-1], f[1:])
+        return bool(d.min() < ci.radius + cj.radius)
 
 
 class ResolutionPolicy(Protocol):
@@ -78,6 +87,12 @@ class PaperPolicy:
     A robot inside the box is therefore only stopped when another robot inside the same
     box, closer to the centre, conflicts with it: both inside and in each other's way is
     a situation where one of them must wait, wherever it is.
+
+    A robot is never held where it stands on the future path of a robot cleared before
+    it: holding it would block the very robot it waits for (head-on encounters, a robot
+    parked on another's route), a deadlock no STOP can undo. It is cleared too, and the
+    two robots' own local planners resolve the encounter, as they would without a
+    coordinator.
     """
 
     name = "paper"
@@ -101,7 +116,9 @@ class PaperPolicy:
             if c.occupant:
                 out[c.robot_id] = Signal.STOP
                 cleared.add(i)
-            elif queue.neighbours[i] & cleared:
+            elif (ahead := queue.neighbours[i] & cleared) and not any(
+                queue.blocks(i, j) for j in sorted(ahead)
+            ):
                 out[c.robot_id] = Signal.STOP
             else:
                 out[c.robot_id] = Signal.GO

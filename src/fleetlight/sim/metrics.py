@@ -1,0 +1,180 @@
+"""Trial bookkeeping: contact events, deadlocks and the final :class:`TrialResult` (paper Sec. 4).
+
+The paper counts "collisions between robots and static objects" and reports none in 1,000
+runs; here a contact is counted honestly every step and once per event: a robot pair (or a
+robot and the static map) in contact now but not at the previous check is one collision, however
+long the contact lasts. Units: cells, seconds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from fleetlight.sim.results import Mode, RobotRecord, TrialResult
+from fleetlight.sim.world import World
+
+__all__ = ["ContactTracker", "DeadlockDetector", "RobotTotals", "trial_result"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
+
+
+class ContactTracker:
+    """Counts contact events (rising edges) and tracks each robot's minimum separation.
+
+    Robot-robot contact: centre distance < sum of radii (REFERENCE section 2). Robot-obstacle
+    contact: the disc overlaps an occupied cell or leaves the map (``World.discs_collide``).
+    Vectorised over all robots: one (n, n) distance matrix and one world query per check.
+    """
+
+    __slots__ = (
+        "_obstacle_contact",
+        "_pair_contact",
+        "_radius",
+        "_rsum",
+        "_upper",
+        "_world",
+        "min_separation",
+        "obstacle_events",
+        "per_robot",
+        "robot_events",
+    )
+
+    def __init__(self, world: World, radius: FloatArray) -> None:
+        n = radius.shape[0]
+        self._world = world
+        self._radius = radius
+        self._rsum = radius[:, None] + radius[None, :]
+        self._upper = np.triu(np.ones((n, n), dtype=np.bool_), k=1)
+        self._pair_contact = np.zeros((n, n), dtype=np.bool_)
+        self._obstacle_contact = np.zeros(n, dtype=np.bool_)
+        self.robot_events = 0
+        self.obstacle_events = 0
+        self.per_robot: IntArray = np.zeros(n, dtype=np.int64)
+        self.min_separation: FloatArray = np.full(n, math.inf)
+        """Per robot: smallest centre distance to any other robot minus both radii, cells."""
+
+    def check(self, xy: FloatArray) -> None:
+        """Record the contacts of positions ``xy`` (n, 2); count those that just began."""
+        n = xy.shape[0]
+        if n > 1:
+            d = xy[:, None, :] - xy[None, :, :]
+            dist = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+            gap = dist - self._rsum
+            np.fill_diagonal(gap, math.inf)
+            np.minimum(self.min_separation, gap.min(axis=1), out=self.min_separation)
+            touching = (dist < self._rsum) & self._upper
+            new = touching & ~self._pair_contact
+            if new.any():
+                rows, cols = np.nonzero(new)
+                self.robot_events += len(rows)
+                np.add.at(self.per_robot, rows, 1)
+                np.add.at(self.per_robot, cols, 1)
+            self._pair_contact = touching
+        hit = self._world.discs_collide(xy, self._radius)
+        new_hit = hit & ~self._obstacle_contact
+        if new_hit.any():
+            self.obstacle_events += int(new_hit.sum())
+            self.per_robot += new_hit
+        self._obstacle_contact = hit
+
+
+@dataclass(slots=True, kw_only=True)
+class DeadlockDetector:
+    """Counts deadlock events: every unfinished robot slower than the stuck speed at once
+    for more than ``after_steps`` steps (``SimConfig.deadlock_after``); one per episode."""
+
+    after_steps: int
+    """Steps of standing still that still do not make a deadlock."""
+    events: int = 0
+    _still: int = field(default=0, repr=False)
+
+    def check(self, all_still: bool) -> None:
+        """Advance by one step in which every unfinished robot was (``all_still``) or was not
+        below the stuck speed."""
+        if not all_still:
+            self._still = 0
+            return
+        self._still += 1
+        if self._still == self.after_steps + 1:  # the rising edge of "longer than"
+            self.events += 1
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class RobotTotals:
+    """Every robot's accumulated counters at the end of a trial, arrays of shape (n,)."""
+
+    reached: BoolArray
+    reach_step: IntArray
+    """Step count at which the robot reached its goal; -1 if it did not."""
+    path_length: FloatArray
+    distance: FloatArray
+    replans: IntArray
+    held_steps: IntArray
+
+
+def trial_result(
+    *,
+    mode: Mode,
+    seed: int | None,
+    dt: float,
+    steps: int,
+    totals: RobotTotals,
+    contacts: ContactTracker,
+    deadlocks: int,
+    wall_time: float,
+    config: dict[str, object],
+    scenario: dict[str, object],
+) -> TrialResult:
+    """Assemble the trial's :class:`TrialResult` from its counters.
+
+    Per robot: steps = until it reached its goal, else all steps of the trial; mean speed =
+    distance / steps in cells per step, the paper's "pixels per step" averaged "from the start
+    of a run until a robot reaches its goal or times out" (Fig. 5 caption); 0 for 0 steps.
+    """
+    records: list[RobotRecord] = []
+    for i in range(totals.reached.shape[0]):
+        reached = bool(totals.reached[i])
+        n_steps = int(totals.reach_step[i]) if reached else steps
+        dist = float(totals.distance[i])
+        records.append(
+            RobotRecord(
+                robot=i,
+                reached=reached,
+                time_to_goal=n_steps * dt if reached else None,
+                path_length=float(totals.path_length[i]),
+                distance=dist,
+                steps=n_steps,
+                mean_speed=dist / n_steps if n_steps > 0 else 0.0,
+                replans=int(totals.replans[i]),
+                collisions=int(contacts.per_robot[i]),
+                stop_time=int(totals.held_steps[i]) * dt,
+                min_separation=float(contacts.min_separation[i]),
+            )
+        )
+    n = len(records)
+    times = [r.time_to_goal for r in records]
+    return TrialResult(
+        mode=mode,
+        n_robots=n,
+        seed=seed,
+        success_rate=sum(r.reached for r in records) / n,
+        collisions=contacts.robot_events + contacts.obstacle_events,
+        robot_collisions=contacts.robot_events,
+        obstacle_collisions=contacts.obstacle_events,
+        replans=sum(r.replans for r in records),
+        mean_speed=sum(r.mean_speed for r in records) / n,
+        makespan=None if any(t is None for t in times) else max(t for t in times if t is not None),
+        deadlocks=deadlocks,
+        steps=steps,
+        sim_time=steps * dt,
+        wall_time=wall_time,
+        robots=tuple(records),
+        config=config,
+        scenario=scenario,
+    )

@@ -1,0 +1,430 @@
+"""The step loop of the paper's simulation study (Section 4) in both systems.
+
+Every robot plans its own path (A* on the inflated grid) and follows it with DWA on its own
+simulated LIDAR (Section 4.1, REFERENCE section 2). In ``Mode.HYBRID`` every robot also reports
+its pose and plan to the :class:`fleetlight.Coordinator` every step and obeys its STOP/GO
+(Section 3); in ``Mode.DECENTRALIZED`` there is no coordinator. A robot stuck for its patience
+(3-6 s, Section 4.1) replans around the other robots.
+
+One step of ``dt`` seconds, in this order (synchronous: every robot decides on the same
+snapshot, then all move):
+
+1. hybrid only: every robot reports, the coordinator answers STOP/GO (stamp = sim time);
+2. every unfinished robot: held by STOP -> brake within its limits; else LIDAR scan of the
+   boxes and the other robots' discs -> DWA command along its global path;
+3. unicycle step within the limits; distance driven, goal check (reached robots stop and stay
+   where they are as obstacles);
+4. contact events, patience (replans), deadlock detection.
+
+A trial is a pure function of (scenario, mode, configs); nothing here is random.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from fleetlight.core import Coordinator, CoordinatorConfig, RobotReport, Signal, Zone
+from fleetlight.nav import (
+    DWA,
+    DWAConfig,
+    UnicycleLimits,
+    brake,
+    mark_discs,
+    path_length,
+    plan_path,
+    scan_points,
+)
+from fleetlight.nav import step as unicycle_step
+from fleetlight.sim.config import SimConfig
+from fleetlight.sim.metrics import ContactTracker, DeadlockDetector, RobotTotals, trial_result
+from fleetlight.sim.results import Mode, TrialResult
+from fleetlight.sim.scenario import Scenario
+from fleetlight.sim.world import World
+
+__all__ = ["PHASES", "RobotView", "Simulation", "run"]
+
+FloatArray = npt.NDArray[np.float64]
+_Clock = Callable[[], float]
+
+PHASES = ("coordination", "lidar", "dwa", "kinematics", "planning", "metrics")
+"""Phases whose wall time ``Simulation(timing=True)`` accumulates in ``phase_times``."""
+
+_EPS = 1e-9
+"""Slack when converting seconds to whole steps, so 135 s / 0.1 s is 1,350 steps, not 1,351."""
+
+
+def _steps(seconds: float, dt: float) -> int:
+    """Whole steps covering ``seconds``: ceil(seconds / dt), float noise ignored."""
+    return max(0, math.ceil(seconds / dt - _EPS))
+
+
+def _readonly(a: FloatArray) -> FloatArray:
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class RobotView:
+    """A read-only snapshot of one robot for viewers (cells, radians, cells/s)."""
+
+    index: int
+    robot_id: str
+    """The id it reports to the coordinator."""
+    x: float
+    y: float
+    theta: float
+    v: float
+    omega: float
+    radius: float
+    goal: tuple[float, float]
+    path: FloatArray
+    """Its current global path (n, 2), read-only."""
+    reached: bool
+    signal: Signal | None
+    """The coordinator's last answer; None without a coordinator."""
+    held: bool
+    """Held by STOP this step (braking or waiting)."""
+    replans: int
+
+
+class Simulation:
+    """One trial of ``scenario`` under ``mode``, advanced step by step.
+
+    >>> sim = Simulation(Scenario.paper(2, seed=1), "hybrid")
+    >>> sim.step(); sim.step_count, round(sim.t, 9), len(sim.robots)
+    (1, 0.1, 2)
+
+    ``timing=True`` accumulates wall seconds per phase (:data:`PHASES`) in ``phase_times``
+    (for the benchmark; it costs two clock reads per phase and robot).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        mode: Mode | str,
+        *,
+        coordinator_config: CoordinatorConfig | None = None,
+        timing: bool = False,
+    ) -> None:
+        wall0 = time.perf_counter()
+        self._scenario = scenario
+        self._mode = Mode.parse(mode)
+        cfg = self._config = scenario.config
+        n = scenario.n_robots
+        rc = cfg.robot
+        self._dt = cfg.dt
+        self._limits = UnicycleLimits(
+            max_speed=rc.max_speed,
+            min_speed=rc.min_speed,
+            max_yaw_rate=rc.max_yaw_rate,
+            max_accel=rc.max_accel,
+            max_yaw_accel=rc.max_yaw_accel,
+        )
+        self._dwa = DWA(self._limits, DWAConfig(**dataclasses.asdict(cfg.dwa)), cfg.dt, rc.radius)
+        self._coordinator_config = coordinator_config or CoordinatorConfig()
+        self._coordinator = (
+            Coordinator(self._coordinator_config) if self._mode is Mode.HYBRID else None
+        )
+        self._ids = tuple(f"r{i:03d}" for i in range(n))  # zero-padded: id order = index order
+        self._others = tuple(np.delete(np.arange(n), i) for i in range(n))
+        self._boxes = np.ascontiguousarray(scenario.world.boxes)
+        self._inflated = scenario.world.inflated(cfg.planner.inflation_cells)
+
+        self._state = np.zeros((n, 5))  # x, y, theta, v, omega
+        self._state[:, :3] = scenario.starts
+        self._radius = np.full(n, rc.radius)
+        self._goal = np.array(scenario.goals)
+        self._patience_steps = np.array([_steps(p, cfg.dt) for p in scenario.patience])
+        self._paths: list[FloatArray] = [self._initial_plan(i) for i in range(n)]
+        self._plans = np.ones(n, dtype=np.int64)  # path_version: bumped by every (re)plan
+        self._path_length = np.array([path_length(p) for p in self._paths])
+        self._reached = np.zeros(n, dtype=np.bool_)
+        self._reach_step = np.full(n, -1, dtype=np.int64)
+        self._distance = np.zeros(n)
+        self._stuck = np.zeros(n, dtype=np.int64)
+        self._held = np.zeros(n, dtype=np.bool_)
+        self._held_steps = np.zeros(n, dtype=np.int64)
+        self._signals: Mapping[str, Signal] = {}
+        self._views: tuple[RobotView, ...] | None = None
+        self._step_count = 0
+        self._max_steps = _steps(cfg.timeout, cfg.dt)
+        self._contacts = ContactTracker(scenario.world, self._radius)
+        self._deadlocks = DeadlockDetector(after_steps=int(cfg.deadlock_after / cfg.dt + _EPS))
+        self._timing = timing
+        self.phase_times: dict[str, float] = dict.fromkeys(PHASES, 0.0)
+        """Wall seconds per phase so far (only with ``timing=True``)."""
+        self._check_goals()  # a robot may start within tolerance of its goal
+        self._contacts.check(self._state[:, :2])  # robots placed in contact count from t = 0
+        self._wall = time.perf_counter() - wall0
+
+    # -- read access ------------------------------------------------------------------------
+
+    @property
+    def scenario(self) -> Scenario:
+        return self._scenario
+
+    @property
+    def world(self) -> World:
+        return self._scenario.world
+
+    @property
+    def mode(self) -> Mode:
+        return self._mode
+
+    @property
+    def config(self) -> SimConfig:
+        return self._config
+
+    @property
+    def t(self) -> float:
+        """Simulated seconds so far (step_count * dt)."""
+        return self._step_count * self._dt
+
+    @property
+    def step_count(self) -> int:
+        return self._step_count
+
+    @property
+    def done(self) -> bool:
+        """Every robot reached its goal, or the timeout (``config.timeout``) has passed."""
+        return bool(self._reached.all()) or self._step_count >= self._max_steps
+
+    @property
+    def robots(self) -> tuple[RobotView, ...]:
+        """A snapshot of every robot, by index (rebuilt after each step)."""
+        if self._views is None:
+            self._views = tuple(self._view(i) for i in range(len(self._ids)))
+        return self._views
+
+    @property
+    def zones(self) -> tuple[Zone, ...]:
+        """The coordinator's zones of the last update; () without a coordinator."""
+        return () if self._coordinator is None else self._coordinator.zones
+
+    @property
+    def signals(self) -> Mapping[str, Signal]:
+        """The coordinator's last answer by robot id (``RobotView.robot_id``); empty without."""
+        return self._signals
+
+    # -- stepping -----------------------------------------------------------------------------
+
+    def step(self) -> None:
+        """Advance the trial by one ``dt``. Raises RuntimeError once the trial is ``done``."""
+        if self.done:
+            raise RuntimeError("the trial is over (every robot reached its goal or timed out)")
+        wall0 = time.perf_counter()
+        clock = time.perf_counter if self._timing else None
+        self._coordinate(clock)
+        new_state = self._drive(clock)
+        t0 = clock() if clock else 0.0
+        moved = new_state[:, :2] - self._state[:, :2]
+        self._distance += np.hypot(moved[:, 0], moved[:, 1])
+        self._state = new_state
+        self._step_count += 1
+        self._views = None
+        self._check_goals()
+        self._contacts.check(self._state[:, :2])
+        if clock:
+            self.phase_times["metrics"] += clock() - t0
+        self._patience(clock)
+        active = ~self._reached
+        self._deadlocks.check(
+            bool(active.any())
+            and bool(np.all(np.abs(self._state[active, 3]) < self._config.stuck_speed))
+        )
+        self._wall += time.perf_counter() - wall0
+
+    def run(self) -> TrialResult:
+        """Step until every robot reached its goal or the timeout, then return the result."""
+        while not self.done:
+            self.step()
+        return self.result()
+
+    def result(self) -> TrialResult:
+        """The metrics so far (final once ``done``)."""
+        cfg: dict[str, object] = dict(dataclasses.asdict(self._config))
+        cfg["coordinator"] = (
+            None if self._coordinator is None else dataclasses.asdict(self._coordinator_config)
+        )
+        return trial_result(
+            mode=self._mode,
+            seed=self._scenario.seed,
+            dt=self._dt,
+            steps=self._step_count,
+            totals=RobotTotals(
+                reached=self._reached.copy(),
+                reach_step=self._reach_step.copy(),
+                path_length=self._path_length.copy(),
+                distance=self._distance.copy(),
+                replans=self._plans - 1,
+                held_steps=self._held_steps.copy(),
+            ),
+            contacts=self._contacts,
+            deadlocks=self._deadlocks.events,
+            wall_time=self._wall,
+            config=cfg,
+            scenario=self._scenario.to_dict(),
+        )
+
+    # -- the phases -----------------------------------------------------------------------------
+
+    def _coordinate(self, clock: _Clock | None) -> None:
+        """Hybrid: report every robot, take the coordinator's STOP/GO (paper Section 3)."""
+        if self._coordinator is None:
+            return
+        t0 = clock() if clock else 0.0
+        s = self._state
+        now = self.t
+        max_speed = self._limits.max_speed
+        reports = [
+            RobotReport(
+                robot_id=rid,
+                position=(float(s[i, 0]), float(s[i, 1])),
+                heading=float(s[i, 2]),
+                speed=abs(float(s[i, 3])),
+                max_speed=max_speed,
+                radius=float(self._radius[i]),
+                # Finished robots stay as obstacles but have no plan.
+                path=None if self._reached[i] else self._paths[i],
+                stamp=now,
+                path_version=int(self._plans[i]),
+            )
+            for i, rid in enumerate(self._ids)
+        ]
+        self._signals = self._coordinator.update(reports, now=now)
+        self._held = (
+            np.array([self._signals.get(rid) is Signal.STOP for rid in self._ids]) & ~self._reached
+        )
+        self._held_steps += self._held
+        if clock:
+            self.phase_times["coordination"] += clock() - t0
+
+    def _drive(self, clock: _Clock | None) -> FloatArray:
+        """Each unfinished robot's command and unicycle step; returns the new (n, 5) state."""
+        s = self._state
+        new = s.copy()
+        discs = np.column_stack([s[:, :2], self._radius])
+        lid = self._config.lidar
+        dt, limits = self._dt, self._limits
+        for i in np.flatnonzero(~self._reached).tolist():
+            si = s[i]
+            if self._held[i]:
+                # STOP: brake within the acceleration limits and hold (Section 3).
+                v, w = brake(si, dt, limits)
+            else:
+                t0 = clock() if clock else 0.0
+                pts = scan_points(
+                    si[0], si[1], si[2], self._boxes, discs[self._others[i]],
+                    lid.n_rays, lid.fov, lid.max_range,
+                )  # fmt: skip
+                t1 = clock() if clock else 0.0
+                cmd = self._dwa.control(si, self._paths[i], pts)
+                v, w = cmd.v, cmd.omega
+                if clock:
+                    t2 = clock()
+                    self.phase_times["lidar"] += t1 - t0
+                    self.phase_times["dwa"] += t2 - t1
+            t3 = clock() if clock else 0.0
+            new[i] = unicycle_step(si, v, w, dt, limits)
+            if clock:
+                self.phase_times["kinematics"] += clock() - t3
+        return new
+
+    def _check_goals(self) -> None:
+        """Goal reached: centre within ``goal_tolerance`` (REFERENCE section 2); it stops."""
+        active = ~self._reached
+        d = self._state[:, :2] - self._goal
+        now_reached = active & (np.hypot(d[:, 0], d[:, 1]) < self._config.goal_tolerance)
+        if now_reached.any():
+            self._reached |= now_reached
+            self._reach_step[now_reached] = self._step_count
+            # Arrived: stands still where it is from now on (an obstacle for the others).
+            self._state[now_reached, 3:] = 0.0
+
+    def _patience(self, clock: _Clock | None) -> None:
+        """Replan every robot stuck for its patience (paper Section 4.1: 3-6 s).
+
+        Stuck = slower than ``stuck_speed`` with a goal left and not held by STOP; waiting on
+        STOP resets the timer, so a held robot never replans.
+        """
+        still = np.abs(self._state[:, 3]) < self._config.stuck_speed
+        stuck = still & ~self._reached & ~self._held
+        self._stuck = np.where(stuck, self._stuck + 1, 0)
+        due = np.flatnonzero(self._stuck >= self._patience_steps)
+        if due.size == 0:
+            return
+        t0 = clock() if clock else 0.0
+        for i in due.tolist():
+            self._replan(i)
+        if clock:
+            self.phase_times["planning"] += clock() - t0
+
+    def _replan(self, i: int) -> None:
+        """A* around the other robots' current discs (radius ``planner.robot_block_radius``);
+        the static-map path if that finds none (REFERENCE section 2). Always counted."""
+        others = self._state[self._others[i], :2]
+        discs = np.column_stack(
+            [others, np.full(len(others), self._config.planner.robot_block_radius)]
+        )
+        path = self._plan(i, mark_discs(self._inflated, discs))
+        if path is None:
+            path = self._plan(i, self._inflated)
+        if path is not None:  # else the goal is walled off: keep following the old path
+            self._paths[i] = path
+        self._plans[i] += 1
+        self._stuck[i] = 0
+        self._views = None
+
+    def _plan(self, i: int, blocked: npt.NDArray[np.bool_]) -> FloatArray | None:
+        """A* (8-connected, octile; REFERENCE section 2) from robot ``i``'s position to its goal
+        on ``blocked``, as a read-only (n, 2) polyline; None if the goal is unreachable."""
+        s = self._state[i]
+        path = plan_path(
+            blocked, (float(s[0]), float(s[1])), (float(self._goal[i, 0]), float(self._goal[i, 1]))
+        )
+        return None if path is None else _readonly(path)
+
+    def _initial_plan(self, i: int) -> FloatArray:
+        """The first global path on the static inflated map; when there is none (a hand-built
+        scenario with a walled-off goal) the straight segment to the goal, so that the trial
+        still runs and the robot times out honestly."""
+        path = self._plan(i, self._inflated)
+        if path is None:
+            path = _readonly(np.array([self._state[i, :2], self._goal[i]], dtype=np.float64))
+        return path
+
+    def _view(self, i: int) -> RobotView:
+        s = self._state[i]
+        return RobotView(
+            index=i,
+            robot_id=self._ids[i],
+            x=float(s[0]),
+            y=float(s[1]),
+            theta=float(s[2]),
+            v=float(s[3]),
+            omega=float(s[4]),
+            radius=float(self._radius[i]),
+            goal=(float(self._goal[i, 0]), float(self._goal[i, 1])),
+            path=self._paths[i],
+            reached=bool(self._reached[i]),
+            signal=self._signals.get(self._ids[i]),
+            held=bool(self._held[i]),
+            replans=int(self._plans[i] - 1),
+        )
+
+
+def run(
+    scenario: Scenario,
+    mode: Mode | str = Mode.HYBRID,
+    *,
+    coordinator_config: CoordinatorConfig | None = None,
+) -> TrialResult:
+    """Simulate one whole trial of ``scenario`` under ``mode`` and return its metrics."""
+    return Simulation(scenario, mode, coordinator_config=coordinator_config).run()
