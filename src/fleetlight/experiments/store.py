@@ -1,0 +1,283 @@
+"""A sweep's results directory: manifest, one file per finished trial, consolidated tables.
+
+Layout of ``DIR``::
+
+    manifest.json          config (full), config hash, base seed, seed rule, runs (version,
+                           git revision, backend, counts, status)
+    config.toml            the same config as a file: ``--config DIR/config.toml`` reruns it
+    trials/<key>.json      one per finished trial (``hybrid-n08-t0017.json``), written atomically
+    trials.parquet/.csv    one row per trial
+    robots.parquet/.csv    one row per robot per trial
+
+A trial file appears only once its trial is complete (written to a temporary file, then
+``os.replace``), so a killed sweep leaves either the whole record or none; a rerun skips the
+trials whose files exist. All trials in a directory share one config and base seed: opening it
+with another is an error (:class:`StoreMismatch`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterator, Mapping
+from datetime import UTC, datetime
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fleetlight.configfile import RunConfig, diff_keys, dump_toml
+from fleetlight.experiments.plan import SEED_RULE, SweepPlan, TrialSpec
+from fleetlight.sim.results import TrialResult
+
+__all__ = [
+    "FORMAT",
+    "ResultStore",
+    "StoreError",
+    "StoreMismatch",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "record_from_result",
+    "to_json",
+]
+
+FORMAT = 1
+"""Version of the on-disk layout, recorded in the manifest and every trial file."""
+
+MANIFEST = "manifest.json"
+CONFIG_TOML = "config.toml"
+TRIALS_DIR = "trials"
+_TMP_PREFIX = ".tmp-"
+
+
+class StoreError(OSError):
+    """The results directory cannot be used (not writable, not ours, unreadable)."""
+
+
+class StoreMismatch(ValueError):
+    """The results directory holds a sweep with another config or base seed."""
+
+
+def _jsonable(obj: Any) -> Any:
+    """Plain JSON data: non-finite floats become None (strict JSON has no inf/nan)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, Enum):
+        return _jsonable(obj.value)
+    if isinstance(obj, np.generic):
+        return _jsonable(obj.item())
+    return obj
+
+
+def to_json(obj: Any, *, indent: int | None = None) -> str:
+    """Strict JSON text of ``obj`` (non-finite floats as null, Enums as their values)."""
+    return json.dumps(_jsonable(obj), indent=indent, allow_nan=False)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``path`` so that readers see the old file or the whole new one, never a part."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=_TMP_PREFIX, suffix=path.suffix)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())  # the data is on disk before the name points at it
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def record_from_result(
+    spec: TrialSpec, result: TrialResult, *, config_hash: str, version: str, git_rev: str
+) -> dict[str, Any]:
+    """The JSON record of one finished trial (what ``trials/<key>.json`` holds)."""
+    return {
+        "format": FORMAT,
+        "key": spec.key,
+        "mode": spec.mode.value,
+        "n_robots": spec.n_robots,
+        "trial": spec.trial,
+        "seed": spec.seed,
+        "config_hash": config_hash,
+        "version": version,
+        "git_rev": git_rev,
+        "summary": result.summary(),
+        "robots": [dataclasses.asdict(r) for r in result.robots],
+        "scenario": result.scenario,
+    }
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+class ResultStore:
+    """Read and write one results directory. Create with :meth:`open` or :meth:`existing`."""
+
+    def __init__(self, root: Path, manifest: dict[str, Any]) -> None:
+        self.root = root
+        self.manifest = manifest
+
+    @property
+    def trials_dir(self) -> Path:
+        return self.root / TRIALS_DIR
+
+    @property
+    def config_hash(self) -> str:
+        return str(self.manifest["config_hash"])
+
+    # -- opening ---------------------------------------------------------------------------
+    @classmethod
+    def open(cls, root: Path, config: RunConfig, base_seed: int) -> ResultStore:
+        """Create ``root`` for a sweep, or reopen it to resume; errors if it is not usable.
+
+        Raises StoreError when ``root`` cannot be created or written, or exists with other
+        content; StoreMismatch when it holds a sweep with another config or base seed.
+        """
+        try:
+            root.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise StoreError(f"cannot create results directory {root}: {e.strerror or e}") from None
+        if not root.is_dir():
+            raise StoreError(f"{root} is not a directory")
+        manifest_path = root / MANIFEST
+        if manifest_path.exists():
+            manifest = _read_manifest(manifest_path)
+            cls._check_same(root, manifest, config, base_seed)
+        else:
+            if any(p.name != TRIALS_DIR for p in root.iterdir()):
+                raise StoreError(
+                    f"{root} exists and is not a fleetlight results directory (no {MANIFEST});"
+                    " choose an empty or new directory"
+                )
+            manifest = {
+                "format": FORMAT,
+                "created": _now(),
+                "config_hash": config.fingerprint(),
+                "config": config.to_dict(),
+                "base_seed": base_seed,
+                "seed_rule": SEED_RULE,
+                "pairing": "trial i with n robots uses the same seed in every mode",
+                "runs": [],
+            }
+        store = cls(root, manifest)
+        try:
+            store.trials_dir.mkdir(exist_ok=True)
+            atomic_write_text(root / CONFIG_TOML, dump_toml(config))
+            store.write_manifest()
+        except OSError as e:
+            raise StoreError(
+                f"cannot write to results directory {root}: {e.strerror or e}"
+            ) from None
+        store._remove_temporaries()
+        return store
+
+    @classmethod
+    def existing(cls, root: Path) -> ResultStore:
+        """Open a results directory for reading; StoreError if it has no manifest."""
+        manifest_path = root / MANIFEST
+        if not manifest_path.is_file():
+            raise StoreError(f"{root} is not a fleetlight results directory (no {MANIFEST})")
+        return cls(root, _read_manifest(manifest_path))
+
+    @staticmethod
+    def _check_same(
+        root: Path, manifest: dict[str, Any], config: RunConfig, base_seed: int
+    ) -> None:
+        if manifest.get("config_hash") != config.fingerprint():
+            keys = diff_keys(manifest.get("config", {}), config.to_dict())
+            shown = ", ".join(keys[:6]) + (", ..." if len(keys) > 6 else "")
+            raise StoreMismatch(
+                f"results directory {root} holds trials run with a different config"
+                f" (differs in: {shown or '?'});"
+                " use another --out directory, or the same config to resume"
+            )
+        if manifest.get("base_seed") != base_seed:
+            raise StoreMismatch(
+                f"results directory {root} holds trials run with base seed"
+                f" {manifest.get('base_seed')}, not"
+                f" {base_seed}; use another --out directory, or --seed"
+                f" {manifest.get('base_seed')} to resume"
+            )
+
+    def _remove_temporaries(self) -> None:
+        # Left by a sweep killed mid-write; never complete records, so safe to drop.
+        for d in (self.root, self.trials_dir):
+            for p in d.glob(f"{_TMP_PREFIX}*"):
+                p.unlink(missing_ok=True)
+
+    # -- manifest --------------------------------------------------------------------------
+    def write_manifest(self) -> None:
+        atomic_write_text(self.root / MANIFEST, to_json(self.manifest, indent=2) + "\n")
+
+    def begin_run(self, plan: SweepPlan, environment: Mapping[str, Any], backend: str) -> int:
+        """Append a run entry (status ``running``) to the manifest; returns its index."""
+        runs: list[dict[str, Any]] = self.manifest.setdefault("runs", [])
+        runs.append(
+            {
+                "started": _now(),
+                "finished": None,
+                "status": "running",
+                "plan": plan.to_dict(),
+                "backend": backend,
+                **environment,
+            }
+        )
+        self.write_manifest()
+        return len(runs) - 1
+
+    def end_run(self, index: int, *, status: str, **counts: int) -> None:
+        run = self.manifest["runs"][index]
+        run.update(finished=_now(), status=status, **counts)
+        self.write_manifest()
+
+    # -- trial records ---------------------------------------------------------------------
+    def path_of(self, key: str) -> Path:
+        return self.trials_dir / f"{key}.json"
+
+    def finished_keys(self) -> set[str]:
+        """Keys of the trials whose records are on disk (by file name; no parsing)."""
+        if not self.trials_dir.is_dir():
+            return set()
+        return {p.stem for p in self.trials_dir.glob("*.json") if not p.name.startswith(".")}
+
+    def save(self, record: Mapping[str, Any]) -> None:
+        """Store one finished trial's record atomically."""
+        atomic_write_text(self.path_of(str(record["key"])), to_json(record) + "\n")
+
+    def records(self) -> Iterator[dict[str, Any]]:
+        """Every stored trial record, in key order; StoreError on a foreign or broken one."""
+        for key in sorted(self.finished_keys()):
+            path = self.path_of(key)
+            try:
+                record: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, ValueError) as e:
+                raise StoreError(f"cannot read trial record {path}: {e}") from None
+            if record.get("config_hash") != self.config_hash:
+                raise StoreError(
+                    f"trial record {path} was run with another config than {self.root}'s manifest"
+                )
+            yield record
+
+
+def _read_manifest(path: Path) -> dict[str, Any]:
+    try:
+        manifest: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise StoreError(f"cannot read {path}: {e}") from None
+    if not isinstance(manifest, dict) or "config_hash" not in manifest:
+        raise StoreError(f"{path} is not a fleetlight manifest")
+    return manifest
