@@ -190,3 +190,27 @@ def test_latched_conflict_holds_the_waiting_robot_while_the_other_crosses() -> N
     # the estimates drift apart and b would be released with a on the crossing
     assert _drive_through(latch=True) is STOP
     assert _drive_through(latch=False) is GO
+
+
+def test_a_stalled_cleared_robot_stops_holding_the_queue() -> None:
+    # a is cleared but does not move (stuck); after stall_after seconds b is let go
+    coord = fl.Coordinator(fl.CoordinatorConfig(stall_after=3.0))
+    a_path, b_path = [(20, 25), (40, 25)], [(25, 17), (25, 40)]
+    signals = []
+    for k in range(0, 50):
+        t = 0.1 * k
+        s = coord.update([report("a", a_path, stamp=t), report("b", b_path, stamp=t)], now=t)
+        signals.append((t, s["a"], s["b"]))
+    assert all(a is GO for _, a, _ in signals)
+    assert all(b is STOP for t, _, b in signals if t < 3.0)
+    assert all(b is GO for t, _, b in signals if t > 3.15)
+
+
+def test_stall_release_can_be_disabled() -> None:
+    coord = fl.Coordinator(fl.CoordinatorConfig(stall_after=None))
+    a_path, b_path = [(20, 25), (40, 25)], [(25, 17), (25, 40)]
+    for k in range(0, 50):
+        s = coord.update(
+            [report("a", a_path, stamp=0.1 * k), report("b", b_path, stamp=0.1 * k)], now=0.1 * k
+        )
+    assert s["b"] is STOP

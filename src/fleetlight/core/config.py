@@ -29,6 +29,13 @@ class CoordinatorConfig:
     stale_after: float = 2.0
     """Seconds: a robot whose last report is older than this is stale: kept as a stopped
     occupant at its last position and told STOP."""
+    stall_after: float | None = 3.0
+    """Seconds: a robot told GO that has stood still (below ``stall_speed`` of its
+    nominal speed) this long is stalled: it stays GO but no longer holds anyone, so a
+    jam among cleared robots falls back to the robots' own local planners instead of
+    holding the queue behind it forever. ``None`` disables."""
+    stall_speed: float = 0.05
+    """Fraction of the nominal speed below which a robot counts as standing still."""
     latch: bool = True
     """Keep a detected conflict until one of its robots has passed it, even if the
     arrival-time estimates drift apart (they do as soon as one robot is held)."""
@@ -40,11 +47,12 @@ class CoordinatorConfig:
             "horizon",
             "stale_after",
             "simplify",
+            "stall_speed",
         ):
             v = getattr(self, name)
             if not v >= 0:
                 raise ValueError(f"CoordinatorConfig.{name} must be >= 0, got {v}")
-        for name in ("stop_margin", "max_segment"):
+        for name in ("stop_margin", "max_segment", "stall_after"):
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise ValueError(f"CoordinatorConfig.{name} must be > 0 or None, got {v}")

@@ -87,6 +87,7 @@ class Coordinator:
         self._zone_members: dict[int, frozenset[str]] = {}
         self._cleared: dict[int, frozenset[str]] = {}
         self._held: dict[int, frozenset[str]] = {}
+        self._still_since: dict[str, float] = {}
         self._next_zone_id = 1
         self._last = _Snapshot()
 
@@ -140,6 +141,7 @@ class Coordinator:
         problems = self._accept(reports)
         cfg = self.config
         robots = self._robots
+        stalled = self._stalled(now)
         stale = frozenset(
             rid for rid, rb in robots.items() if now - rb.report.stamp > cfg.stale_after
         )
@@ -180,7 +182,9 @@ class Coordinator:
         signals: dict[str, Signal] = dict.fromkeys(sorted(robots), Signal.GO)
         for rid in held:
             signals[rid] = Signal.STOP
-        zones, queues = self._queues(clusters, found, member_ids, zone_ids, pos, progress, vmax)
+        zones, queues = self._queues(
+            clusters, found, member_ids, zone_ids, pos, progress, vmax, stalled
+        )
         cleared: dict[int, frozenset[str]] = {}
         held_here: dict[int, frozenset[str]] = {}
         for zone, queue in zip(zones, queues, strict=True):
@@ -215,6 +219,7 @@ class Coordinator:
         pos: FloatArray,
         progress: FloatArray,
         vmax: FloatArray,
+        stalled: frozenset[str],
     ) -> tuple[list[Zone], list[ZoneQueue]]:
         """Zones with their stop areas, and each zone's queue: the cluster's robots inside
         its stop area. Other robots there do not conflict in time (else they would be in
@@ -310,6 +315,7 @@ class Coordinator:
                     inside_box=bool(cin_box[i]),
                     occupant=bool(seg.occupant[cand[i]]),
                     committed=rid in before,
+                    stalled=rid in stalled,
                     radius=float(seg.radius[cand[i]]),
                     position=(float(pos[cand[i], 0]), float(pos[cand[i], 1])),
                 )
@@ -325,6 +331,23 @@ class Coordinator:
         return zones, queues
 
     # -- stages ----------------------------------------------------------------------
+    def _stalled(self, now: float) -> frozenset[str]:
+        """Robots told GO at the last update that have stood still for ``stall_after``."""
+        cfg = self.config
+        last = self._last.signals
+        still = self._still_since
+        for rid, rb in self._robots.items():
+            r = rb.report
+            if last.get(rid) is Signal.GO and r.speed < cfg.stall_speed * r.max_speed:
+                still.setdefault(rid, r.stamp)
+            else:
+                still.pop(rid, None)
+        for rid in [r for r in still if r not in self._robots]:
+            del still[rid]
+        if cfg.stall_after is None:
+            return frozenset()
+        return frozenset(r for r, t in still.items() if now - t >= cfg.stall_after)
+
     def _accept(self, reports: Iterable[RobotReport | Mapping[str, Any]]) -> list[InvalidReport]:
         problems: list[InvalidReport] = []
         parsed: list[RobotReport] = []

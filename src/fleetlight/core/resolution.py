@@ -33,6 +33,8 @@ class Candidate:
     """A stale or failed robot kept as an obstacle: it will not move."""
     committed: bool = False
     """It was told GO in this zone's queue at the previous update."""
+    stalled: bool = False
+    """Told GO, it has not moved for ``CoordinatorConfig.stall_after`` seconds."""
     radius: float
     position: tuple[float, float] = (0.0, 0.0)
 
@@ -92,7 +94,9 @@ class PaperPolicy:
     it: holding it would block the very robot it waits for (head-on encounters, a robot
     parked on another's route), a deadlock no STOP can undo. It is cleared too, and the
     two robots' own local planners resolve the encounter, as they would without a
-    coordinator.
+    coordinator. Likewise a stalled robot (cleared, yet standing still for a while) keeps
+    its GO but holds nobody: waiting behind a robot that does not move only spreads the
+    jam.
     """
 
     name = "paper"
@@ -116,6 +120,8 @@ class PaperPolicy:
             if c.occupant:
                 out[c.robot_id] = Signal.STOP
                 cleared.add(i)
+            elif c.stalled:
+                out[c.robot_id] = Signal.GO
             elif (ahead := queue.neighbours[i] & cleared) and not any(
                 queue.blocks(i, j) for j in sorted(ahead)
             ):
