@@ -115,9 +115,7 @@ class Coordinator:
     def future_paths(self) -> dict[str, FloatArray]:
         """Future paths (over the horizon) of the robots queued in a zone last update."""
         return {
-            c.robot_id: f
-            for q in self._last.queues
-            for c, f in zip(q.candidates, q.futures, strict=True)
+            c.robot_id: q.future(i) for q in self._last.queues for i, c in enumerate(q.candidates)
         }
 
     @property
@@ -324,10 +322,17 @@ class Coordinator:
             neighbours = tuple(
                 frozenset(local[j] for j in adj.get(i, ()) if j in local) for i in idx
             )
-            futures = tuple(
-                np.vstack([p0[starts[i] : ends[i]], p1[ends[i] - 1 : ends[i]]]) for i in idx
+            seg_idx = [np.arange(starts[i], ends[i]) for i in idx]
+            bounds = np.zeros(len(idx) + 1, dtype=np.int64)
+            bounds[1:] = np.cumsum([len(x) for x in seg_idx])
+            take = np.concatenate(seg_idx) if seg_idx else np.zeros(0, dtype=np.int64)
+            queues.append(
+                ZoneQueue(
+                    candidates=cands,
+                    neighbours=neighbours,
+                    segments=(p0[take], p1[take], bounds),
+                )
             )
-            queues.append(ZoneQueue(candidates=cands, neighbours=neighbours, futures=futures))
         return zones, queues
 
     # -- stages ----------------------------------------------------------------------

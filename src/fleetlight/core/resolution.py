@@ -14,10 +14,13 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 
 from fleetlight.core.geometry import point_segment, segment_segment
 from fleetlight.core.types import FloatArray, Signal, Zone
+
+IntArray = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -48,19 +51,44 @@ class ZoneQueue:
     neighbours: tuple[frozenset[int], ...]
     """``neighbours[i]``: indices of the candidates in i's way: their future paths over
     the horizon conflict with i's, or they and i are a detected conflict."""
-    futures: tuple[FloatArray, ...] = field(repr=False)
-    """Each candidate's future path over the horizon, (n, 2)."""
+    segments: tuple[FloatArray, FloatArray, IntArray] = field(repr=False)
+    """Future paths as clipped segments: start points, end points (m, 2) and, per
+    candidate, the index range ``[bounds[i], bounds[i + 1])`` of its segments."""
+    _cache: dict[str, npt.NDArray[np.bool_]] = field(default_factory=dict, repr=False)
 
     def conflicts(self, i: int, j: int) -> bool:
         return j in self.neighbours[i]
 
+    def future(self, i: int) -> FloatArray:
+        """Candidate i's future path over the horizon, (n, 2)."""
+        p0, p1, bounds = self.segments
+        lo, hi = int(bounds[i]), int(bounds[i + 1])
+        return np.vstack([p0[lo:hi], p1[hi - 1 : hi]])
+
+    @property
+    def futures(self) -> tuple[FloatArray, ...]:
+        return tuple(self.future(i) for i in range(len(self.candidates)))
+
     def blocks(self, i: int, j: int) -> bool:
         """Whether candidate i stands on j's future path: holding i would block j."""
-        ci, cj = self.candidates[i], self.candidates[j]
-        f = self.futures[j]
-        p = np.asarray(ci.position, dtype=np.float64)
-        d, _ = point_segment(p, f[:-1], f[1:])
-        return bool(d.min() < ci.radius + cj.radius)
+        m = self._cache.get("blocks")
+        if m is None:
+            m = self._cache["blocks"] = self._blocking()
+        return bool(m[i, j])
+
+    def _blocking(self) -> npt.NDArray[np.bool_]:
+        # every candidate's position against every future segment, in one pass
+        p0, p1, bounds = self.segments
+        k = len(self.candidates)
+        if k == 0:
+            return np.zeros((0, 0), dtype=bool)
+        pos = np.array([c.position for c in self.candidates]).reshape(k, 2)
+        rad = np.array([c.radius for c in self.candidates])
+        d, _ = point_segment(pos[:, None, :], p0[None, :, :], p1[None, :, :])
+        dmin = np.minimum.reduceat(d, bounds[:-1], axis=1)
+        out = dmin < rad[:, None] + rad[None, :]
+        np.fill_diagonal(out, False)
+        return np.asarray(out)
 
 
 class ResolutionPolicy(Protocol):
