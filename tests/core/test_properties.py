@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import fleetlight as fl
@@ -58,8 +58,26 @@ def test_every_non_empty_cluster_lets_at_least_one_robot_go(
         assert any(s[r] is GO for r in z.robot_ids)
 
 
+def _line_of_three() -> list[fl.RobotReport]:
+    # found by Hypothesis: r2 stood on r0's future path but not on r1's
+    def r(rid: str, path: list[tuple[float, float]]) -> fl.RobotReport:
+        return fl.RobotReport(
+            robot_id=rid,
+            position=path[0],
+            heading=0.0,
+            speed=0.0,
+            max_speed=1.0,
+            radius=1.0,
+            path=path,
+            stamp=0.0,
+        )
+
+    return [r("r0", [(0, 5), (0, 0)]), r("r1", [(0, 0), (0, 3)]), r("r2", [(0, 1), (0, 0)])]
+
+
 @SETTINGS
 @given(fleet())
+@example(_line_of_three())
 def test_no_two_go_robots_in_one_zone_have_conflicting_future_paths(
     reports: list[fl.RobotReport],
 ) -> None:

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -281,3 +282,187 @@ def test_points_beyond_reach_do_not_change_the_evaluation() -> None:
 def test_empty_path_is_rejected() -> None:
     with pytest.raises(ValueError, match="waypoint"):
         PLANNER.control(np.zeros(5), np.empty((0, 2)), NO_POINTS)
+
+
+# -- known obstacle boxes (the simulator's static layer) ------------------------------------
+
+BOXES = paper_boxes()
+BOX_CONFIGS = {
+    "map-only-admissibility": CONFIG,
+    "map-in-clearance": dataclasses.replace(CONFIG, score_known_boxes=True),
+}
+BOX_SEEDS = range(0, 120, 2)
+NO_DISCS = np.empty((0, 3))
+
+
+def _box_distance_of(xy: np.ndarray, boxes: np.ndarray) -> float:
+    return _box_distance(float(xy[0]), float(xy[1]), boxes)
+
+
+@pytest.mark.parametrize("name", list(BOX_CONFIGS))
+@pytest.mark.parametrize("seed", BOX_SEEDS)
+def test_evaluate_kernel_equals_numpy_reference_with_boxes(seed: int, name: str) -> None:
+    planner = DWA(LIMITS, BOX_CONFIGS[name], DT, RADIUS)
+    state, path, points = _facing_scene(seed)
+    target = (float(path[-1, 0]), float(path[-1, 1]))
+    ev = planner.evaluate(state, target, points, BOXES)
+    ref = planner.evaluate_reference(state, target, points, BOXES)
+    assert np.array_equal(ev.samples, ref.samples)
+    assert np.array_equal(ev.admissible, ref.admissible)
+    ok = ref.admissible
+    np.testing.assert_allclose(ev.scores[ok], ref.scores[ok], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ev.clearance[ok], ref.clearance[ok], rtol=0, atol=1e-9)
+    assert np.all(ev.scores[~ok] == -np.inf)
+
+
+@pytest.mark.parametrize("name", list(BOX_CONFIGS))
+@pytest.mark.parametrize("seed", BOX_SEEDS)
+def test_control_kernel_equals_numpy_reference_with_boxes(seed: int, name: str) -> None:
+    planner = DWA(LIMITS, BOX_CONFIGS[name], DT, RADIUS)
+    for state, path, points in (_scene(seed), _facing_scene(seed)):
+        got = planner.control(state, path, points, BOXES)
+        ref = planner.control_reference(state, path, points, BOXES)
+        assert (got.mode, got.target, got.target_index) == (ref.mode, ref.target, ref.target_index)
+        assert (got.n_samples, got.n_admissible) == (ref.n_samples, ref.n_admissible)
+        if got.mode is DWAMode.TRACK:
+            ev = planner.evaluate_reference(state, ref.target, points, BOXES)
+            pick = (ev.samples[:, 0] == got.v) & (ev.samples[:, 1] == got.omega)
+            assert ev.scores[pick][0] == pytest.approx(ref.score, abs=1e-9)
+        else:
+            assert (got.v, got.omega) == pytest.approx((ref.v, ref.omega), abs=1e-12)
+
+
+def test_random_scenes_with_boxes_have_mixed_admissibility() -> None:
+    mixed = sum(
+        0 < r.n_admissible < r.n_samples
+        for r in (PLANNER.control(*_facing_scene(seed), BOXES) for seed in BOX_SEEDS)
+    )
+    assert mixed >= 10
+
+
+def test_lidar_hits_on_a_known_box_leave_the_clearance_term() -> None:
+    box = np.array([[4.0, -6.0, 7.0, -2.0]])  # ahead and to the right
+    state = np.array([0.0, 0.0, 0.0, 1.0, 0.0])
+    hits = scan_points(0.0, 0.0, 0.0, box, NO_DISCS)
+    with_hits = PLANNER.evaluate(state, (8.0, 0.0), hits, box)
+    box_only = PLANNER.evaluate(state, (8.0, 0.0), NO_POINTS, box)
+    assert len(hits) > 0
+    assert np.array_equal(with_hits.scores, box_only.scores)
+    assert np.all(box_only.clearance == LIMITS.max_speed)  # nothing else to keep clear of
+
+
+def test_a_box_counts_like_its_outline_when_in_the_clearance_term() -> None:
+    planner = DWA(LIMITS, BOX_CONFIGS["map-in-clearance"], DT, RADIUS)
+    box = np.array([[3.0, -4.0, 6.0, -1.8]])
+    t = np.linspace(0.0, 1.0, 3001)[:, None]
+    x0, y0, x1, y1 = box[0]
+    outline = np.vstack(
+        [np.hstack([x0 + (x1 - x0) * t, np.full_like(t, y)]) for y in (y0, y1)]
+        + [np.hstack([np.full_like(t, x), y0 + (y1 - y0) * t]) for x in (x0, x1)]
+    )
+    state = np.array([0.0, 0.0, -0.2, 2.0, 0.0])
+    as_box = planner.evaluate(state, (8.0, 0.0), NO_POINTS, box)
+    as_points = planner.evaluate(state, (8.0, 0.0), outline)
+    assert np.array_equal(as_box.admissible, as_points.admissible)
+    assert not as_box.admissible.all()
+    ok = as_box.admissible
+    np.testing.assert_allclose(as_box.clearance[ok], as_points.clearance[ok], atol=1e-5)
+
+
+def test_a_box_outside_the_field_of_view_makes_rollouts_into_it_inadmissible() -> None:
+    # Beside the robot, 1.6 cells to its left: the LIDAR sees nothing of it.
+    box = np.array([[-3.0, 1.6, 1.5, 4.0]])
+    state = np.array([0.0, 0.0, 0.0, 2.0, 1.0])
+    assert len(scan_points(0.0, 0.0, 0.0, box, NO_DISCS)) == 0
+    blind = PLANNER.evaluate(state, (8.0, 0.0), NO_POINTS)
+    known = PLANNER.evaluate(state, (8.0, 0.0), NO_POINTS, box)
+    assert blind.admissible.all()
+    assert not known.admissible.all()
+    # Exactly the rollouts that come within a radius of it.
+    hard_left = known.samples[:, 1] == known.samples[:, 1].max()
+    fast = known.samples[:, 0] == known.samples[:, 0].max()
+    assert not known.admissible[hard_left & fast].any()
+
+
+def test_boxes_beyond_reach_do_not_change_the_evaluation() -> None:
+    state, path, points = _facing_scene(5)
+    target = (float(path[-1, 0]), float(path[-1, 1]))
+    x, y = state[0], state[1]
+    r = PLANNER.reach
+    far = np.array([[x + r + 0.1, y - 1.0, x + r + 2.0, y + 1.0], [x - 1, y - r - 5, x + 1, y - r]])
+    a = PLANNER.evaluate(state, target, points, BOXES)
+    b = PLANNER.evaluate(state, target, points, np.vstack([BOXES, far]))
+    assert np.array_equal(a.scores, b.scores)
+    assert np.array_equal(a.admissible, b.admissible)
+
+
+def test_read_only_inputs_give_the_same_command() -> None:
+    # The simulator's paths and static boxes are read-only arrays.
+    state, path, points = _facing_scene(3)
+    ro = [a.copy() for a in (path, points, BOXES)]
+    for a in ro:
+        a.setflags(write=False)
+    got = PLANNER.control(state, *ro)
+    assert got.mode is DWAMode.TRACK
+    assert got == PLANNER.control(state, path, points, BOXES)
+
+
+# -- the freeze beside a pillar (issue: DWA freezes in place) ----------------------------------
+
+_C = 2.8 / math.sqrt(2.0)
+PILLAR = np.array([[_C, -8.0, 8.0, -_C]])
+"""A pillar whose corner lies 2.8 cells ahead-right of a robot at the origin facing east."""
+EAST_PATH = np.array([[0.0, 0.0], [4.0, 0.0], [8.0, 0.0], [12.0, 0.0]])
+
+
+def _drive_past_pillar(planner: DWA, steps: int) -> list[np.ndarray]:
+    """Closed loop from rest at the origin, facing east along the path; LIDAR + the pillar box."""
+    state = np.zeros(5)
+    states = [state]
+    for _ in range(steps):
+        pts = scan_points(state[0], state[1], state[2], PILLAR, NO_DISCS)
+        r = planner.control(state, EAST_PATH, pts, PILLAR)
+        state = step(state, r.v, r.omega, DT, LIMITS)
+        states.append(state)
+    return states
+
+
+def test_stopped_robot_beside_a_pillar_corner_drives_past_it() -> None:
+    first = PLANNER.control(
+        np.zeros(5), EAST_PATH, scan_points(0.0, 0.0, 0.0, PILLAR, NO_DISCS), PILLAR
+    )
+    assert first.mode is DWAMode.TRACK
+    assert first.v > 0.0
+    states = _drive_past_pillar(PLANNER, 40)
+    assert states[-1][0] > 8.0  # past the pillar
+    assert min(_box_distance_of(s, PILLAR) for s in states) >= RADIUS
+
+
+def test_reference_scoring_freezes_beside_the_pillar_corner() -> None:
+    # REFERENCE section 2's clearance to every obstacle: moving towards the corner loses
+    # more clearance score than the velocity term pays, so the robot never starts.
+    planner = DWA(LIMITS, BOX_CONFIGS["map-in-clearance"], DT, RADIUS)
+    states = _drive_past_pillar(planner, 40)
+    assert all(s[3] == 0.0 for s in states)
+    assert states[-1][:2].tolist() == [0.0, 0.0]
+
+
+# -- rotating while still braking ---------------------------------------------------------------
+
+
+def test_braking_turn_keeps_clear_of_a_box_it_cannot_see() -> None:
+    box = np.array([[-3.0, 1.55, 1.5, 4.0]])  # beside the robot, outside the field of view
+    state = np.array([0.0, 0.0, 0.0, 3.0, 0.0])
+    assert len(scan_points(0.0, 0.0, 0.0, box, NO_DISCS)) == 0
+    path = np.array([[0.0, 0.0], [-5.0, 5.0]])  # behind on the left: rotate, turning left
+    blind = PLANNER.control(state, path, NO_POINTS)
+    assert (blind.mode, blind.v, blind.omega) == (DWAMode.ROTATE, 2.5, pytest.approx(0.8))
+    known = PLANNER.control(state, path, NO_POINTS, box)
+    assert known.mode is DWAMode.ROTATE
+    assert known.v == 2.5
+    assert 0.0 <= known.omega < blind.omega
+    # Braking as hard as possible at that yaw rate stays clear of the box.
+    s = state
+    for v in (2.5, 2.0, 1.5, 1.0, 0.5, 0.0):
+        s = step(s, v, known.omega, DT, LIMITS)
+        assert _box_distance_of(s, box) >= RADIUS

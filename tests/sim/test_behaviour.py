@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import fleetlight as fl
-from fleetlight.sim import Mode, Scenario, Simulation, run
+from fleetlight.sim import Mode, Scenario, SimConfig, Simulation, run
 
 EAST, NORTH, WEST, SOUTH = 0.0, math.pi / 2, math.pi, -math.pi / 2
 
@@ -63,6 +63,16 @@ def perpendicular(patience: float) -> Scenario:
         goals=[(45.5, 24.5), (24.5, 45.5)],
     )
     return dataclasses.replace(sc, patience=np.full(2, patience))
+
+
+def sim_config(*, static: bool = True, score_known_boxes: bool = False) -> SimConfig:
+    """The default config with the static layer and DWA's box clearance switched."""
+    base = SimConfig()
+    return dataclasses.replace(
+        base,
+        static_layer=static,
+        dwa=dataclasses.replace(base.dwa, score_known_boxes=score_known_boxes),
+    )
 
 
 def test_robot_held_by_stop_does_not_replan() -> None:
@@ -138,3 +148,34 @@ def test_reports_carry_the_plan_until_the_goal_then_none(monkeypatch: pytest.Mon
         assert mover.path.tolist() == sim.robots[0].path.tolist()
         assert parked.path is None
         assert parked.position == (24.5, 34.5)
+
+
+@pytest.mark.parametrize("mode", list(Mode))
+def test_lone_robot_does_not_freeze_beside_a_pillar(mode: Mode) -> None:
+    # With REFERENCE section 2's scoring this robot froze at about (44.0, 37.6), 3 cells
+    # from a pillar, for the whole trial (the issue "DWA freezes in place").
+    result = run(Scenario.paper(1, seed=0), mode)
+    assert result.success_rate == 1.0
+    assert result.collisions == 0
+    assert result.deadlocks == 0
+
+
+def test_reference_scoring_is_still_available_and_freezes_there() -> None:
+    cfg = sim_config(score_known_boxes=True)
+    result = run(Scenario.paper(1, seed=0, config=cfg), Mode.DECENTRALIZED)
+    assert result.success_rate == 0.0
+    assert result.deadlocks >= 1
+
+
+def test_static_layer_keeps_a_turning_robot_off_a_pillar_corner() -> None:
+    # Beside the east face of pillar [18, 21)^2 and heading north past its corner (21, 21),
+    # then west around it: the corner is beside the robot, outside the LIDAR's 90 degrees.
+    start, goal = (22.8, 18.5, math.radians(100.0)), (19.5, 24.5)
+    blind = run(
+        Scenario.paper(1, seed=0, config=sim_config(static=False), starts=[start], goals=[goal]),
+        Mode.DECENTRALIZED,
+    )
+    assert blind.obstacle_collisions >= 1  # LIDAR points only: it clips the corner
+    result = run(Scenario.paper(1, seed=0, starts=[start], goals=[goal]), Mode.DECENTRALIZED)
+    assert result.collisions == 0
+    assert result.success_rate == 1.0

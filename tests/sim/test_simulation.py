@@ -13,8 +13,10 @@ import numpy as np
 import pytest
 
 import fleetlight as fl
+from fleetlight.nav import DWA, DWAResult
 from fleetlight.sim import Mode, Scenario, SimConfig, Simulation, TrialResult, World, run
 from fleetlight.sim.metrics import ContactTracker, DeadlockDetector
+from fleetlight.sim.simulation import StaticLayer
 
 # Free rows between the pillar rows [8, 11), [18, 21), [28, 31), [38, 41) (REFERENCE section 2).
 ROW_A = 14.5
@@ -227,6 +229,63 @@ def test_robot_started_against_a_pillar_counts_one_obstacle_collision() -> None:
         sim.step()
     result = sim.result()
     assert (result.collisions, result.obstacle_collisions) == (1, 1)
+
+
+# -- the static layer --------------------------------------------------------------------------
+
+
+def box_distances(world: World, x: float, y: float) -> np.ndarray:
+    b = world.boxes
+    dx = np.maximum(np.maximum(b[:, 0] - x, x - b[:, 2]), 0.0)
+    dy = np.maximum(np.maximum(b[:, 1] - y, y - b[:, 3]), 0.0)
+    return np.hypot(dx, dy)
+
+
+def test_static_layer_returns_every_box_within_reach() -> None:
+    world = World.paper()
+    layer = StaticLayer(world, reach=7.5)
+    rng = np.random.default_rng(3)
+    for x, y in rng.uniform(0.0, 50.0, size=(500, 2)).tolist():
+        near = {tuple(b) for b in layer.near(x, y).tolist()}
+        within = {tuple(b) for b in world.boxes[box_distances(world, x, y) < 7.5].tolist()}
+        assert within <= near
+    assert len(layer.near(24.5, 24.5)) < len(world.boxes)  # a local subset, not the map
+
+
+def test_static_layer_off_the_map_returns_every_box() -> None:
+    world = World.paper()
+    layer = StaticLayer(world, reach=7.5)
+    assert layer.near(-0.5, 20.0).tolist() == world.boxes.tolist()
+    assert layer.near(20.0, 50.0).tolist() == world.boxes.tolist()
+
+
+@pytest.mark.parametrize("static_layer", [True, False])
+def test_static_layer_flag_decides_whether_dwa_gets_the_map(
+    monkeypatch: pytest.MonkeyPatch, static_layer: bool
+) -> None:
+    seen: list[object] = []
+    control = DWA.control
+
+    def spy(
+        self: DWA,
+        state: np.ndarray,
+        path: np.ndarray,
+        points: np.ndarray,
+        boxes: np.ndarray | None = None,
+    ) -> DWAResult:
+        seen.append(boxes)
+        return control(self, state, path, points, boxes)
+
+    monkeypatch.setattr(DWA, "control", spy)
+    cfg = dataclasses.replace(SimConfig(), static_layer=static_layer)
+    sim = Simulation(Scenario.paper(2, seed=1, config=cfg), Mode.DECENTRALIZED)
+    for _ in range(5):
+        sim.step()
+    assert len(seen) == 10
+    if static_layer:
+        assert all(isinstance(b, np.ndarray) and b.shape[1:] == (4,) and len(b) for b in seen)
+    else:
+        assert all(b is None for b in seen)
 
 
 # -- deadlocks -------------------------------------------------------------------------------

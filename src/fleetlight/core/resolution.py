@@ -118,13 +118,13 @@ class PaperPolicy:
     box, closer to the centre, conflicts with it: both inside and in each other's way is
     a situation where one of them must wait, wherever it is.
 
-    A robot is never held where it stands on the future path of a robot cleared before
-    it: holding it would block the very robot it waits for (head-on encounters, a robot
-    parked on another's route), a deadlock no STOP can undo. It is cleared too, and the
-    two robots' own local planners resolve the encounter, as they would without a
-    coordinator. Likewise a stalled robot (cleared, yet standing still for a while) keeps
-    its GO but holds nobody: waiting behind a robot that does not move only spreads the
-    jam.
+    A robot is not held where it stands on the future path of every cleared robot it is
+    in the way of: holding it would block the very robots it waits for (head-on
+    encounters, a robot parked on another's route), a deadlock no STOP can undo. It is
+    cleared too, and the robots' own local planners resolve the encounter, as they
+    would without a coordinator. Likewise a stalled robot (cleared, yet standing still
+    for a while) keeps its GO but holds nobody: waiting behind a robot that does not
+    move only spreads the jam.
     """
 
     name = "paper"
@@ -150,7 +150,7 @@ class PaperPolicy:
                 cleared.add(i)
             elif c.stalled:
                 out[c.robot_id] = Signal.GO
-            elif (ahead := queue.neighbours[i] & cleared) and not any(
+            elif (ahead := queue.neighbours[i] & cleared) and not all(
                 queue.blocks(i, j) for j in sorted(ahead)
             ):
                 out[c.robot_id] = Signal.STOP

@@ -14,6 +14,10 @@ Shortcuts that keep a 187-sample, 15-step evaluation in tens of microseconds, al
   covering [rho - bound, rho + bound] (triangle inequality), so each step scans an annulus.
 - ``bound`` starts at the clearance found for the neighbouring sample plus how far the two
   rollouts can be apart, and shrinks to the best distance found so far.
+- Obstacle boxes (the static map near the robot) are few and their distance is exact and
+  cheap, so every position is checked against the boxes within reach first; a box that
+  makes the rollout inadmissible ends it, and when the boxes count in the clearance their
+  distance also bounds the point search.
 """
 
 from __future__ import annotations
@@ -99,6 +103,9 @@ def _min_d2(
     return min(min(b0, b1), min(b2, b3))
 
 
+ON_BOX = 1e-9
+"""A point this close (cells) to a box lies on it: a LIDAR hit on a known obstacle."""
+
 _RING = 0.1
 """Width (cells) of the distance rings that index the obstacle points."""
 _INV_RING = 1.0 / _RING
@@ -139,6 +146,48 @@ def _rings(
     return px, py, first, n_rings
 
 
+@njit
+def _near_boxes(boxes: FloatArray, x: float, y: float, reach: float) -> tuple[FloatArray, int]:
+    """The boxes nearer than ``reach`` to (x, y), nearest first, and how many there are.
+
+    Returns ``(near, m)``: ``near`` is ``(m, 5)`` ``xmin, ymin, xmax, ymax, distance``.
+    """
+    n = boxes.shape[0]
+    d = np.empty(n)
+    for b in range(n):
+        dx = max(max(boxes[b, 0] - x, x - boxes[b, 2]), 0.0)
+        dy = max(max(boxes[b, 1] - y, y - boxes[b, 3]), 0.0)
+        d[b] = math.sqrt(dx * dx + dy * dy)
+    order = np.argsort(d)
+    m = 0
+    while m < n and d[order[m]] < reach:
+        m += 1
+    near = np.empty((m, 5))
+    for i in range(m):
+        near[i, :4] = boxes[order[i]]
+        near[i, 4] = d[order[i]]
+    return near, m
+
+
+@njit
+def _off_boxes(points: FloatArray, near: FloatArray, nb: int) -> FloatArray:
+    """The points not on (or in) the first ``nb`` boxes of ``near``."""
+    keep = np.empty(points.shape[0], dtype=np.bool_)
+    for j in range(points.shape[0]):
+        keep[j] = _box_d2(near, nb, points[j, 0], points[j, 1], np.inf) > ON_BOX * ON_BOX
+    return points[keep]
+
+
+@njit_inline
+def _box_d2(near: FloatArray, nb: int, rx: float, ry: float, best: float) -> float:
+    """min(best, squared distance from (rx, ry) to the first ``nb`` boxes of ``near``)."""
+    for b in range(nb):
+        dx = max(max(near[b, 0] - rx, rx - near[b, 2]), 0.0)
+        dy = max(max(near[b, 1] - ry, ry - near[b, 3]), 0.0)
+        best = min(best, dx * dx + dy * dy)
+    return best
+
+
 @njit_fast
 def evaluate_kernel(
     x: float,
@@ -149,6 +198,7 @@ def evaluate_kernel(
     tx: float,
     ty: float,
     points: FloatArray,
+    boxes: FloatArray,
     v_lo: float,
     v_hi: float,
     w_lo: float,
@@ -162,6 +212,7 @@ def evaluate_kernel(
     velocity_weight: float,
     cap: float,
     radius: float,
+    score_known_boxes: bool,
 ) -> tuple[FloatArray, FloatArray, BoolArray, FloatArray]:
     """``(samples, scores, admissible, clearance)`` as in :class:`dwa.DWAEvaluation`."""
     vs = _window_samples(v, v_lo, v_hi, v_res)
@@ -176,6 +227,9 @@ def evaluate_kernel(
     horizon = n_steps * dt
     saturate = max(cap, radius)
     reach = max(abs(vs[0]), abs(vs[-1])) * horizon + saturate
+    near, n_boxes = _near_boxes(boxes, x, y, reach)
+    if not score_known_boxes and n_boxes > 0:
+        points = _off_boxes(points, near, n_boxes)
     sx, sy, first, n_rings = _rings(points, x, y, reach)
 
     r2 = radius * radius
@@ -216,8 +270,26 @@ def evaluate_kernel(
                 shift = abs(vi - vs[iv - 1]) * horizon
             speed = abs(vi)
             bound = min(saturate, math.sqrt(prev_best) + shift + slack)
-            best = np.inf
-            if first[min(int((speed * un_max + bound) * _INV_RING) + 1, n_rings)] == 0:
+            best = np.inf  # squared clearance
+            box_best = np.inf  # squared distance to the boxes, for admissibility
+            # Boxes first: exact and only a few. Counted in the clearance, the distance they
+            # give narrows the point search below; otherwise only admissibility needs them.
+            box_reach = speed * un_max + (bound if score_known_boxes else radius)
+            nb = 0
+            while nb < n_boxes and near[nb, 4] < box_reach:
+                nb += 1
+            if nb > 0:
+                for k in range(n_steps - 1, -1, -1):
+                    box_best = _box_d2(near, nb, x + vi * ux[k], y + vi * uy[k], box_best)
+                    if box_best < r2:
+                        break  # inadmissible
+                if score_known_boxes:
+                    best = box_best
+                    if best < bound * bound:
+                        bound = math.sqrt(best)
+            if box_best < r2:
+                n_rel = 0  # a box already makes it inadmissible
+            elif first[min(int((speed * un_max + bound) * _INV_RING) + 1, n_rings)] == 0:
                 n_rel = 0  # no point near any position of this rollout: clearance saturates
             else:
                 n_rel = n_steps
@@ -247,7 +319,7 @@ def evaluate_kernel(
             dy = ty - ey
             err = math.atan2(abs(hx * dy - hy * dx), hx * dx + hy * dy)
             clr = min(math.sqrt(best), cap)
-            ok = best >= r2
+            ok = best >= r2 and box_best >= r2
             i = iv * nw + iw
             samples[i, 0] = vi
             samples[i, 1] = wi
@@ -263,6 +335,49 @@ def evaluate_kernel(
 
 
 @njit_fast
+def braking_admissible(
+    x: float,
+    y: float,
+    theta: float,
+    v_first: float,
+    dv: float,
+    ws: FloatArray,
+    dt: float,
+    n_steps: int,
+    points: FloatArray,
+    boxes: FloatArray,
+    radius: float,
+) -> BoolArray:
+    """Per yaw rate ``ws[i]``: no position of its braking rollout is nearer than ``radius``
+    to an obstacle (points or boxes). The braking rollout holds ``ws[i]``, drives
+    ``v_first`` for the first step, then ``dv`` slower each step until it stands (at most
+    ``n_steps`` steps)."""
+    n_v = 0  # steps that move
+    reach = radius
+    while n_v < n_steps and abs(v_first) - n_v * dv > 0.0:
+        reach += (abs(v_first) - n_v * dv) * dt
+        n_v += 1
+    px, py, _, _ = _rings(points, x, y, reach)
+    near, nb = _near_boxes(boxes, x, y, reach)
+    r2 = radius * radius
+    out = np.empty(ws.shape[0], dtype=np.bool_)
+    for i in range(ws.shape[0]):
+        best = np.inf
+        qx = x
+        qy = y
+        for k in range(n_v):
+            speed = math.copysign(abs(v_first) - k * dv, v_first)
+            heading = theta + k * ws[i] * dt
+            qx += speed * math.cos(heading) * dt
+            qy += speed * math.sin(heading) * dt
+            best = _min_d2(px, py, 0, px.shape[0], qx, qy, _box_d2(near, nb, qx, qy, best))
+            if best < r2:
+                break
+        out[i] = best >= r2
+    return out
+
+
+@njit_fast
 def control_kernel(
     x: float,
     y: float,
@@ -271,6 +386,7 @@ def control_kernel(
     w: float,
     path: FloatArray,
     points: FloatArray,
+    boxes: FloatArray,
     v_lo: float,
     v_hi: float,
     w_lo: float,
@@ -284,10 +400,12 @@ def control_kernel(
     velocity_weight: float,
     cap: float,
     radius: float,
+    score_known_boxes: bool,
     lookahead: float,
     rotate_angle: float,
     max_yaw_rate: float,
     max_yaw_accel: float,
+    max_accel: float,
 ) -> tuple[float, float, float, float, int, int, int, float, int]:
     """``(v, omega, tx, ty, target_index, n_samples, n_admissible, score, mode)``."""
     n = path.shape[0]
@@ -314,7 +432,25 @@ def control_kernel(
     err = (err + math.pi) % _TWO_PI - math.pi
     if abs(err) > rotate_angle:
         w_cmd = rotate_command(err, w_lo, w_hi, max_yaw_rate, max_yaw_accel)
-        return brake_v, w_cmd, tx, ty, idx, 0, 0, np.nan, MODE_ROTATE
+        if brake_v == 0.0:
+            return brake_v, w_cmd, tx, ty, idx, 0, 0, np.nan, MODE_ROTATE
+        # Still braking, so the turn also moves the robot: take the yaw rate nearest w_cmd
+        # (of the window's and w_cmd itself) whose braking rollout is admissible.
+        ws = _window_samples(w_cmd, w_lo, w_hi, w_res)
+        ok = braking_admissible(
+            x, y, theta, brake_v, max_accel * dt, ws, dt, n_steps, points, boxes, radius
+        )
+        best = -1
+        n_adm = 0
+        for i in range(ws.shape[0]):
+            if ok[i]:
+                n_adm += 1
+                if best < 0 or abs(ws[i] - w_cmd) < abs(ws[best] - w_cmd):
+                    best = i
+        if best < 0:
+            brake_w = min(max(0.0, w_lo), w_hi)
+            return brake_v, brake_w, tx, ty, idx, ws.shape[0], 0, np.nan, MODE_BLOCKED
+        return brake_v, ws[best], tx, ty, idx, ws.shape[0], n_adm, np.nan, MODE_ROTATE
     samples, scores, admissible, _ = evaluate_kernel(
         x,
         y,
@@ -324,6 +460,7 @@ def control_kernel(
         tx,
         ty,
         points,
+        boxes,
         v_lo,
         v_hi,
         w_lo,
@@ -337,6 +474,7 @@ def control_kernel(
         velocity_weight,
         cap,
         radius,
+        score_known_boxes,
     )
     best = -1
     best_score = -np.inf

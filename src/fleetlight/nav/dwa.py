@@ -11,12 +11,28 @@ Paper Section 4.1 pairs A* with DWA; the dynamics and scoring follow REFERENCE s
 - score = heading_weight * (pi - |heading error of the end pose to the target|)
   + clearance_weight * min(clearance, max_speed) + velocity_weight * v, where clearance
   is the minimum distance from the rollout's positions (after the first step) to the
-  obstacle points; a rollout with clearance < robot radius is discarded;
+  obstacle points; a rollout closer than the robot radius to any obstacle (points, and
+  the optional known obstacle boxes) is discarded;
 - target: the first waypoint, from the one nearest the robot onwards, that lies more than
   ``lookahead`` from the robot (the last waypoint if none does), see
   :func:`select_target`; while the heading error to it exceeds ``rotate_in_place_angle``
   the robot brakes to v = 0 and turns towards it, as fast as it can while still able to
-  stop at zero error (in practice at the highest yaw rate the window allows).
+  stop at zero error (in practice at the highest yaw rate the window allows). While it is
+  still braking (v > 0 after this step) the turn also moves it, so it takes the yaw rate
+  nearest that one whose braking rollout (yaw rate held, braking as hard as it can) is
+  admissible, and brakes without turning (``BLOCKED``) if there is none: turning hard at
+  speed swept robots into pillar corners the LIDAR cannot see.
+
+Known obstacle boxes (the static map near the robot, which the global A* path already
+keeps clear of by its inflation) make rollouts inadmissible but by default are not in the
+clearance term, and the obstacle points on them (LIDAR hits on the map) are dropped, so
+the clearance term measures what the global plan does not know, e.g. other robots
+(``score_known_boxes = True`` counts the boxes too: REFERENCE section 2's scoring). Counting
+the map twice froze robots: about 3 cells from a pillar, with the clearance below its cap,
+a rollout at speed v towards it loses up to clearance_weight * predict_time * v = 0.375 v
+of clearance score while the velocity term pays 0.2 v and the heading term pays turning
+on the spot as well as driving, so v = 0 won at every step with every rollout admissible,
+and a replan returned the same path. Without boxes nothing changes.
 
 If no rollout is admissible the planner brakes (v and omega towards 0, within the window)
 and reports ``DWAMode.BLOCKED`` so the caller's patience logic can trigger a replan.
@@ -35,7 +51,7 @@ import numpy as np
 
 from fleetlight.nav._dwa_kernel import (
     MODE_BLOCKED,
-    MODE_ROTATE,
+    ON_BOX,
     control_kernel,
     evaluate_kernel,
     rotate_command,
@@ -61,6 +77,11 @@ class DWAConfig:
     """Target = the first path waypoint more than this far (cells) ahead."""
     rotate_in_place_angle: float = math.radians(30.0)
     """Turn on the spot (v = 0) while the heading error to the target exceeds this, rad."""
+    score_known_boxes: bool = False
+    """Whether the clearance term also measures the obstacle boxes (the known static map).
+    False (default): boxes only make rollouts inadmissible and the clearance term measures
+    the obstacle points off them (see the module docstring); True: REFERENCE section 2's
+    clearance to every obstacle. No difference without boxes."""
 
     def __post_init__(self) -> None:
         for name in ("predict_time", "v_resolution", "yaw_rate_resolution"):
@@ -89,7 +110,7 @@ class DWAResult:
     target_index: int
     """Index of ``target`` in the path."""
     n_samples: int
-    """Rollouts scored (0 when rotating in place)."""
+    """Rollouts scored; when rotating, braking turns checked (0 if it stops this step)."""
     n_admissible: int
     score: float
     """Score of the chosen rollout; nan unless ``mode`` is TRACK."""
@@ -105,17 +126,36 @@ class DWAEvaluation:
     scores: FloatArray
     """(S,) total score; -inf where not admissible."""
     admissible: BoolArray
-    """(S,) clearance >= robot radius."""
+    """(S,) distance to every obstacle (points and boxes) >= robot radius."""
     clearance: FloatArray
-    """(S,) clearance term before weighting, min(distance, max_speed); exact where
-    admissible, otherwise some distance below the radius."""
+    """(S,) clearance term before weighting, min(distance, max_speed) to the obstacles it
+    measures (see ``DWAConfig.score_known_boxes``); exact where admissible. Where not: without
+    boxes some distance below the radius, with boxes unspecified."""
 
 
+_NO_BOXES = np.empty((0, 4))
+_NO_POINTS = np.empty((0, 2))
 _MODES = (DWAMode.TRACK, DWAMode.ROTATE, DWAMode.BLOCKED)
 
 
+def _kernel_array(a: FloatArray, columns: int) -> FloatArray:
+    """``a`` as a C-contiguous, writable float64 ``(-1, columns)`` array (copied if needed).
+
+    numba compiles a separate specialisation for read-only arrays (the simulator's paths
+    and static boxes are read-only), and processes compiling different specialisations
+    into the shared on-disk cache at the same time can mix up its entries (seen here as
+    segfaults after parallel runs); one array type per argument avoids that.
+    """
+    out = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, columns)
+    return out if out.flags.writeable else out.copy()
+
+
 def _points(obstacle_points: FloatArray) -> FloatArray:
-    return np.ascontiguousarray(obstacle_points, dtype=np.float64).reshape(-1, 2)
+    return _kernel_array(obstacle_points, 2)
+
+
+def _boxes(obstacle_boxes: FloatArray | None) -> FloatArray:
+    return _NO_BOXES if obstacle_boxes is None else _kernel_array(obstacle_boxes, 4)
 
 
 def _n_steps(config: DWAConfig, dt: float) -> int:
@@ -131,8 +171,13 @@ def evaluate(
     config: DWAConfig,
     dt: float,
     radius: float,
+    obstacle_boxes: FloatArray | None = None,
 ) -> DWAEvaluation:
-    """Score every rollout of the dynamic window at ``state`` against ``target`` (numba)."""
+    """Score every rollout of the dynamic window at ``state`` against ``target`` (numba).
+
+    ``obstacle_points`` is ``(k, 2)``; ``obstacle_boxes`` (optional) ``(K, 4)`` ``xmin, ymin,
+    xmax, ymax`` obstacles known exactly, e.g. the static map's boxes near the robot.
+    """
     v_lo, v_hi, w_lo, w_hi = dynamic_window(state, dt, limits)
     samples, scores, admissible, clearance = evaluate_kernel(
         float(state[0]),
@@ -143,6 +188,7 @@ def evaluate(
         float(target[0]),
         float(target[1]),
         _points(obstacle_points),
+        _boxes(obstacle_boxes),
         v_lo,
         v_hi,
         w_lo,
@@ -156,8 +202,24 @@ def evaluate(
         config.velocity_weight,
         limits.max_speed,
         radius,
+        config.score_known_boxes,
     )
     return DWAEvaluation(samples=samples, scores=scores, admissible=admissible, clearance=clearance)
+
+
+def _distance_reference(
+    px: FloatArray, py: FloatArray, pts: FloatArray, boxes: FloatArray
+) -> FloatArray:
+    """(S,) minimum distance from the positions ``px, py`` (S, n) to the points and boxes."""
+    dist = np.full(len(px), np.inf)
+    if len(pts):
+        d2 = (px[:, :, None] - pts[:, 0]) ** 2 + (py[:, :, None] - pts[:, 1]) ** 2
+        dist = np.sqrt(d2.min(axis=(1, 2)))
+    if len(boxes):
+        bx = np.maximum(np.maximum(boxes[:, 0] - px[:, :, None], px[:, :, None] - boxes[:, 2]), 0)
+        by = np.maximum(np.maximum(boxes[:, 1] - py[:, :, None], py[:, :, None] - boxes[:, 3]), 0)
+        dist = np.minimum(dist, np.sqrt((bx**2 + by**2).min(axis=(1, 2))))
+    return dist
 
 
 def window_samples(current: float, lo: float, hi: float, resolution: float) -> FloatArray:
@@ -186,6 +248,7 @@ def evaluate_reference(
     config: DWAConfig,
     dt: float,
     radius: float,
+    obstacle_boxes: FloatArray | None = None,
 ) -> DWAEvaluation:
     """Same contract as :func:`evaluate`, in numpy over all samples and steps (for the tests)."""
     x, y, theta, v, w = (float(s) for s in state[:5])
@@ -201,16 +264,15 @@ def evaluate_reference(
     end_heading = theta + n * ww * dt
     to_target = np.arctan2(target[1] - py[:, -1], target[0] - px[:, -1]) - end_heading
     heading_err = np.abs(np.mod(to_target + np.pi, 2 * np.pi) - np.pi)
-    pts = _points(obstacle_points)
-    if len(pts):
-        d2 = (px[:, :, None] - pts[None, None, :, 0]) ** 2 + (
-            py[:, :, None] - pts[None, None, :, 1]
-        ) ** 2
-        dist = np.sqrt(d2.min(axis=(1, 2)))
-    else:
-        dist = np.full(len(vv), np.inf)
-    clearance = np.minimum(dist, limits.max_speed)
-    admissible = dist >= radius
+    pts, boxes = _points(obstacle_points), _boxes(obstacle_boxes)
+    if not config.score_known_boxes and len(boxes) and len(pts):
+        on_box = _distance_reference(pts[:, :1], pts[:, 1:], _NO_POINTS, boxes) <= ON_BOX
+        pts = pts[~on_box]  # LIDAR hits on the known boxes: the boxes stand for them
+    to_points = _distance_reference(px, py, pts, _NO_BOXES)
+    to_boxes = _distance_reference(px, py, _NO_POINTS, boxes)
+    scored = np.minimum(to_points, to_boxes) if config.score_known_boxes else to_points
+    clearance = np.minimum(scored, limits.max_speed)
+    admissible = np.minimum(to_points, to_boxes) >= radius
     scores = (
         config.heading_weight * (np.pi - heading_err)
         + config.clearance_weight * clearance
@@ -257,14 +319,32 @@ class DWA:
             c.velocity_weight,
             limits.max_speed,
             radius,
+            c.score_known_boxes,
             c.lookahead,
             c.rotate_in_place_angle,
             limits.max_yaw_rate,
             limits.max_yaw_accel,
+            limits.max_accel,
         )
 
+    @property
+    def reach(self) -> float:
+        """Cells from the robot beyond which an obstacle cannot change any decision.
+
+        Every rollout position lies within max|v| * horizon of the start, and an obstacle
+        farther than max(clearance cap, radius) from all of them neither lowers a clearance
+        nor makes a rollout inadmissible.
+        """
+        speed = max(abs(self.limits.max_speed), abs(self.limits.min_speed))
+        horizon = _n_steps(self.config, self.dt) * self.dt
+        return speed * horizon + max(self.limits.max_speed, self.radius)
+
     def evaluate(
-        self, state: FloatArray, target: tuple[float, float], obstacle_points: FloatArray
+        self,
+        state: FloatArray,
+        target: tuple[float, float],
+        obstacle_points: FloatArray,
+        obstacle_boxes: FloatArray | None = None,
     ) -> DWAEvaluation:
         """Every rollout at ``state`` scored against ``target`` (see :func:`evaluate`)."""
         return evaluate(
@@ -275,13 +355,19 @@ class DWA:
             config=self.config,
             dt=self.dt,
             radius=self.radius,
+            obstacle_boxes=obstacle_boxes,
         )
 
     def control(
-        self, state: FloatArray, path: FloatArray, obstacle_points: FloatArray
+        self,
+        state: FloatArray,
+        path: FloatArray,
+        obstacle_points: FloatArray,
+        obstacle_boxes: FloatArray | None = None,
     ) -> DWAResult:
-        """The command for this step following ``path`` (n, 2) among ``obstacle_points`` (k, 2)."""
-        p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+        """The command for this step following ``path`` (n, 2) among ``obstacle_points`` (k, 2)
+        and the optional ``obstacle_boxes`` (K, 4) ``xmin, ymin, xmax, ymax``."""
+        p = _kernel_array(path, 2)
         if len(p) == 0:
             raise ValueError("path must have at least one waypoint")
         v_lo, v_hi, w_lo, w_hi = dynamic_window(state, self.dt, self.limits)
@@ -293,6 +379,7 @@ class DWA:
             float(state[4]),
             p,
             _points(obstacle_points),
+            _boxes(obstacle_boxes),
             v_lo,
             v_hi,
             w_lo,
@@ -311,7 +398,11 @@ class DWA:
         )
 
     def control_reference(
-        self, state: FloatArray, path: FloatArray, obstacle_points: FloatArray
+        self,
+        state: FloatArray,
+        path: FloatArray,
+        obstacle_points: FloatArray,
+        obstacle_boxes: FloatArray | None = None,
     ) -> DWAResult:
         """Same contract as :meth:`control`, from the numpy reference pieces (for the tests)."""
         p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
@@ -325,17 +416,29 @@ class DWA:
         err = wrap_angle(math.atan2(target[1] - y, target[0] - x) - theta)
         if abs(err) > self.config.rotate_in_place_angle:
             w = rotate_command(err, w_lo, w_hi, self.limits.max_yaw_rate, self.limits.max_yaw_accel)
+            n_s = n_a = 0
+            mode = DWAMode.ROTATE
+            if brake_v != 0.0:  # still braking: the admissible braking turn nearest w
+                ws = window_samples(w, w_lo, w_hi, self.config.yaw_rate_resolution)
+                ok = ws[
+                    self._braking_admissible(state, brake_v, ws, obstacle_points, obstacle_boxes)
+                ]
+                n_s, n_a = len(ws), len(ok)
+                if n_a:
+                    w = float(ok[np.argmin(np.abs(ok - w))])
+                else:
+                    w, mode = min(max(0.0, w_lo), w_hi), DWAMode.BLOCKED
             return DWAResult(
                 v=brake_v,
                 omega=w,
                 target=target,
                 target_index=idx,
-                n_samples=0,
-                n_admissible=0,
+                n_samples=n_s,
+                n_admissible=n_a,
                 score=math.nan,
-                mode=_MODES[MODE_ROTATE],
+                mode=mode,
             )
-        ev = self.evaluate_reference(state, target, obstacle_points)
+        ev = self.evaluate_reference(state, target, obstacle_points, obstacle_boxes)
         n_adm = int(ev.admissible.sum())
         if n_adm == 0:
             return DWAResult(
@@ -360,8 +463,33 @@ class DWA:
             mode=DWAMode.TRACK,
         )
 
+    def _braking_admissible(
+        self,
+        state: FloatArray,
+        v_first: float,
+        ws: FloatArray,
+        obstacle_points: FloatArray,
+        obstacle_boxes: FloatArray | None,
+    ) -> BoolArray:
+        """Numpy reference of the kernel's ``braking_admissible`` (same contract)."""
+        x, y, theta = (float(s) for s in state[:3])
+        n = _n_steps(self.config, self.dt)
+        sign = math.copysign(1.0, v_first)
+        speed = sign * np.maximum(abs(v_first) - self.limits.max_accel * self.dt * np.arange(n), 0)
+        headings = theta + np.arange(n)[None, :] * ws[:, None] * self.dt
+        # Positions after each step; once stopped they repeat, which changes no minimum.
+        px = x + np.cumsum(speed * np.cos(headings), axis=1) * self.dt
+        py = y + np.cumsum(speed * np.sin(headings), axis=1) * self.dt
+        dist = _distance_reference(px, py, _points(obstacle_points), _boxes(obstacle_boxes))
+        ok: BoolArray = dist >= self.radius
+        return ok
+
     def evaluate_reference(
-        self, state: FloatArray, target: tuple[float, float], obstacle_points: FloatArray
+        self,
+        state: FloatArray,
+        target: tuple[float, float],
+        obstacle_points: FloatArray,
+        obstacle_boxes: FloatArray | None = None,
     ) -> DWAEvaluation:
         """Numpy reference of :meth:`evaluate`."""
         return evaluate_reference(
@@ -372,4 +500,5 @@ class DWA:
             config=self.config,
             dt=self.dt,
             radius=self.radius,
+            obstacle_boxes=obstacle_boxes,
         )

@@ -61,6 +61,12 @@ class DWAParams:
     """Target = the first path waypoint more than this far ahead."""
     rotate_in_place_angle: float = math.radians(30.0)
     """Turn on the spot (v = 0) while the heading error exceeds this."""
+    score_known_boxes: bool = False
+    """Whether DWA's clearance term also measures the static map's boxes
+    (``SimConfig.static_layer``). False: they only make rollouts inadmissible, so the
+    clearance term measures what the A* path does not know (other robots) and robots no
+    longer freeze beside pillars; True: REFERENCE section 2's scoring
+    (:mod:`fleetlight.nav.dwa`)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -108,6 +114,10 @@ class SimConfig:
     """A robot slower than this (cells/s) while it has a goal and is not held by STOP is stuck."""
     deadlock_after: float = 3.0
     """Every unfinished robot stopped at once for longer than this counts as a deadlock event."""
+    static_layer: bool = True
+    """DWA also avoids the static map's obstacle boxes near the robot, not only its LIDAR
+    points (like a Nav2 local costmap's static layer): the 90-degree LIDAR cannot see a
+    pillar beside a turning robot. False: LIDAR points only, as in REFERENCE section 2."""
     world: WorldConfig = field(default_factory=WorldConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     dwa: DWAParams = field(default_factory=DWAParams)
