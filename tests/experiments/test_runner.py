@@ -200,3 +200,16 @@ def test_failed_trials_are_reported_not_stored_and_retried(
     assert json.loads((out / "manifest.json").read_text())["runs"][-1]["status"] == "failed"
     retry = run_sweep(out, tiny_plan, tiny_config, backend=SerialBackend())
     assert (retry.skipped, retry.ran, retry.failures) == (6, 2, ())
+
+
+def test_atomic_writes_get_ordinary_file_permissions(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    from fleetlight.experiments.store import atomic_write_text
+
+    target = tmp_path / "x.json"
+    atomic_write_text(target, "{}")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~mask

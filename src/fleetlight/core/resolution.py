@@ -54,7 +54,7 @@ class ZoneQueue:
     segments: tuple[FloatArray, FloatArray, IntArray] = field(repr=False)
     """Future paths as clipped segments: start points, end points (m, 2) and, per
     candidate, the index range ``[bounds[i], bounds[i + 1])`` of its segments."""
-    _cache: dict[str, npt.NDArray[np.bool_]] = field(default_factory=dict, repr=False)
+    _cache: dict[tuple[int, int], bool] = field(default_factory=dict, repr=False)
 
     def conflicts(self, i: int, j: int) -> bool:
         return j in self.neighbours[i]
@@ -71,24 +71,14 @@ class ZoneQueue:
 
     def blocks(self, i: int, j: int) -> bool:
         """Whether candidate i stands on j's future path: holding i would block j."""
-        m = self._cache.get("blocks")
-        if m is None:
-            m = self._cache["blocks"] = self._blocking()
-        return bool(m[i, j])
-
-    def _blocking(self) -> npt.NDArray[np.bool_]:
-        # every candidate's position against every future segment, in one pass
-        p0, p1, bounds = self.segments
-        k = len(self.candidates)
-        if k == 0:
-            return np.zeros((0, 0), dtype=bool)
-        pos = np.array([c.position for c in self.candidates]).reshape(k, 2)
-        rad = np.array([c.radius for c in self.candidates])
-        d, _ = point_segment(pos[:, None, :], p0[None, :, :], p1[None, :, :])
-        dmin = np.minimum.reduceat(d, bounds[:-1], axis=1)
-        out = dmin < rad[:, None] + rad[None, :]
-        np.fill_diagonal(out, False)
-        return np.asarray(out)
+        hit = self._cache.get((i, j))
+        if hit is None:
+            p0, p1, bounds = self.segments
+            lo, hi = int(bounds[j]), int(bounds[j + 1])
+            ci, cj = self.candidates[i], self.candidates[j]
+            d, _ = point_segment(np.asarray(ci.position), p0[lo:hi], p1[lo:hi])
+            hit = self._cache[(i, j)] = bool(d.min() < ci.radius + cj.radius)
+        return hit
 
 
 class ResolutionPolicy(Protocol):
