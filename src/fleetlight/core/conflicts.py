@@ -136,6 +136,79 @@ def near_entries(ga: PathGeometry, gb: PathGeometry) -> _Entries | None:
     return _Entries(ia.astype(np.int64), ib.astype(np.int64), sa, sb, boxes)
 
 
+def near_entries_many(ga: PathGeometry, others: Sequence[PathGeometry]) -> list[_Entries | None]:
+    """:func:`near_entries` of ``ga`` against each of ``others``, in one vectorised pass
+    over all their segments (a changed path meets ~10 neighbours: per-pair numpy calls
+    would cost more than the arithmetic)."""
+    m = len(others)
+    if m == 0:
+        return []
+    pa = ga.points
+    a0, a1 = pa[:-1], pa[1:]
+    lo_a, hi_a = np.minimum(a0, a1), np.maximum(a0, a1)
+    counts = np.array([len(g.points) - 1 for g in others], dtype=np.int64)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    owner = np.repeat(np.arange(m), counts)
+    b0 = np.concatenate([g.points[:-1] for g in others])
+    b1 = np.concatenate([g.points[1:] for g in others])
+    c0 = np.concatenate([g.cum[:-1] for g in others])
+    c1 = np.concatenate([g.cum[1:] for g in others])
+    lo_b, hi_b = np.minimum(b0, b1), np.maximum(b0, b1)
+    reach_b = ga.radius + np.array([g.radius for g in others])[owner]
+    nx = (lo_a[:, None, 0] - reach_b[None, :] < hi_b[None, :, 0]) & (
+        lo_b[None, :, 0] - reach_b[None, :] < hi_a[:, None, 0]
+    )
+    ia, jb = np.nonzero(nx)
+    out: list[_Entries | None] = [None] * m
+    if ia.size == 0:
+        return out
+    r = reach_b[jb]
+    ny = (lo_a[ia, 1] - r < hi_b[jb, 1]) & (lo_b[jb, 1] - r < hi_a[ia, 1])
+    ia, jb = ia[ny], jb[ny]
+    if ia.size == 0:
+        return out
+    d, s, t = segment_segment(a0[ia], a1[ia], b0[jb], b1[jb])
+    keep = d < reach_b[jb]
+    ia, jb, s, t, d = ia[keep], jb[keep], s[keep], t[keep], d[keep]
+    if ia.size == 0:
+        return out
+    own = owner[jb]
+    # per pair, keep each segment's closest partner (as near_entries does)
+    sel = np.zeros(len(ia), dtype=bool)
+    for key in (ia, jb):
+        order = np.lexsort((d, key, own))
+        head = np.ones(len(order), dtype=bool)
+        head[1:] = (own[order][1:] != own[order][:-1]) | (key[order][1:] != key[order][:-1])
+        sel[order[head]] = True
+    ia, jb, s, t, own = ia[sel], jb[sel], s[sel], t[sel], own[sel]
+    order = np.lexsort((jb, ia, own))  # grouped by pair, then a's then b's segment
+    ia, jb, s, t, own = ia[order], jb[order], s[order], t[order], own[order]
+    sa = ga.cum[ia] + s * (ga.cum[ia + 1] - ga.cum[ia])
+    sb = c0[jb] + t * (c1[jb] - c0[jb])
+    boxes = np.column_stack(
+        [
+            np.minimum(lo_a[ia, 0], lo_b[jb, 0]),
+            np.minimum(lo_a[ia, 1], lo_b[jb, 1]),
+            np.maximum(hi_a[ia, 0], hi_b[jb, 0]),
+            np.maximum(hi_a[ia, 1], hi_b[jb, 1]),
+        ]
+    )
+    ib = jb - first[own]
+    cuts = np.flatnonzero(np.diff(own)) + 1
+    for idx in np.split(np.arange(len(own)), cuts):
+        k = int(own[idx[0]])
+        out[k] = _Entries(
+            ia[idx].astype(np.int64), ib[idx].astype(np.int64), sa[idx], sb[idx], boxes[idx]
+        )
+    return out
+
+
+def _swapped(e: _Entries) -> _Entries:
+    """The same entries seen from the other robot, ordered by its segment index."""
+    order = np.lexsort((e.ia, e.ib))
+    return _Entries(e.ib[order], e.ia[order], e.sb[order], e.sa[order], e.boxes[order])
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class ConflictSet:
     """The conflicts of one update, as arrays over conflicting robot pairs (slot ids)."""
@@ -255,22 +328,26 @@ class ConflictIndex:
         query = [self._geom(r).line for r in changed]
         dist = np.array([self._geom(r).radius + max_r for r in changed])
         qi, ti = tree.query(query, predicate="dwithin", distance=dist)
-        done: set[tuple[str, str]] = set()
-        parts: list[tuple[int, int, _Entries]] = []
+        changed_set = set(changed)
+        near: dict[str, list[str]] = {r: [] for r in changed}
         for q, t in zip(qi.tolist(), ti.tolist(), strict=True):
             ra = changed[q]
             rb = self.names[live[t]]
             assert rb is not None
-            if ra == rb:
-                continue
-            key = (ra, rb) if ra < rb else (rb, ra)
-            if key in done:
-                continue
-            done.add(key)
-            ga, gb = self._geom(key[0]), self._geom(key[1])
-            e = near_entries(ga, gb)
-            if e is not None:
-                parts.append((self.slot[key[0]], self.slot[key[1]], e))
+            # a pair of two changed robots is done once, from the smaller id
+            if ra != rb and not (rb in changed_set and rb < ra):
+                near[ra].append(rb)
+        parts: list[tuple[int, int, _Entries]] = []
+        for ra, rbs in near.items():
+            rbs.sort()
+            found = near_entries_many(self._geom(ra), [self._geom(rb) for rb in rbs])
+            for rb, e in zip(rbs, found, strict=True):
+                if e is None:
+                    continue
+                if ra < rb:
+                    parts.append((self.slot[ra], self.slot[rb], e))
+                else:
+                    parts.append((self.slot[rb], self.slot[ra], _swapped(e)))
         if not parts:
             return
         n = [len(e.ia) for _, _, e in parts]
