@@ -62,7 +62,7 @@ from fleetlight.nav.kinematics import UnicycleLimits, dynamic_window, wrap_angle
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class DWAConfig:
-    """DWA sampling, rollout and scoring; same field names and defaults as the sim's DWAParams."""
+    """DWA sampling, rollout and scoring (the simulator's ``SimConfig.dwa``)."""
 
     predict_time: float = 1.5
     """Rollout horizon, s."""

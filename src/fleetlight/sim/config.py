@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from fleetlight.nav.dwa import DWAConfig
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class WorldConfig:
@@ -47,26 +49,9 @@ class RobotConfig:
         return self.diameter / 2
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class DWAParams:
-    """Dynamic Window Approach: sampling, rollout and scoring."""
-
-    predict_time: float = 1.5
-    v_resolution: float = 0.1
-    yaw_rate_resolution: float = 0.1
-    heading_weight: float = 0.15
-    clearance_weight: float = 0.25
-    velocity_weight: float = 0.2
-    lookahead: float = 3.0
-    """Target = the first path waypoint more than this far ahead."""
-    rotate_in_place_angle: float = math.radians(30.0)
-    """Turn on the spot (v = 0) while the heading error exceeds this."""
-    score_known_boxes: bool = False
-    """Whether DWA's clearance term also measures the static map's boxes
-    (``SimConfig.static_layer``). False: they only make rollouts inadmissible, so the
-    clearance term measures what the A* path does not know (other robots) and robots no
-    longer freeze beside pillars; True: REFERENCE section 2's scoring
-    (:mod:`fleetlight.nav.dwa`)."""
+DWAParams = DWAConfig
+"""Dynamic Window Approach: sampling, rollout and scoring. The simulator uses the nav
+stack's own config type (:class:`fleetlight.nav.dwa.DWAConfig`) rather than a copy."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -36,7 +36,6 @@ import numpy.typing as npt
 from fleetlight.core import Coordinator, CoordinatorConfig, RobotReport, Signal, Zone
 from fleetlight.nav import (
     DWA,
-    DWAConfig,
     UnicycleLimits,
     brake,
     mark_discs,
@@ -188,7 +187,7 @@ class Simulation:
             max_accel=rc.max_accel,
             max_yaw_accel=rc.max_yaw_accel,
         )
-        self._dwa = DWA(self._limits, DWAConfig(**dataclasses.asdict(cfg.dwa)), cfg.dt, rc.radius)
+        self._dwa = DWA(self._limits, cfg.dwa, cfg.dt, rc.radius)
         self._coordinator_config = coordinator_config or CoordinatorConfig()
         self._coordinator = (
             Coordinator(self._coordinator_config) if self._mode is Mode.HYBRID else None
