@@ -39,6 +39,7 @@ from fleetlight.configfile import ConfigError, RunConfig, load_config
 from fleetlight.sim.results import Mode
 
 if TYPE_CHECKING:
+    from fleetlight.adapters.ros2.recording import McapRecorder
     from fleetlight.experiments.plan import SweepPlan, System
     from fleetlight.experiments.runner import Backend, SweepSummary, TrialOutcome
     from fleetlight.sim.results import TrialResult
@@ -395,13 +396,19 @@ def run(
     snapshots: Path | None = typer.Option(
         None, "--snapshots", help="Write 2 x 3 snapshots at t = 0, 4, ..., 20 s (.png/.svg/.pdf)."
     ),
+    record: Path | None = typer.Option(
+        None,
+        "--record",
+        help="Write the trial as ROS 2 messages to an MCAP file (.mcap) for Foxglove and ros2"
+        " bag: poses, plans, STOP/GO, zones, in simulated seconds (needs the ros2 extra).",
+    ),
     every: int = typer.Option(5, "--every", min=1, help="GIF: one frame every this many steps."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
     """Run one trial and print its per-robot table and summary."""
     from fleetlight.experiments.plan import System, parse_policies
     from fleetlight.experiments.provenance import git_revision
-    from fleetlight.experiments.single import run_observed
+    from fleetlight.experiments.single import StepObserver, run_observed
     from fleetlight.sim.scenario import Scenario
     from fleetlight.viz.frames import SNAPSHOT_TIMES, AnimationRecorder, SnapshotRecorder
 
@@ -416,15 +423,21 @@ def run(
     system = System(mode, cfg.coordinator.policy if mode is Mode.HYBRID else None)
     gif_path = _output_file(gif, "--gif", (".gif",))
     snap_path = _output_file(snapshots, "--snapshots", SNAPSHOT_SUFFIXES)
+    record_path = _output_file(record, "--record", (".mcap",))
     try:
         scenario = Scenario.paper(robots, seed, config=cfg.sim)
     except ValueError as e:
         raise CliError(str(e)) from None
     snap = SnapshotRecorder(SNAPSHOT_TIMES) if snap_path else None
     anim = AnimationRecorder(every) if gif_path else None
-    observers = [o for o in (snap, anim) if o is not None]
+    recorder = _mcap_recorder(record_path) if record_path else None
+    observers: list[StepObserver] = [o for o in (snap, anim, recorder) if o is not None]
     _note_compiling()
-    result = run_observed(scenario, mode, cfg, observers)
+    try:
+        result = run_observed(scenario, mode, cfg, observers)
+    finally:
+        if recorder is not None:
+            recorder.close()  # a valid file up to where an interrupted trial got
     caption = f"{system.name}, {robots} robots, seed {seed}"
     written: list[Path] = []
     if snap is not None and snap_path is not None:
@@ -437,6 +450,8 @@ def run(
         from fleetlight.viz.animation import write_gif
 
         written.append(write_gif(gif_path, scenario.world, anim.frames, caption=caption))
+    if record_path is not None:
+        written.append(record_path)
     if as_json:
         from fleetlight.experiments.store import to_json
 
@@ -456,6 +471,18 @@ def run(
     _print_trial(result, scenario.config.dt, system.name)
     for p in written:
         err.print(f"wrote {p}")
+
+
+def _mcap_recorder(path: Path) -> McapRecorder:
+    """The recorder of ``run --record``: one trial (``run`` runs one system), one file; log
+    times are simulated seconds from 0, lengths are cells, written as metres in ``map``."""
+    try:
+        from fleetlight.adapters.ros2.recording import McapRecorder
+    except ImportError as e:
+        raise CliError(
+            f"--record {path}: needs the ros2 extra (pip install 'fleetlight[ros2]'): {e}"
+        ) from None
+    return McapRecorder(path)
 
 
 def _print_trial(result: TrialResult, dt: float, system: str) -> None:
@@ -607,6 +634,14 @@ def reproduce(
     )
     _report(out_dir, None, plan)
 
+
+# -- the service and the simulator on a wire (fleetlight.cli_service) ------------------------
+
+from fleetlight.cli_service import serve as _serve  # noqa: E402  (registered below)
+from fleetlight.cli_service import sim as _sim  # noqa: E402
+
+app.command("serve")(_serve)
+app.command("sim")(_sim)
 
 # -- entry point ----------------------------------------------------------------------------
 

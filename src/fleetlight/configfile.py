@@ -52,11 +52,13 @@ __all__ = [
     "Bound",
     "ConfigError",
     "RunConfig",
+    "build",
     "diff_keys",
     "dump_toml",
     "flatten",
     "load_config",
     "parse_config",
+    "read_table_file",
 ]
 
 TOML_SUFFIXES = (".toml",)
@@ -93,6 +95,23 @@ class RunConfig:
 def load_config(path: str | Path) -> RunConfig:
     """Read a ``.toml``, ``.yaml`` or ``.yml`` config file; ConfigError on any problem."""
     p = Path(path)
+    data = read_table_file(p)
+    try:
+        return parse_config(data)
+    except ConfigError as e:
+        raise ConfigError(f"{p}: {e}") from None
+
+
+def build(cls: type[Any], data: Any, path: str) -> Any:
+    """Instantiate config dataclass ``cls`` from a parsed table, every key checked;
+    ConfigError naming the key (``path.key``) on any problem."""
+    return _build(cls, data, path)
+
+
+def read_table_file(path: str | Path) -> dict[str, Any]:
+    """The top-level table of a ``.toml``, ``.yaml`` or ``.yml`` file (ConfigError naming
+    the file on any problem)."""
+    p = Path(path)
     suffix = p.suffix.lower()
     if suffix not in TOML_SUFFIXES + YAML_SUFFIXES:
         raise ConfigError(
@@ -114,10 +133,9 @@ def load_config(path: str | Path) -> RunConfig:
         raise ConfigError(f"{p}: invalid YAML: {reason}") from None
     if data is None:  # an empty YAML file: all defaults
         data = {}
-    try:
-        return parse_config(data)
-    except ConfigError as e:
-        raise ConfigError(f"{p}: {e}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: the top level must be a table of keys, got {_kind(data)}")
+    return data
 
 
 @dataclass(frozen=True, slots=True)
@@ -362,6 +380,20 @@ def _convert(value: Any, tp: Any, key: str) -> Any:
             ) from None
     if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         return _build(tp, value, key)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if len(args) != 2 or args[1] is not Ellipsis:
+            raise TypeError(f"unsupported config annotation {tp!r} for '{key}'")
+        if not isinstance(value, list):
+            raise ConfigError(f"'{key}' must be a list, got {_kind(value)}")
+        return tuple(_convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
+    if origin is dict:
+        kt, vt = typing.get_args(tp)
+        if kt is not str:
+            raise TypeError(f"unsupported config annotation {tp!r} for '{key}'")
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"'{key}' must be a table, got {_kind(value)}")
+        return {str(k): _convert(v, vt, f"{key}.{k}") for k, v in value.items()}
     if tp is bool:
         if isinstance(value, bool):
             return value

@@ -57,15 +57,17 @@ class Tracked:
 
 def accept(
     tracked: Mapping[str, Tracked],
-    reports: Iterable[RobotReport | Mapping[str, Any]],
+    reports: Iterable[RobotReport | Mapping[str, Any] | InvalidReport],
     *,
     trim_tolerance: float,
 ) -> tuple[dict[str, Tracked], list[InvalidReport]]:
     """The fleet after this update's reports, and the problems found in them.
 
     Robots not reported keep their last report (their staleness is judged later, from
-    its stamp). ``trim_tolerance`` (length): how far a trimmed path's first point may lie
-    from the previous path and still count as a trim (a fraction of the radius).
+    its stamp). An :class:`InvalidReport` item is input an adapter already refused at its
+    own edge (a message it could not decode): that robot is failed like any other.
+    ``trim_tolerance`` (length): how far a trimmed path's first point may lie from the
+    previous path and still count as a trim (a fraction of the radius).
     """
     out = {
         rid: replace(t, change=PathChange.SAME) if t.change is not PathChange.SAME else t
@@ -76,6 +78,10 @@ def accept(
     for item in reports:
         if isinstance(item, RobotReport):
             parsed.append(item)
+            continue
+        if isinstance(item, InvalidReport):
+            problems.append(item)
+            _fail(out, item.robot_id)
             continue
         try:
             parsed.append(RobotReport.from_mapping(item))

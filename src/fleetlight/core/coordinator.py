@@ -171,16 +171,19 @@ class Coordinator:
         return float(_stop_distance(np.array([v]), decel, buffer, cfg.reaction_time)[0])
 
     # -- the update ----------------------------------------------------------------
-    def update(self, reports: Iterable[RobotReport | Mapping[str, Any]], now: float) -> SignalMap:
+    def update(
+        self, reports: Iterable[RobotReport | Mapping[str, Any] | InvalidReport], now: float
+    ) -> SignalMap:
         """Take this step's reports and decide every known robot's signal.
 
         ``reports`` may be :class:`RobotReport` objects or mappings of their fields
         (e.g. decoded JSON). Bad input never stops the update: the offending robot gets
         STOP, stays in the picture at its last good position, and the problem is listed
-        in the result's ``problems``. Robots not reported this time keep their last
-        report; past ``stale_after`` seconds they are stale occupants told STOP. Robots
-        without a path (at their goal) stay in the picture as occupants: others keep
-        clear of them.
+        in the result's ``problems``; an adapter passes what it refused at its own edge
+        (a message it could not decode) as an :class:`InvalidReport`. Robots not
+        reported this time keep their last report; past ``stale_after`` seconds they are
+        stale occupants told STOP. Robots without a path (at their goal) stay in the
+        picture as occupants: others keep clear of them.
         """
         cfg = self.config
         clock = time.perf_counter if self._timing else None

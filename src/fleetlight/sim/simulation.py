@@ -156,12 +156,20 @@ class RobotView:
     replans: int
 
 
+SignalSource = Callable[["Simulation"], Mapping[str, Signal]]
+"""Where a hybrid trial's signals come from when its coordinator runs elsewhere: called
+once per step with the simulation (read ``robots``), returns the signal per robot id."""
+
+
 class Simulation:
     """One trial of ``scenario`` under ``mode``, advanced step by step.
 
     >>> sim = Simulation(Scenario.paper(2, seed=1), "hybrid")
     >>> sim.step(); sim.step_count, round(sim.t, 9), len(sim.robots)
     (1, 0.1, 2)
+
+    ``signals``: a :data:`SignalSource` that replaces the in-process coordinator (hybrid
+    mode only), for a coordinator reached over a wire; robots it gives no answer are held.
 
     ``timing=True`` accumulates wall seconds per phase (:data:`PHASES`) in ``phase_times``
     (for the benchmark; it costs two clock reads per phase and robot).
@@ -175,6 +183,7 @@ class Simulation:
         coordinator_config: CoordinatorConfig | None = None,
         policy: str | None = None,
         timing: bool = False,
+        signals: SignalSource | None = None,
     ) -> None:
         wall0 = time.perf_counter()
         self._scenario = scenario
@@ -195,8 +204,13 @@ class Simulation:
         if policy is not None:
             ccfg = dataclasses.replace(ccfg, policy=policy)
         self._coordinator_config = ccfg
+        if signals is not None and self._mode is not Mode.HYBRID:
+            raise ValueError("a signal source needs mode 'hybrid' (the robots obey signals)")
+        self._source = signals
         self._coordinator = (
-            Coordinator(self._coordinator_config) if self._mode is Mode.HYBRID else None
+            Coordinator(self._coordinator_config)
+            if self._mode is Mode.HYBRID and signals is None
+            else None
         )
         self._ids = tuple(f"r{i:03d}" for i in range(n))  # zero-padded: id order = index order
         self._index_of = {rid: i for i, rid in enumerate(self._ids)}
@@ -353,6 +367,17 @@ class Simulation:
 
     def _coordinate(self, clock: _Clock | None) -> None:
         """Hybrid: report every robot, take the coordinator's STOP/GO (paper Section 3)."""
+        if self._source is not None:
+            # The coordinator runs elsewhere (over a wire): a robot without an answer is
+            # held, as a twist_mux lock holds a robot whose lock topic went silent.
+            answer = self._source(self)
+            self._signals = {rid: answer.get(rid, Signal.STOP) for rid in self._ids}
+            self._held = (
+                np.array([self._signals[rid] is Signal.STOP for rid in self._ids]) & ~self._reached
+            )
+            self._held_steps += self._held
+            self._views = None  # they carry the signals
+            return
         if self._coordinator is None:
             return
         t0 = clock() if clock else 0.0

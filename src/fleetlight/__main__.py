@@ -1,0 +1,5 @@
+"""``python -m fleetlight``: the command line (as the ``fleetlight`` script)."""
+
+from fleetlight.cli import main
+
+main()

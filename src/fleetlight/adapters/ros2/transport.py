@@ -1,0 +1,208 @@
+"""The ROS 2 transport of ``fleetlight serve --ros2``: Nav2 robots over rmw_zenoh.
+
+In, per robot namespace ``<ns>``: ``/<ns>/plan`` (nav_msgs/Path) and ``/<ns>/amcl_pose``
+(PoseWithCovarianceStamped) or ``/<ns>/odom`` (Odometry). Robots are those listed in the
+config plus, with ``discover`` on, every namespace seen publishing either topic.
+
+Out: ``/<ns>/pause_navigation`` (std_msgs/Bool, true = STOP) for a twist_mux lock,
+republished on every periodic tick of the service loop (10 Hz by default; twist_mux
+needs >= 5 Hz with a lock timeout) and at once when a robot's report arrives or its
+signal changes; ``/fleetlight/zones`` (visualization_msgs/MarkerArray) on periodic ticks.
+
+A message that does not decode, is of another type than the topic's, or is in another
+frame is refused with a logged reason naming robot and field; the loop holds that robot
+at STOP until a good message arrives and keeps serving the rest.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import dataclass, field
+
+from fleetlight.adapters.ros2.fleet import RobotAssembler, Ros2Fleet
+from fleetlight.adapters.ros2.messages import (
+    AMCL_POSE,
+    BOOL,
+    MARKER_ARRAY,
+    ODOMETRY,
+    PATH,
+    MessageError,
+    decode,
+    encode,
+    lock_to_ros,
+    path_from_ros,
+    pose_from_ros,
+    zones_to_markers,
+)
+from fleetlight.adapters.ros2.session import RosSession
+from fleetlight.adapters.ros2.wire import (
+    HUMBLE_HASH,
+    Distro,
+    KeyExprError,
+    parse_topic_keyexpr,
+    type_hash,
+)
+from fleetlight.core.types import InvalidReport, RobotReport, Signal
+from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick
+
+__all__ = ["Ros2Config", "Ros2Transport"]
+
+log = logging.getLogger("fleetlight.ros2")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Ros2Config:
+    """The ``[ros2]`` table: where the router is, which ROS, and the fleet."""
+
+    connect: str = "tcp/127.0.0.1:7447"
+    """The Zenoh router's endpoint (rmw_zenohd listens on 7447)."""
+    domain_id: int = 0
+    distro: str = "jazzy"
+    """``jazzy`` (also Kilted and Rolling: RIHS01 type hashes) or ``humble``."""
+    node: str = "fleetlight"
+    zones_topic: str = "/fleetlight/zones"
+    fleet: Ros2Fleet = field(default_factory=Ros2Fleet)
+
+    def __post_init__(self) -> None:
+        Distro.parse(self.distro)
+        if not 0 <= self.domain_id <= 232:  # ROS 2's valid domain ids
+            raise ValueError(f"Ros2Config.domain_id must be in 0..232, got {self.domain_id}")
+        if not self.connect or "/" not in self.connect:
+            raise ValueError(f"Ros2Config.connect must be like tcp/host:7447, got {self.connect!r}")
+
+
+class Ros2Transport:
+    """Nav2 robots on a Zenoh network, as one :class:`~fleetlight.service.Transport`."""
+
+    name = "ros2"
+
+    def __init__(self, config: Ros2Config | None = None) -> None:
+        self.config = config or Ros2Config()
+        self.distro = Distro.parse(self.config.distro)
+        self._fleet = RobotAssembler(self.config.fleet)
+        self._lock = threading.Lock()
+        self._inbox: Inbox | None = None
+        self._session = RosSession(
+            self.config.connect,
+            domain_id=self.config.domain_id,
+            distro=self.distro,
+            node=self.config.node,
+        )
+        self._payload = {s: encode(lock_to_ros(s, self.distro), BOOL, self.distro) for s in Signal}
+        self._warned: set[tuple[str, str]] = set()
+        self._announced: set[str] = set()
+        self.received = 0
+        """Samples received so far (all topics)."""
+
+    # -- Transport ----------------------------------------------------------------------------
+    def open(self, inbox: Inbox) -> None:
+        self._inbox = inbox
+        self._session.open(self._subscribe)
+
+    def robots(self) -> frozenset[str]:
+        with self._lock:
+            return self._fleet.known()
+
+    def send(self, tick: Tick) -> None:
+        fleet = self.config.fleet
+        mine = self.robots()
+        for rid in sorted(tick.due() & mine):
+            pub = self._session.publisher(f"/{rid}/{fleet.lock}", BOOL)
+            if pub is None:
+                return  # not connected: nothing can be sent (robots' locks time out: STOP)
+            pub.put(self._payload[tick.signals[rid]])
+        if tick.full or tick.final:
+            pub = self._session.publisher(self.config.zones_topic, MARKER_ARRAY)
+            if pub is not None:
+                markers = zones_to_markers(
+                    tick.zones, frame=fleet.frame, stamp=tick.now, signals=tick.signals,
+                    distro=self.distro,
+                )  # fmt: skip
+                pub.put(encode(markers, MARKER_ARRAY, self.distro))
+
+    def close(self) -> None:
+        self._session.close()
+
+    # -- input ----------------------------------------------------------------------------------
+    def _subscribe(self, session: RosSession) -> None:
+        d, fleet = self.config.domain_id, self.config.fleet
+        session.subscribe(f"{d}/**/{fleet.plan}/**", self._on_plan)
+        session.subscribe(f"{d}/**/{fleet.pose}/**", self._on_pose, history=True)
+
+    def _on_plan(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        self._on_sample(key, payload, self.config.fleet.plan, PATH)
+
+    def _on_pose(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        pose = self.config.fleet.pose
+        self._on_sample(key, payload, pose, ODOMETRY if pose == "odom" else AMCL_POSE)
+
+    def _on_sample(self, key: str, payload: bytes, name: str, typename: str) -> None:
+        inbox = self._inbox
+        if inbox is None:
+            return
+        received = inbox.clock()
+        self.received += 1
+        try:
+            k = parse_topic_keyexpr(key)
+        except KeyExprError:
+            return  # not a ROS topic (someone else's Zenoh traffic)
+        if k.name != name or k.domain_id != self.config.domain_id or not k.namespace:
+            return
+        rid = k.namespace
+        field = "plan" if typename == PATH else "pose"
+        with self._lock:
+            if not self._fleet.meet(rid):
+                return
+            first = rid not in self._announced
+            self._announced.add(rid)
+        if first:
+            self._announce(rid)
+        if k.typename != typename:
+            self._refuse(
+                rid, field, f"{k.topic} carries {k.typename}, expected {typename}", received
+            )
+            return
+        self._check_hash(rid, k.topic, typename, k.type_hash)
+        try:
+            msg = decode(payload, typename, self.distro)
+            sample = path_from_ros(msg) if typename == PATH else pose_from_ros(msg)
+        except MessageError as e:
+            self._refuse(rid, field, str(e), received)
+            return
+        with self._lock:
+            if typename == PATH:
+                out = self._fleet.on_plan(rid, sample, received=received)  # type: ignore[arg-type]
+            else:
+                out = self._fleet.on_pose(rid, sample, received=received)  # type: ignore[arg-type]
+        if isinstance(out, InvalidReport):
+            inbox.post(Refusal(problem=out, received=received, source=self.name))
+        elif isinstance(out, RobotReport):
+            inbox.post(Arrival(report=out, received=received, source=self.name))
+
+    def _refuse(self, rid: str, field: str, reason: str, received: float) -> None:
+        assert self._inbox is not None
+        with self._lock:
+            problem = self._fleet.refuse(InvalidReport(rid, field, reason))
+        self._inbox.post(Refusal(problem=problem, received=received, source=self.name))
+
+    def _check_hash(self, rid: str, topic: str, typename: str, got: str) -> None:
+        want = type_hash(typename, self.distro)
+        if got in (want, HUMBLE_HASH) or (rid, topic) in self._warned:
+            return
+        self._warned.add((rid, topic))
+        log.warning(
+            "%s: type hash %s differs from %s's %s; decoding anyway (another ROS release?)",
+            topic,
+            got,
+            self.distro.value,
+            want,
+        )
+
+    def _announce(self, rid: str) -> None:
+        fleet = self.config.fleet
+        pose_type = ODOMETRY if fleet.pose == "odom" else AMCL_POSE
+        self._session.announce_subscription(f"/{rid}/{fleet.plan}", PATH)
+        self._session.announce_subscription(
+            f"/{rid}/{fleet.pose}", pose_type, transient=fleet.pose == "amcl_pose"
+        )

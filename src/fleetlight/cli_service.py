@@ -1,0 +1,312 @@
+"""``fleetlight serve`` and ``fleetlight sim``: the coordinator as a node, and the
+simulator's robots on the same wire (registered on :data:`fleetlight.cli.app`).
+
+    fleetlight serve --ros2 --connect tcp/127.0.0.1:7447
+    fleetlight sim --robots 6 --ros2 --connect tcp/127.0.0.1:7447
+
+The service's config file (``--config``, TOML or YAML) has the tables ``[service]``
+(:class:`~fleetlight.service.ServiceConfig`), ``[coordinator]``
+(:class:`~fleetlight.CoordinatorConfig`), ``[ros2]`` (the ROS 2 transport: ``connect``,
+``domain_id``, ``distro``, ``node``, ``zones_topic``, and the fleet: ``pose``, ``plan``,
+``lock``, ``frame``, ``robots``, ``discover``, ``[ros2.defaults]`` and
+``[ros2.robot.<namespace>]`` with ``radius``, ``max_speed``, ``max_decel``) and
+``[vda5050]``. Command-line options override the file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import signal
+import sys
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import typer
+
+if TYPE_CHECKING:
+    from fleetlight.adapters.ros2.transport import Ros2Config
+    from fleetlight.core.config import CoordinatorConfig
+    from fleetlight.service import ServiceConfig, Transport
+
+__all__ = ["ServiceFile", "load_service_file", "parse_service_file", "serve", "sim"]
+
+log = logging.getLogger("fleetlight.service")
+
+_TABLES = ("service", "coordinator", "ros2", "vda5050")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ServiceFile:
+    """A parsed service config file."""
+
+    service: ServiceConfig
+    coordinator: CoordinatorConfig
+    ros2: Ros2Config
+    vda5050: dict[str, Any] = field(default_factory=dict)
+    """The ``[vda5050]`` table as written (the VDA 5050 transport parses it)."""
+
+
+def parse_service_file(data: dict[str, Any]) -> ServiceFile:
+    """A service config from its parsed tables; ConfigError naming the key on any problem."""
+    from fleetlight.adapters.ros2.fleet import Ros2Fleet
+    from fleetlight.adapters.ros2.transport import Ros2Config
+    from fleetlight.configfile import ConfigError, build
+    from fleetlight.core.config import CoordinatorConfig
+    from fleetlight.service import ServiceConfig
+
+    unknown = sorted(set(data) - set(_TABLES))
+    if unknown:
+        raise ConfigError(f"unknown table '{unknown[0]}' (known: {', '.join(_TABLES)})")
+    ros2 = dict(data.get("ros2") or {})
+    fleet_keys = {f.name for f in dataclasses.fields(Ros2Fleet)}
+    fleet = {k: ros2.pop(k) for k in list(ros2) if k in fleet_keys}
+    if "fleet" in ros2:
+        raise ConfigError("'ros2.fleet': write the fleet's keys in [ros2] itself")
+    ros2_cfg = build(Ros2Config, ros2, "ros2")
+    ros2_cfg = dataclasses.replace(ros2_cfg, fleet=build(Ros2Fleet, fleet, "ros2"))
+    vda = data.get("vda5050") or {}
+    if not isinstance(vda, dict):
+        raise ConfigError("'vda5050' must be a table of keys")
+    return ServiceFile(
+        service=build(ServiceConfig, data.get("service") or {}, "service"),
+        coordinator=build(CoordinatorConfig, data.get("coordinator") or {}, "coordinator"),
+        ros2=ros2_cfg,
+        vda5050=vda,
+    )
+
+
+def load_service_file(path: Path | None) -> ServiceFile:
+    from fleetlight.configfile import ConfigError, read_table_file
+
+    if path is None:
+        return parse_service_file({})
+    data = read_table_file(path)
+    try:
+        return parse_service_file(data)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
+
+
+def _cli_error(message: str) -> Exception:
+    from fleetlight.cli import CliError
+
+    return CliError(message)
+
+
+def _stop_on_signals(stop: Any) -> None:
+    """SIGINT and SIGTERM end the run cleanly (the main thread only can install them)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop())
+
+
+def serve(
+    ros2: bool = typer.Option(False, "--ros2", help="Serve ROS 2 / Nav2 robots over Zenoh."),
+    connect: str | None = typer.Option(
+        None, "--connect", help="ROS 2: the Zenoh router [default: tcp/127.0.0.1:7447]."
+    ),
+    domain_id: int | None = typer.Option(None, "--domain-id", min=0, max=232, help="ROS 2 domain."),
+    distro: str | None = typer.Option(
+        None, "--distro", help="ROS 2: jazzy (also kilted, rolling) or humble [default: jazzy]."
+    ),
+    pose: str | None = typer.Option(
+        None, "--pose", help="ROS 2 pose topic: amcl_pose or odom [default: amcl_pose]."
+    ),
+    frame: str | None = typer.Option(None, "--frame", help="Fixed frame [default: map]."),
+    robot: list[str] | None = typer.Option(
+        None, "--robot", help="A robot namespace to serve (repeat); others are still found."
+    ),
+    radius: float | None = typer.Option(None, "--radius", help="Every robot's radius, m."),
+    max_speed: float | None = typer.Option(None, "--max-speed", help="Nominal speed, m/s."),
+    max_decel: float | None = typer.Option(None, "--max-decel", help="Braking, m/s^2."),
+    vda5050: str | None = typer.Option(
+        None, "--vda5050", help="Serve VDA 5050 AGVs on this MQTT broker (mqtt://host:1883)."
+    ),
+    policy: str | None = typer.Option(None, "--policy", "-p", help="paper or precedence."),
+    rate: float | None = typer.Option(
+        None, "--rate", help="Minimum update and republish rate, Hz [default: 10]."
+    ),
+    config: Path | None = typer.Option(None, "--config", "-c", help="TOML or YAML config."),
+    record: Path | None = typer.Option(None, "--record", help="Write the session as MCAP."),
+    duration: float | None = typer.Option(
+        None, "--duration", min=0.0, help="Stop after this many seconds [default: run until]."
+    ),
+    log_format: str = typer.Option("text", "--log-format", help="text or json log lines."),
+    status_every: float | None = typer.Option(
+        None, "--status-every", min=0.0, help="Seconds between status lines [default: 5]."
+    ),
+) -> None:
+    """Run the coordinator as a node: robots report over ROS 2 or VDA 5050, it answers
+    STOP or GO, until SIGINT or SIGTERM."""
+    from fleetlight.configfile import ConfigError
+    from fleetlight.core.coordinator import Coordinator
+    from fleetlight.experiments.plan import parse_policies
+    from fleetlight.service import ServiceLoop
+    from fleetlight.service.logs import setup_logging
+
+    if not ros2 and vda5050 is None:
+        raise _cli_error("choose a transport: --ros2 and/or --vda5050 URL")
+    try:
+        setup_logging(log_format)
+    except ValueError as e:
+        raise _cli_error(f"--log-format: {e}") from None
+    try:
+        file = load_service_file(config)
+    except ConfigError as e:
+        raise _cli_error(str(e)) from None
+    try:
+        svc = file.service
+        if rate is not None:
+            svc = dataclasses.replace(svc, rate_hz=rate)
+        if status_every is not None:
+            svc = dataclasses.replace(svc, status_every=status_every)
+        coord = file.coordinator
+        if policy is not None:
+            (name,) = parse_policies(policy)
+            coord = dataclasses.replace(coord, policy=name)
+        r2 = file.ros2
+        over: dict[str, Any] = {
+            k: v
+            for k, v in (("connect", connect), ("domain_id", domain_id), ("distro", distro))
+            if v is not None
+        }
+        r2 = dataclasses.replace(r2, **over)
+        fleet = r2.fleet
+        fover: dict[str, Any] = {k: v for k, v in (("pose", pose), ("frame", frame)) if v}
+        if robot:
+            fover["robots"] = tuple(dict.fromkeys((*fleet.robots, *robot)))
+        spec = {
+            k: v
+            for k, v in (("radius", radius), ("max_speed", max_speed), ("max_decel", max_decel))
+            if v is not None
+        }
+        if spec:
+            fover["defaults"] = dataclasses.replace(fleet.defaults, **spec)
+            fover["robot"] = {ns: dataclasses.replace(s, **spec) for ns, s in fleet.robot.items()}
+        r2 = dataclasses.replace(r2, fleet=dataclasses.replace(fleet, **fover))
+    except ValueError as e:
+        raise _cli_error(str(e)) from None
+
+    transports: list[Transport] = []
+    if ros2:
+        from fleetlight.adapters.ros2.transport import Ros2Transport
+
+        transports.append(Ros2Transport(r2))
+    if vda5050 is not None:
+        transports.append(_vda5050_transport(vda5050, file.vda5050))
+    recorder = None
+    if record is not None:
+        recorder = _recorder(record, r2)
+    loop = ServiceLoop(Coordinator(coord), transports, config=svc, recorder=recorder)
+    stop = threading.Event()
+    stopper = loop.stop_on(stop)
+    _stop_on_signals(stopper)
+    timer = None
+    if duration is not None:
+        timer = threading.Timer(duration, stopper)
+        timer.daemon = True
+        timer.start()
+    names = ", ".join(t.name for t in transports)
+    log.info(
+        "serving %s: policy %s, %.0f Hz", names, coord.policy, svc.rate_hz,
+        extra={"policy": coord.policy, "rate_hz": svc.rate_hz},
+    )  # fmt: skip
+    try:
+        loop.run(stop)
+    finally:
+        if timer is not None:
+            timer.cancel()
+    stats = loop.stats()
+    log.info("stopped: %s", stats.line(), extra={"status": stats})
+
+
+def _vda5050_transport(url: str, table: dict[str, Any]) -> Transport:
+    try:
+        from fleetlight.adapters import vda5050 as vda
+    except ImportError as e:
+        raise _cli_error(f"--vda5050 needs the vda5050 extra ({e})") from None
+    from fleetlight.configfile import ConfigError
+
+    try:
+        cfg = vda.load_vda5050_config(table)
+        transport: Transport = vda.make_transport(url, cfg)
+    except (ConfigError, ValueError) as e:
+        raise _cli_error(f"--vda5050: {e}") from None
+    return transport
+
+
+def _recorder(path: Path, r2: Ros2Config) -> Any:
+    if path.suffix.lower() != ".mcap":
+        raise _cli_error(f"--record: {path} must end in .mcap")
+    from fleetlight.adapters.ros2.recording import McapRecorder
+    from fleetlight.adapters.ros2.wire import Distro
+
+    return McapRecorder(path, frame=r2.fleet.frame, distro=Distro.parse(r2.distro))
+
+
+def sim(
+    robots: int = typer.Option(6, "--robots", "-n", min=1, max=1000, help="Number of robots."),
+    seed: int = typer.Option(0, "--seed", "-s", min=0, help="Scenario seed (starts, goals)."),
+    ros2: bool = typer.Option(False, "--ros2", help="The robots as ROS 2 / Nav2 robots (Zenoh)."),
+    connect: str = typer.Option("tcp/127.0.0.1:7447", "--connect", help="ROS 2: the Zenoh router."),
+    domain_id: int = typer.Option(0, "--domain-id", min=0, max=232, help="ROS 2 domain."),
+    distro: str = typer.Option("jazzy", "--distro", help="ROS 2: jazzy or humble."),
+    pose: str = typer.Option("amcl_pose", "--pose", help="ROS 2 pose topic: amcl_pose or odom."),
+    vda5050: str | None = typer.Option(
+        None, "--vda5050", help="The robots as VDA 5050 AGVs on this MQTT broker."
+    ),
+    time_scale: float = typer.Option(
+        1.0, "--time-scale", min=0.01, help="Simulated seconds per wall second."
+    ),
+    config: Path | None = typer.Option(None, "--config", "-c", help="TOML or YAML config file."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+) -> None:
+    """Run one trial of the paper's world in real time, its robots talking to a
+    coordinator in another process (``fleetlight serve``)."""
+    from fleetlight.cli import _config, _note_compiling, err
+    from fleetlight.sim.scenario import Scenario
+
+    if ros2 == (vda5050 is not None):
+        raise _cli_error("choose one wire: --ros2 or --vda5050 URL")
+    cfg = _config(config)
+    try:
+        scenario = Scenario.paper(robots, seed, config=cfg.sim)
+    except ValueError as e:
+        raise _cli_error(str(e)) from None
+    _note_compiling()
+    stop = threading.Event()
+    _stop_on_signals(stop.set)
+    if ros2:
+        from fleetlight.adapters.ros2.robots import SimulatedRos2Robots
+
+        try:
+            fleet = SimulatedRos2Robots(
+                scenario, connect=connect, domain_id=domain_id, distro=distro, pose=pose,
+                time_scale=time_scale,
+            )  # fmt: skip
+        except ValueError as e:
+            raise _cli_error(str(e)) from None
+        err.print(f"serve these robots with: fleetlight serve --ros2 {fleet.serve_hint()}")
+        try:
+            result = fleet.run(stop)
+        except TimeoutError as e:
+            raise _cli_error(str(e)) from None
+    else:
+        try:
+            from fleetlight.adapters import vda5050 as vda
+        except ImportError as e:
+            raise _cli_error(f"--vda5050 needs the vda5050 extra ({e})") from None
+        assert vda5050 is not None
+        result = vda.run_agvs(vda5050, scenario, stop=stop, time_scale=time_scale)
+    summary = {**result.summary(), "wire": "ros2" if ros2 else "vda5050"}
+    if as_json:
+        sys.stdout.write(json.dumps(summary, default=str) + "\n")
+    else:
+        from fleetlight.cli import _print_trial
+
+        _print_trial(result, scenario.config.dt, "hybrid over " + summary["wire"])

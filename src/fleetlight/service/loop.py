@@ -1,0 +1,280 @@
+"""The service loop: the coordinator as a running node (paper, Section 3: "the central
+node collects every robot's pose and path and answers STOP or GO").
+
+Each cycle takes the newest input of every robot from the transports' :class:`Inbox`,
+calls :meth:`Coordinator.update` once, and hands the :class:`Tick` to every transport.
+A cycle runs as soon as input arrives (so a report's signal goes out within one update,
+not one period), and at least every ``1 / rate_hz`` seconds, when every signal is
+republished: lock topics with a timeout (twist_mux) need a steady stream, so a dead
+service means STOP on every robot.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from fleetlight.core.coordinator import Coordinator
+from fleetlight.core.types import InvalidReport, RobotReport, Signal, SignalMap
+from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick, Transport
+
+__all__ = ["LoopStats", "Recorder", "ServiceConfig", "ServiceLoop"]
+
+log = logging.getLogger("fleetlight.service")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ServiceConfig:
+    """How the loop runs (the ``[service]`` table of a config file)."""
+
+    rate_hz: float = 10.0
+    """Minimum update rate; every signal is republished at this rate (>= 5 Hz for
+    twist_mux locks)."""
+    status_every: float = 5.0
+    """Seconds between status lines in the log (0: none)."""
+    latency_window: int = 10_000
+    """How many recent report-to-signal latencies the statistics keep."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise ValueError(f"ServiceConfig.rate_hz must be > 0, got {self.rate_hz}")
+        if not (math.isfinite(self.status_every) and self.status_every >= 0):
+            raise ValueError(f"ServiceConfig.status_every must be >= 0, got {self.status_every}")
+        if self.latency_window < 1:
+            raise ValueError(
+                f"ServiceConfig.latency_window must be >= 1, got {self.latency_window}"
+            )
+
+
+class Recorder(Protocol):
+    """Something that keeps every tick (an MCAP file, a test's list)."""
+
+    def record(self, tick: Tick, arrivals: Sequence[Arrival]) -> None: ...
+
+    def close(self) -> None: ...
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LoopStats:
+    """A summary of the loop so far (the status line's figures)."""
+
+    updates: int
+    robots: int
+    stale: int
+    refused: int
+    zones: int
+    stopped: int
+    latency_p50_ms: float
+    latency_p99_ms: float
+    latency_max_ms: float
+
+    def line(self) -> str:
+        return (
+            f"robots {self.robots} (stale {self.stale}, refused {self.refused})"
+            f" | zones {self.zones} | STOP {self.stopped} | updates {self.updates}"
+            f" | latency p50 {self.latency_p50_ms:.1f} ms p99 {self.latency_p99_ms:.1f} ms"
+        )
+
+
+class ServiceLoop:
+    """Runs a :class:`Coordinator` behind one or more transports.
+
+    ``clock`` is the loop's time source (seconds); transports stamp reports with
+    ``inbox.clock`` so both agree. :meth:`cycle` is one update, for tests and embedding;
+    :meth:`run` repeats it until ``stop`` is set.
+    """
+
+    def __init__(
+        self,
+        coordinator: Coordinator,
+        transports: Iterable[Transport],
+        *,
+        config: ServiceConfig | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        recorder: Recorder | None = None,
+    ) -> None:
+        self.coordinator = coordinator
+        self.transports: tuple[Transport, ...] = tuple(transports)
+        names = [t.name for t in self.transports]
+        if len(set(names)) != len(names):
+            raise ValueError(f"transport names must be unique, got {names}")
+        self.config = config or ServiceConfig()
+        self.clock = clock
+        self.inbox = Inbox(clock=clock)
+        self.recorder = recorder
+        self.latencies: deque[float] = deque(maxlen=self.config.latency_window)
+        """Seconds from a report's arrival to the publication of its signal (newest last)."""
+        self.updates = 0
+        self.last: Tick | None = None
+        self._refused: dict[str, InvalidReport] = {}
+        self._signals: dict[str, Signal] = {}
+        self._opened = False
+
+    # -- lifecycle --------------------------------------------------------------------
+    def open(self) -> None:
+        if self._opened:
+            return
+        for t in self.transports:
+            t.open(self.inbox)
+        self._opened = True
+
+    def close(self) -> None:
+        """Publish a final all-STOP tick, then close every transport and the recorder."""
+        if self._opened:
+            now = self.clock()
+            signals = dict.fromkeys(self._known(), Signal.STOP)
+            tick = Tick(
+                now=now,
+                signals=signals,
+                result=SignalMap(signals),
+                zones=(),
+                final=True,
+                reasons=dict.fromkeys(signals, "the service is stopping"),
+            )
+            self._send(tick)
+            if self.recorder is not None:
+                self.recorder.record(tick, [])
+            for t in self.transports:
+                try:
+                    t.close()
+                except Exception:
+                    log.exception("transport %s failed to close", t.name)
+            self._opened = False
+        if self.recorder is not None:
+            self.recorder.close()
+            self.recorder = None
+
+    def run(self, stop: threading.Event) -> None:
+        """Cycle until ``stop`` is set: at once on new input, else every period."""
+        self.open()
+        period = 1.0 / self.config.rate_hz
+        next_full = self.clock()
+        next_status = next_full + self.config.status_every
+        try:
+            while not stop.is_set():
+                self.inbox.wait(max(0.0, next_full - self.clock()))
+                if stop.is_set():
+                    break
+                now = self.clock()
+                full = now >= next_full
+                if full:
+                    next_full = max(next_full + period, now + 0.5 * period)
+                self.cycle(full=full)
+                if self.config.status_every and now >= next_status:
+                    next_status = now + self.config.status_every
+                    stats = self.stats()
+                    log.info("status: %s", stats.line(), extra={"status": stats})
+        finally:
+            self.close()
+
+    def stop_on(self, stop: threading.Event) -> Callable[[], None]:
+        """A callback that stops :meth:`run` from a signal handler or another thread."""
+
+        def _stop() -> None:
+            stop.set()
+            self.inbox.wake()
+
+        return _stop
+
+    # -- one update ---------------------------------------------------------------------
+    def cycle(self, *, full: bool = False) -> Tick:
+        """Drain the inbox, update the coordinator once, publish and record the tick."""
+        items = self.inbox.drain()
+        now = self.clock()
+        arrivals: list[Arrival] = []
+        inputs: list[RobotReport | InvalidReport] = []
+        for item in items:
+            if isinstance(item, Refusal):
+                self._refused[item.robot_id] = item.problem
+                inputs.append(item.problem)
+                log.warning(
+                    "refused input from %s: %s",
+                    item.source,
+                    item.problem,
+                    extra={"robot_id": item.robot_id, "field": item.problem.field},
+                )
+            else:
+                self._refused.pop(item.report.robot_id, None)
+                arrivals.append(item)
+                inputs.append(item.report)
+        try:
+            result = self.coordinator.update(inputs, now=now)
+        except Exception:
+            # A fault in the coordinator must not take the service down: hold everyone.
+            log.exception("coordinator update failed; every robot is held at STOP")
+            result = SignalMap(dict.fromkeys(self._known(), Signal.STOP))
+        signals: dict[str, Signal] = dict(result)
+        reasons: dict[str, str] = {}
+        for rid in self._known():
+            if rid in self._refused:
+                signals[rid] = Signal.STOP
+                reasons[rid] = f"input refused: {self._refused[rid]}"
+            elif rid not in signals:
+                signals[rid] = Signal.STOP
+                reasons[rid] = "no complete report yet (pose and plan)"
+        for rid in result.stale:
+            reasons.setdefault(rid, "stale: no report for longer than stale_after")
+        changed = frozenset(rid for rid, s in signals.items() if self._signals.get(rid) is not s)
+        self._signals = signals
+        tick = Tick(
+            now=now,
+            signals=signals,
+            result=result,
+            zones=self.coordinator.zones,
+            fresh=frozenset(a.report.robot_id for a in arrivals),
+            changed=changed,
+            full=full,
+            reasons=reasons,
+        )
+        self._send(tick)
+        sent = self.clock()
+        self.latencies.extend(sent - a.received for a in arrivals)
+        if self.recorder is not None:
+            self.recorder.record(tick, arrivals)
+        self.updates += 1
+        self.last = tick
+        return tick
+
+    def stats(self) -> LoopStats:
+        tick = self.last
+        lat = np.fromiter(self.latencies, dtype=np.float64) * 1e3
+        p50, p99, top = (
+            (float(np.percentile(lat, 50)), float(np.percentile(lat, 99)), float(lat.max()))
+            if len(lat)
+            else (math.nan, math.nan, math.nan)
+        )
+        return LoopStats(
+            updates=self.updates,
+            robots=0 if tick is None else len(tick.signals),
+            stale=0 if tick is None else len(tick.result.stale),
+            refused=len(self._refused),
+            zones=0 if tick is None else len(tick.zones),
+            stopped=0
+            if tick is None
+            else sum(1 for s in tick.signals.values() if s is Signal.STOP),
+            latency_p50_ms=p50,
+            latency_p99_ms=p99,
+            latency_max_ms=top,
+        )
+
+    # -- helpers -------------------------------------------------------------------------
+    def _known(self) -> set[str]:
+        known = set(self.coordinator.robot_ids) | set(self._refused)
+        for t in self.transports:
+            known |= t.robots()
+        return known
+
+    def _send(self, tick: Tick) -> None:
+        for t in self.transports:
+            try:
+                t.send(tick)
+            except Exception:
+                log.exception("transport %s failed to publish", t.name)
