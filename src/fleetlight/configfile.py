@@ -134,7 +134,7 @@ def read_table_file(path: str | Path) -> dict[str, Any]:
     if data is None:  # an empty YAML file: all defaults
         data = {}
     if not isinstance(data, dict):
-        raise ConfigError(f"{p}: the top level must be a table of keys, got {_kind(data)}")
+        raise ConfigError(f"{p}: expected a table of keys at the top level, got {_kind(data)}")
     return data
 
 

@@ -19,7 +19,7 @@ from rosbags.typesys import Stores, get_typestore
 from fleetlight.adapters.ros2.wire import Attachment
 from tests.adapters.ros2.conftest import wait_until
 
-pytestmark = pytest.mark.network
+pytestmark = [pytest.mark.network, pytest.mark.slow]
 
 JAZZY = get_typestore(Stores.ROS2_JAZZY)
 BOOL_KEY = "std_msgs::msg::dds_::Bool_/" + JAZZY.hash_rihs01("std_msgs/msg/Bool")

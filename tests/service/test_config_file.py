@@ -1,0 +1,49 @@
+"""The service's config file: tables, flat fleet keys in [ros2], errors naming the key."""
+
+from __future__ import annotations
+
+import pytest
+
+from fleetlight.cli_service import load_service_file, parse_service_file
+from fleetlight.configfile import ConfigError
+from tests.test_readme import named_files
+
+
+def test_the_readmes_fleet_file_parses(tmp_path):
+    path = tmp_path / "fleet.toml"
+    path.write_text(named_files()["fleet.toml"])
+    cfg = load_service_file(path)
+    assert cfg.service.rate_hz == 10
+    assert cfg.coordinator.policy == "precedence"
+    assert cfg.ros2.connect == "tcp/10.0.0.2:7447"
+    assert cfg.ros2.domain_id == 3
+    fleet = cfg.ros2.fleet
+    assert (fleet.pose, fleet.robots) == ("odom", ("robot1", "robot2"))
+    assert fleet.spec("robot1").radius == 0.35
+    assert (fleet.spec("robot2").radius, fleet.spec("robot2").max_decel) == (0.6, 1.0)
+
+
+def test_no_file_is_every_default():
+    cfg = parse_service_file({})
+    assert cfg.ros2.connect == "tcp/127.0.0.1:7447"
+    assert cfg.ros2.fleet.pose == "amcl_pose"
+    assert cfg.ros2.fleet.defaults.radius == 0.3
+    assert cfg.ros2.fleet.defaults.max_speed == 0.5
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"sevice": {}}, "unknown table 'sevice'"),
+        ({"ros2": {"domain": 1}}, "unknown key 'ros2.domain'"),
+        ({"ros2": {"defaults": {"radius": -1}}}, "'ros2.defaults.radius' must be > 0"),
+        ({"ros2": {"robot": {"r1": {"speed": 1}}}}, "unknown key 'ros2.robot.r1.speed'"),
+        ({"ros2": {"robots": "robot1"}}, "'ros2.robots' must be a list"),
+        ({"ros2": {"pose": "tf"}}, "'ros2.pose'"),
+        ({"service": {"rate_hz": 0}}, "'service.rate_hz' must be > 0"),
+        ({"coordinator": {"policy": "fifo"}}, "coordinator.policy"),
+    ],
+)
+def test_errors_name_the_key(data, message):
+    with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
+        parse_service_file(data)
