@@ -347,3 +347,17 @@ def test_robot_starting_at_its_goal_is_reached_in_zero_steps() -> None:
     (rec,) = result.robots
     assert (rec.reached, rec.steps, rec.time_to_goal, rec.mean_speed) == (True, 0, 0.0, 0.0)
     assert (result.steps, result.makespan, result.success_rate) == (0, 0.0, 1.0)
+
+
+def test_a_replan_request_from_a_wire_gives_a_new_path_and_is_counted():
+    from fleetlight.core.types import Signal
+
+    sim = Simulation(Scenario.paper(2, seed=1), "hybrid", signals=lambda s: {})
+    before = sim.robots[0].path
+    x, y = before[len(before) // 2]
+    sim.replan(sim.robots[0].robot_id, ((x - 2.0, y - 2.0, x + 2.0, y + 2.0),))
+    after = sim.robots[0].path
+    assert after is not before
+    assert sim.result().robots[0].requested_replans == 1
+    sim.step()  # no answer from the source: every robot is held
+    assert all(r.signal is Signal.STOP for r in sim.robots)

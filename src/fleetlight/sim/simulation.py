@@ -489,6 +489,15 @@ class Simulation:
         if clock:
             self.phase_times["planning"] += clock() - t0
 
+    def replan(self, robot_id: str, avoid: tuple[tuple[float, float, float, float], ...]) -> None:
+        """A coordinator's replan request reaching robot ``robot_id`` from elsewhere (a
+        wire): a new path around ``avoid`` now, counted as a requested replan. Ignored for
+        a robot at its goal (as in process)."""
+        i = self._index_of[robot_id]
+        if not self._reached[i]:
+            self._replan(i, avoid=avoid)
+            self._requested_replans[i] += 1
+
     def _replan(self, i: int, avoid: tuple[tuple[float, float, float, float], ...] = ()) -> None:
         """A* around the other robots' current discs (radius ``planner.robot_block_radius``)
         and the boxes ``avoid`` (a coordinator's replan request; the cells around the robot

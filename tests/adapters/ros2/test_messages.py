@@ -16,9 +16,12 @@ from fleetlight.adapters.ros2.messages import (
     MARKER_ARRAY,
     ODOMETRY,
     PATH,
+    POLYGON_STAMPED,
     POSE_STAMPED,
     MessageError,
     PoseSample,
+    avoid_from_ros,
+    avoid_to_ros,
     decode,
     encode,
     lock_from_ros,
@@ -150,3 +153,16 @@ def test_zone_markers_decode_and_clear_old_zones():
 def test_no_zones_still_clears():
     back = decode(encode(zones_to_markers([], frame="map", stamp=0.0), MARKER_ARRAY), MARKER_ARRAY)
     assert [m.action for m in back.markers] == [3]
+
+
+def test_a_replan_without_a_region_is_an_empty_polygon():
+    msg = avoid_to_ros(None, frame="map", stamp=1.0)
+    back = decode(encode(msg, POLYGON_STAMPED), POLYGON_STAMPED)
+    assert back.polygon.points == []
+    assert avoid_from_ros(back) is None
+
+
+def test_a_replan_region_is_the_polygons_bounding_box():
+    msg = avoid_to_ros((1.0, -2.0, 3.5, 0.5), frame="map", stamp=1.0)
+    assert len(msg.polygon.points) == 4
+    assert avoid_from_ros(msg) == (1.0, -2.0, 3.5, 0.5)

@@ -241,3 +241,42 @@ def test_configured_robots_are_held_before_they_speak(start_serve, robots):
     r = robots("robot7")
     wait_until(lambda: r.last_lock())
     assert r.last_lock().value is True
+
+
+def test_replan_requests_reach_the_robot_as_polygons(router):
+    """The coordinator's replan request goes out on /<ns>/fleetlight/replan: one
+    PolygonStamped per region (driven through the transport with a hand-made tick)."""
+    import json
+
+    import zenoh
+
+    from fleetlight import ReplanRequest, Signal, SignalMap
+    from fleetlight.adapters.ros2.transport import Ros2Config, Ros2Transport
+    from fleetlight.service import Inbox, Tick
+
+    c = zenoh.Config()
+    c.insert_json5("mode", '"client"')
+    c.insert_json5("connect/endpoints", json.dumps([router.endpoint]))
+    robot = zenoh.open(c)
+    got = []
+    sub = robot.declare_subscriber(
+        "0/robot1/fleetlight/replan/geometry_msgs::msg::dds_::PolygonStamped_/*",
+        lambda s: got.append((s.payload.to_bytes(), s.attachment.to_bytes())),
+    )
+    transport = Ros2Transport(Ros2Config(connect=router.endpoint))
+    transport.open(Inbox())
+    try:
+        transport._fleet.meet("robot1")  # as if it had spoken
+        request = ReplanRequest(robot_id="robot1", avoid=((1.0, 1.0, 2.0, 3.0),), reason="cycle")
+        result = SignalMap({"robot1": Signal.STOP}, replans={"robot1": request})
+        tick = Tick(now=1.0, signals=dict(result), result=result, zones=())
+        wait_until(lambda: transport.send(tick) or got, every=0.2)
+    finally:
+        transport.close()
+        sub.undeclare()
+        robot.close()
+    payload, attachment = got[0]
+    msg = JAZZY.deserialize_cdr(payload, "geometry_msgs/msg/PolygonStamped")
+    corners = sorted((p.x, p.y) for p in msg.polygon.points)
+    assert corners == [(1.0, 1.0), (1.0, 3.0), (2.0, 1.0), (2.0, 3.0)]
+    assert len(attachment) == 33

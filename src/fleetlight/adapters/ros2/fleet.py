@@ -75,6 +75,9 @@ class Ros2Fleet:
     plan: str = "plan"
     lock: str = "pause_navigation"
     """The twist_mux lock topic under each namespace (std_msgs/Bool, true = STOP)."""
+    replan: str = "fleetlight/replan"
+    """Replan requests under each namespace: one geometry_msgs/PolygonStamped per region
+    to keep out of (an empty polygon: replan, no region)."""
     frame: str = "map"
     robots: tuple[str, ...] = ()
     """Namespaces to serve; empty: every robot found from its topics."""
@@ -87,7 +90,7 @@ class Ros2Fleet:
     def __post_init__(self) -> None:
         if self.pose not in ("amcl_pose", "odom"):
             raise ValueError(f"Ros2Fleet.pose must be 'amcl_pose' or 'odom', got {self.pose!r}")
-        for name in ("plan", "lock", "frame"):
+        for name in ("plan", "lock", "replan", "frame"):
             if not getattr(self, name):
                 raise ValueError(f"Ros2Fleet.{name} must not be empty")
         for ns in (*self.robots, *self.robot):

@@ -31,10 +31,13 @@ __all__ = [
     "MARKER_ARRAY",
     "ODOMETRY",
     "PATH",
+    "POLYGON_STAMPED",
     "POSE_STAMPED",
     "MessageError",
     "PathSample",
     "PoseSample",
+    "avoid_from_ros",
+    "avoid_to_ros",
     "decode",
     "encode",
     "lock_from_ros",
@@ -52,6 +55,7 @@ PATH = "nav_msgs/msg/Path"
 ODOMETRY = "nav_msgs/msg/Odometry"
 AMCL_POSE = "geometry_msgs/msg/PoseWithCovarianceStamped"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+POLYGON_STAMPED = "geometry_msgs/msg/PolygonStamped"
 BOOL = "std_msgs/msg/Bool"
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
 
@@ -242,6 +246,48 @@ def lock_to_ros(signal: Signal, distro: Distro = Distro.JAZZY) -> Any:
 
 def lock_from_ros(msg: Any) -> Signal:
     return Signal.STOP if bool(msg.data) else Signal.GO
+
+
+# -- replan requests ----------------------------------------------------------------------
+def avoid_to_ros(
+    box: tuple[float, float, float, float] | None,
+    *,
+    frame: str,
+    stamp: float,
+    distro: Distro = Distro.JAZZY,
+) -> Any:
+    """One region a replan request asks the robot to keep out of, as a PolygonStamped
+    (the box's four corners, counter-clockwise); ``None`` (replan, no region) as an empty
+    polygon.
+
+    >>> m = avoid_to_ros((0.0, 0.0, 2.0, 1.0), frame="map", stamp=0.0)
+    >>> avoid_from_ros(decode(encode(m, POLYGON_STAMPED), POLYGON_STAMPED))
+    (0.0, 0.0, 2.0, 1.0)
+    """
+    t = _types(distro)
+    point = t["geometry_msgs/msg/Point32"]
+    corners = []
+    if box is not None:
+        x0, y0, x1, y1 = box
+        corners = [
+            point(x=float(x), y=float(y), z=0.0)
+            for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+        ]
+    return t[POLYGON_STAMPED](
+        header=_header(frame, stamp, distro), polygon=t["geometry_msgs/msg/Polygon"](points=corners)
+    )
+
+
+def avoid_from_ros(msg: Any) -> tuple[float, float, float, float] | None:
+    """The bounding box of a PolygonStamped region; None for an empty polygon."""
+    pts = [(float(p.x), float(p.y)) for p in msg.polygon.points]
+    if not pts:
+        return None
+    xs, ys = zip(*pts, strict=True)
+    box = (min(xs), min(ys), max(xs), max(ys))
+    if not all(math.isfinite(v) for v in box):
+        raise MessageError("polygon.points is not finite")
+    return box
 
 
 # -- zones for RViz / Foxglove ------------------------------------------------------------

@@ -28,8 +28,10 @@ from fleetlight.adapters.ros2.messages import (
     BOOL,
     ODOMETRY,
     PATH,
+    POLYGON_STAMPED,
     MessageError,
     PoseSample,
+    avoid_from_ros,
     decode,
     encode,
     lock_from_ros,
@@ -63,6 +65,7 @@ class SimulatedRos2Robots:
         pose: str = "amcl_pose",
         frame: str = "map",
         lock: str = "pause_navigation",
+        replan: str = "fleetlight/replan",
         lock_timeout: float = 0.5,
         plan_period: float = 1.0,
         time_scale: float = 1.0,
@@ -75,7 +78,7 @@ class SimulatedRos2Robots:
         self.scenario = scenario
         self.sim = Simulation(scenario, "hybrid", signals=self._signals)
         self.distro = Distro.parse(distro)
-        self.pose, self.frame, self.lock = pose, frame, lock
+        self.pose, self.frame, self.lock, self.replan_topic = pose, frame, lock, replan
         self.lock_timeout = lock_timeout
         self.plan_period = plan_period
         self.time_scale = time_scale
@@ -86,6 +89,7 @@ class SimulatedRos2Robots:
         self._locks: dict[str, tuple[Signal, float]] = {}
         self._lock = threading.Lock()
         self._sent_plan: dict[str, tuple[np.ndarray, float]] = {}
+        self._replans: list[tuple[str, tuple[float, float, float, float] | None]] = []
         self.bad_locks = 0
         """Lock messages that did not decode (each holds its robot, as twist_mux would)."""
 
@@ -105,21 +109,24 @@ class SimulatedRos2Robots:
         connect_timeout: float = 30.0,
         on_step: Callable[[Simulation], None] | None = None,
     ) -> TrialResult:
-        """Connect, then step the trial in real time until it ends (or ``stop`` is set)."""
+        """Connect, wait until the coordinator answers every robot, then step the trial in
+        real time until it ends (or ``stop`` is set). TimeoutError if the router or the
+        coordinator is not there within ``connect_timeout`` seconds."""
         stop = stop or threading.Event()
         self._session.open(self._subscribe)
         deadline = self.clock() + connect_timeout
-        while not self._session.connected:
+        while not self._session.connected:  # the router, then (below) the coordinator
             if stop.wait(0.05) or self.clock() > deadline:
                 self._session.close()
                 raise TimeoutError(f"no Zenoh router at {self._session.connect}")
         period = self.sim.config.dt / self.time_scale
         try:
-            self._publish()  # robots announce themselves before they move
+            self._await_coordinator(stop, deadline)
             next_step = self.clock() + period
             while not self.sim.done and not stop.is_set():
                 stop.wait(max(0.0, next_step - self.clock()))
                 next_step = max(next_step + period, self.clock())
+                self._apply_replans()
                 self.sim.step()
                 self._publish()
                 if on_step is not None:
@@ -128,9 +135,56 @@ class SimulatedRos2Robots:
             self._session.close()
         return self.sim.result()
 
+    def _await_coordinator(self, stop: threading.Event, deadline: float) -> None:
+        """Robots announce themselves and wait, standing, until the coordinator has
+        answered every one of them and then seen them all once more: the trial starts
+        with the whole fleet in its picture, as an in-process trial does."""
+        ids = {r.robot_id for r in self.sim.robots}
+        answered_at: float | None = None
+        while not stop.is_set():
+            self._publish()
+            with self._lock:
+                heard = ids <= set(self._locks)
+            now = self.clock()
+            if heard and answered_at is None:
+                answered_at = now
+            if answered_at is not None and now - answered_at >= 0.3:
+                return
+            if now > deadline:
+                missing = sorted(ids - set(self._locks))
+                raise TimeoutError(f"no coordinator answered robots {missing} on the wire")
+            stop.wait(0.1)
+
     # -- wire ----------------------------------------------------------------------------------
     def _subscribe(self, session: RosSession) -> None:
         session.subscribe(f"{session.domain_id}/**/{self.lock}/**", self._on_lock)
+        session.subscribe(f"{session.domain_id}/**/{self.replan_topic}/**", self._on_replan)
+
+    def _on_replan(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        try:
+            k = parse_topic_keyexpr(key)
+            box = avoid_from_ros(decode(payload, POLYGON_STAMPED, self.distro))
+        except (KeyExprError, MessageError):
+            log.warning("ignored a replan request on %s that does not decode", key)
+            return
+        ns = k.topic[1:].removesuffix("/" + self.replan_topic)
+        with self._lock:
+            self._replans.append((ns, box))
+
+    def _apply_replans(self) -> None:
+        """The requests that arrived since the last step: one replan per robot, around every
+        region its requests named (the messages of one request arrive together)."""
+        with self._lock:
+            pending, self._replans = self._replans, []
+        regions: dict[str, list[tuple[float, float, float, float]]] = {}
+        for ns, box in pending:
+            regions.setdefault(ns, [])
+            if box is not None:
+                regions[ns].append(box)
+        ids = {r.robot_id for r in self.sim.robots}
+        for ns, boxes in regions.items():
+            if ns in ids:
+                self.sim.replan(ns, tuple(boxes))
 
     def _on_lock(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         try:

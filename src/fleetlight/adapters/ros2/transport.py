@@ -7,7 +7,12 @@ config plus, with ``discover`` on, every namespace seen publishing either topic.
 Out: ``/<ns>/pause_navigation`` (std_msgs/Bool, true = STOP) for a twist_mux lock,
 republished on every periodic tick of the service loop (10 Hz by default; twist_mux
 needs >= 5 Hz with a lock timeout) and at once when a robot's report arrives or its
-signal changes; ``/fleetlight/zones`` (visualization_msgs/MarkerArray) on periodic ticks.
+signal changes; ``/fleetlight/zones`` (visualization_msgs/MarkerArray) on periodic ticks;
+the coordinator's replan requests on ``/<ns>/fleetlight/replan``, one
+geometry_msgs/PolygonStamped per region to keep out of (an empty polygon: replan without
+a region). Nav2 has no standard way to take these: a small node on the robot adds the
+region to its costmap (a keepout filter mask or an obstacle layer) and Nav2's next
+replan (1 Hz in its default behaviour tree) goes around it.
 
 A message that does not decode, is of another type than the topic's, or is in another
 frame is refused with a logged reason naming robot and field; the loop holds that robot
@@ -27,7 +32,9 @@ from fleetlight.adapters.ros2.messages import (
     MARKER_ARRAY,
     ODOMETRY,
     PATH,
+    POLYGON_STAMPED,
     MessageError,
+    avoid_to_ros,
     decode,
     encode,
     lock_to_ros,
@@ -112,6 +119,19 @@ class Ros2Transport:
             if pub is None:
                 return  # not connected: nothing can be sent (robots' locks time out: STOP)
             pub.put(self._payload[tick.signals[rid]])
+        for rid, request in sorted(tick.result.replans.items()):
+            if rid not in mine:
+                continue
+            pub = self._session.publisher(f"/{rid}/{fleet.replan}", POLYGON_STAMPED)
+            if pub is None:
+                break
+            log.info(
+                "asking %s to replan (%s) around %d region(s)", rid, request.reason,
+                len(request.avoid), extra={"robot_id": rid, "reason": request.reason},
+            )  # fmt: skip
+            for box in request.avoid or (None,):
+                msg = avoid_to_ros(box, frame=fleet.frame, stamp=tick.now, distro=self.distro)
+                pub.put(encode(msg, POLYGON_STAMPED, self.distro))
         if tick.full or tick.final:
             pub = self._session.publisher(self.config.zones_topic, MARKER_ARRAY)
             if pub is not None:
