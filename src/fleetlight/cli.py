@@ -635,13 +635,15 @@ def reproduce(
     _report(out_dir, None, plan)
 
 
-# -- the service and the simulator on a wire (fleetlight.cli_service) ------------------------
+# -- the service, the simulator on a wire, the Duckietown demo (cli_service, cli_duckietown) --
 
+from fleetlight.cli_duckietown import duckietown as _duckietown  # noqa: E402
 from fleetlight.cli_service import serve as _serve  # noqa: E402  (registered below)
 from fleetlight.cli_service import sim as _sim  # noqa: E402
 
 app.command("serve")(_serve)
 app.command("sim")(_sim)
+app.command("duckietown")(_duckietown)
 
 # -- entry point ----------------------------------------------------------------------------
 

@@ -1,0 +1,202 @@
+"""``fleetlight duckietown``: the paper's Duckietown demonstration (Section 5), simulated or
+on real camera frames (registered on :data:`fleetlight.cli.app`).
+
+    fleetlight duckietown --map small_town --robots 6 --seed 1 --duration 120 --json
+    fleetlight duckietown --map town.yaml --robots 4 --gif town.gif
+    fleetlight duckietown --map town.yaml --frames shots/ --markers 10:duckie1,11:duckie2
+
+``--map`` is a Duckietown map YAML file or the name of a shipped map (``small_town``,
+``figure_eight``). Without ``--frames`` a seeded trial runs: the coordinator sees the true
+poses, or with ``--camera`` / ``--gif`` rendered camera frames through the ArUco pipeline
+(needs the ``[camera]`` extra); ``--json`` prints one JSON object (``contacts``,
+``crossings``, ``max_occupancy``, ...). With ``--frames DIR`` (a folder of images or a
+video) the pipeline runs over real frames and prints each frame's go/no-go per robot.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import typer
+
+__all__ = ["duckietown"]
+
+
+def _error(message: str) -> Exception:
+    from fleetlight.cli import CliError
+
+    return CliError(message)
+
+
+def _pairs(text: str, option: str) -> list[tuple[str, str]]:
+    out = []
+    for item in filter(None, (t.strip() for t in text.split(";" if ";" in text else ","))):
+        key, sep, value = item.partition(":")
+        if not sep or not key.strip() or not value.strip():
+            raise _error(f"{option}: expected ID:VALUE items, got {item!r}")
+        out.append((key.strip(), value.strip()))
+    return out
+
+
+def _markers(text: str | None, robots: int) -> dict[int, str]:
+    if text is None:
+        return {10 + i: f"duckie{i + 1}" for i in range(robots)}
+    out: dict[int, str] = {}
+    for k, v in _pairs(text, "--markers"):
+        try:
+            out[int(k)] = v
+        except ValueError:
+            raise _error(f"--markers: marker id {k!r} is not an integer") from None
+    return out
+
+
+def _anchors(text: str | None, size: tuple[float, float]) -> dict[int, tuple[float, float]]:
+    if text is None:
+        w, h = size
+        return {0: (0.0, 0.0), 1: (w, 0.0), 2: (w, h), 3: (0.0, h)}
+    out: dict[int, tuple[float, float]] = {}
+    for k, v in _pairs(text, "--anchors"):
+        try:
+            x_s, y_s = v.split("/")
+            out[int(k)] = (float(x_s), float(y_s))
+        except ValueError:
+            raise _error(f"--anchors: expected ID:X/Y (metres), got {k}:{v}") from None
+    return out
+
+
+def duckietown(
+    map_: str = typer.Option(
+        "small_town", "--map", "-m", help="Map YAML file, or a shipped map's name."
+    ),
+    robots: int = typer.Option(6, "--robots", "-n", min=1, max=50, help="Number of Duckiebots."),
+    seed: int = typer.Option(0, "--seed", "-s", min=0, help="Trial seed."),
+    duration: float = typer.Option(120.0, "--duration", min=0.1, help="Simulated seconds."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    gif: Path | None = typer.Option(
+        None, "--gif", help="Write the camera view with zones and decisions as a GIF."
+    ),
+    camera: bool = typer.Option(
+        False, "--camera", help="Coordinator sees rendered frames through the ArUco pipeline."
+    ),
+    frames: Path | None = typer.Option(
+        None, "--frames", help="Run on real frames: a folder of images or a video file."
+    ),
+    fps: float = typer.Option(10.0, "--fps", min=0.1, help="--frames: frames per second."),
+    markers: str | None = typer.Option(
+        None, "--markers", help="Marker id -> robot, '10:duckie1,11:duckie2' [default: 10+i]."
+    ),
+    anchors: str | None = typer.Option(
+        None,
+        "--anchors",
+        help="Anchor id -> floor x/y (m), '0:0/0,1:4.095/0,...' [default: the map's corners].",
+    ),
+    dictionary: str = typer.Option("DICT_4X4_50", "--dictionary", help="ArUco dictionary."),
+    compatible: bool = typer.Option(
+        False, "--compatible", help="Movements whose lanes never touch may cross together."
+    ),
+) -> None:
+    """The Duckietown demo: pre-defined intersections granted first come, first served."""
+    from fleetlight.duckietown.maps import MapError, example_map, example_maps, load_town
+
+    path = Path(map_)
+    if not path.suffix and not path.exists():
+        if map_ not in example_maps():
+            raise _error(f"--map {map_}: no such file or shipped map ({', '.join(example_maps())})")
+        path = example_map(map_)
+    try:
+        town = load_town(path, compatible="disjoint" if compatible else "none")
+    except MapError as e:
+        raise _error(f"--map: {e}") from None
+    if gif is not None and gif.suffix.lower() != ".gif":
+        raise _error(f"--gif {gif}: the file name must end in .gif")
+    if gif is not None and not (gif.parent if str(gif.parent) else Path(".")).is_dir():
+        raise _error(f"--gif {gif}: directory {gif.parent} does not exist")
+    if frames is not None:
+        _on_frames(town, frames, fps, markers, anchors, dictionary, robots, gif, as_json)
+        return
+    if camera or gif is not None:
+        try:
+            from fleetlight.duckietown.loop import run_rendered
+        except ImportError:
+            raise _error("--camera/--gif need OpenCV: pip install 'fleetlight[camera]'") from None
+        run = run_rendered(town, robots=robots, seed=seed, duration=duration, gif=gif)
+        result = run.result
+        extra: dict[str, Any] = {"camera_frames": run.frames, "missed_detections": run.missed}
+    else:
+        from fleetlight.duckietown.sim import run_town
+
+        try:
+            result = run_town(town, robots=robots, seed=seed, duration=duration)
+        except ValueError as e:
+            raise _error(str(e)) from None
+        extra = {}
+    d = result.to_dict()
+    d.update(extra, map=str(path))
+    if as_json:
+        sys.stdout.write(json.dumps(d) + "\n")
+        return
+    typer.echo(
+        f"{path.name}: {robots} robots, {duration:g} s, seed {seed}: "
+        f"contacts {result.contacts}, crossings {result.crossings} "
+        f"({result.crossings_per_minute:.1f}/min), max occupancy {result.max_occupancy}, "
+        f"waits {result.waits} (longest {result.longest_wait:.1f} s), "
+        f"starved {list(result.starved) or 'none'}"
+    )
+    if gif is not None:
+        typer.echo(f"wrote {gif}")
+
+
+def _on_frames(
+    town: Any,
+    frames: Path,
+    fps: float,
+    markers: str | None,
+    anchors: str | None,
+    dictionary: str,
+    robots: int,
+    gif: Path | None,
+    as_json: bool,
+) -> None:
+    try:
+        from fleetlight.adapters.camera import Localizer
+        from fleetlight.duckietown.loop import run_frames
+    except ImportError:
+        raise _error("--frames needs OpenCV: pip install 'fleetlight[camera]'") from None
+    if not frames.exists():
+        raise _error(f"--frames {frames}: no such folder or file")
+    try:
+        loc = Localizer(
+            anchors=_anchors(anchors, town.size),
+            robots=_markers(markers, robots),
+            dictionary=dictionary,
+        )
+        steps = run_frames(town, frames, loc, fps=fps, gif=gif)
+    except ValueError as e:
+        raise _error(f"--frames: {e}") from None
+    rows: list[dict[str, Any]] = [
+        {
+            "t": s.stamp,
+            "poses": {r: [p[0], p[1], p[2]] for r, p in s.poses.items()},
+            "go": s.go,
+            "grants": s.grants,
+            "stale": list(s.stale),
+            "problems": list(s.problems),
+        }
+        for s in steps
+    ]
+    if as_json:
+        sys.stdout.write(json.dumps({"frames": len(rows), "steps": rows}) + "\n")
+        return
+    for r in rows:
+        go = ", ".join(f"{k} {'GO' if v else 'no'}" for k, v in sorted(r["go"].items()))
+        seen = ", ".join(
+            f"{k} ({p[0]:.2f}, {p[1]:.2f}, {math.degrees(p[2]):.0f} deg)"
+            for k, p in sorted(r["poses"].items())
+        )
+        typer.echo(f"t {r['t']:7.2f} s  {seen or 'no robots seen'}  |  {go}")
+        for p in r["problems"]:
+            typer.echo(f"    problem: {p}", err=True)

@@ -1,0 +1,477 @@
+"""A Duckietown trial: Duckiebots doing lane following through pre-defined intersections
+granted first come, first served by the coordinator's static zones (paper, Section 5, the
+Duckietown demonstration).
+
+A trial is a pure function of (town, config, seed): it owns its ``np.random.Generator``
+(spawn places, exits chosen at intersections). Every ``coord_period`` seconds the robots'
+poses go to a :class:`~fleetlight.core.coordinator.Coordinator` holding only the town's
+static zones; a robot waiting at a stop line crosses once the coordinator grants it the
+zone (it is a visitor of the zone and told GO). Robots keep a safe gap to the robot ahead
+on their route and do not enter an intersection whose exit has no room for them; they do
+not even queue for it (they wait before its approach area), so that two intersections
+whose links are full cannot hold each other's queues (gridlock). Near the capacity of a
+road network (e.g. 14 robots on the small town) gridlock can still happen: first come,
+first served per intersection does not prevent it network-wide.
+
+Braking: robots slow down with ``spec.decel`` for stop lines and the robot ahead; the step
+never carries a robot past its stop line or into the gap it keeps (a hard stop if needed).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fleetlight.core.coordinator import Coordinator
+from fleetlight.core.types import RobotReport, Signal
+from fleetlight.duckietown.bots import (
+    DuckiebotSpec,
+    Pose,
+    allowed_speed,
+    footprint,
+    lane_speed,
+    pose_on,
+    rectangles_overlap,
+)
+from fleetlight.duckietown.maps import Lane, Node, Town
+
+__all__ = ["TownConfig", "TownResult", "TownSim", "run_town"]
+
+Observe = Callable[[float, Mapping[str, Pose]], Mapping[str, Pose]]
+"""``observe(t, true_poses) -> observed poses``: what the coordinator sees (e.g. a camera
+pipeline); robots missing from the result are not reported this time."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TownConfig:
+    """How a trial runs (seconds, metres)."""
+
+    dt: float = 0.05
+    """Seconds per simulation step."""
+    coord_period: float = 0.1
+    """Seconds between coordinator updates (a 10 Hz camera)."""
+    spec: DuckiebotSpec = field(default_factory=DuckiebotSpec)
+    lookahead: float = 1.5
+    """Metres of route each robot plans ahead (gap keeping looks this far)."""
+    starve_after: float = 60.0
+    """Seconds: a robot still waiting for a grant after this long counts as starved."""
+    spawn_spacing: float = 0.35
+    """Metres between robots' centres at the start."""
+
+    def __post_init__(self) -> None:
+        if not (self.dt > 0 and self.coord_period >= self.dt):
+            raise ValueError("TownConfig: need dt > 0 and coord_period >= dt")
+        if not (self.lookahead > 0 and self.starve_after > 0 and self.spawn_spacing > 0):
+            raise ValueError("TownConfig: lookahead, starve_after and spawn_spacing must be > 0")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TownResult:
+    """Metrics of one trial."""
+
+    seed: int
+    robots: int
+    duration: float
+    """Simulated seconds."""
+    contacts: int
+    """Times two robots' footprints started to overlap."""
+    crossings: int
+    """Robots that left an intersection after crossing it."""
+    crossings_per_minute: float
+    max_occupancy: int
+    """The most robots inside one intersection zone at once, over the run."""
+    waits: int
+    """Times a robot came to a standstill at a stop line before its grant."""
+    longest_wait: float
+    """Seconds from entering an approach area to the grant, the longest (ongoing waits
+    count with their time so far)."""
+    mean_wait: float
+    starved: tuple[str, ...]
+    """Robots still waiting for a grant after ``starve_after`` seconds at the end."""
+    distance: float
+    """Metres driven by all robots."""
+    config: TownConfig
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["starved"] = list(self.starved)
+        return d
+
+
+@dataclass(slots=True, kw_only=True)
+class _Bot:
+    rid: str
+    route: list[Lane]
+    s: float
+    v: float = 0.0
+    committed: str | None = None
+    inside: str | None = None
+    waiting_since: float | None = None
+    stopped_waiting: bool = False
+    cycle: tuple[Node, ...] | None = None
+    cycle_at: int = 0
+
+
+def _key(n: Node) -> tuple[int, int, str]:
+    return n[0], n[1], n[2].name
+
+
+def _zone_map(town: Town) -> dict[tuple[int, int], str]:
+    return {rc: zid for zid, tiles in town.zone_tiles.items() for rc in tiles}
+
+
+class TownSim:
+    """The stateful step loop of one trial; :func:`run_town` drives it."""
+
+    def __init__(
+        self,
+        town: Town,
+        *,
+        robots: int,
+        seed: int,
+        config: TownConfig | None = None,
+        routes: Mapping[str, Sequence[Node]] | None = None,
+    ) -> None:
+        self.town = town
+        self.config = config or TownConfig()
+        self.rng = np.random.default_rng(seed)
+        self.coordinator = Coordinator(static_zones=town.zones)
+        self.t = 0.0
+        self._zone_of = _zone_map(town)
+        self._zones = {str(z.zone_id): z for z in town.zones}
+        self.bots = self._spawn(robots, routes or {})
+        self.grants: dict[str, str] = {}
+        self.signals: dict[str, Signal] = {}
+        self.contacts = 0
+        self.crossings = 0
+        self.max_occupancy = 0
+        self.waits = 0
+        self.wait_times: list[float] = []
+        self.distance = 0.0
+        self._touching: set[tuple[str, str]] = set()
+        self._step = 0
+        self._every = max(1, round(self.config.coord_period / self.config.dt))
+
+    # -- set-up -----------------------------------------------------------------------
+    def _spawn(self, n: int, routes: Mapping[str, Sequence[Node]]) -> list[_Bot]:
+        town, rng = self.town, self.rng
+        lanes = sorted(
+            (ln for ln in town.lanes if ln.tile not in self._zone_of),
+            key=lambda ln: (_key(ln.start), _key(ln.end)),
+        )
+        spec = self.config.spec
+        bots: list[_Bot] = []
+        placed: list[tuple[float, float]] = []
+        for i in range(n):
+            rid = f"duckie{i + 1}"
+            cycle = tuple(routes[rid]) if rid in routes else None
+            for _ in range(2000):
+                if cycle is not None:
+                    lane = town.lane(cycle[0], cycle[1])
+                else:
+                    lane = lanes[int(rng.integers(len(lanes)))]
+                s = float(rng.uniform(0.0, lane.length))
+                x, y, _ = pose_on(lane, s)
+                far = all(
+                    math.hypot(x - px, y - py) >= self.config.spawn_spacing for px, py in placed
+                )
+                near_zone = any(bool(z.contains(np.array([[x, y]]))[1][0]) for z in town.zones)
+                if far and not near_zone and spec.length / 2 < s:
+                    break
+            else:
+                raise ValueError(f"no room to place {n} robots on this map")
+            placed.append((x, y))
+            bots.append(_Bot(rid=rid, route=[lane], s=s, cycle=cycle, cycle_at=1))
+        return bots
+
+    # -- routes -----------------------------------------------------------------------
+    def _extend(self, bot: _Bot) -> None:
+        ahead = sum(ln.length for ln in bot.route) - bot.s
+        g = self.town.graph
+        while ahead < self.config.lookahead:
+            last = bot.route[-1]
+            if bot.cycle is not None:
+                nxt_i = (bot.cycle_at + 1) % len(bot.cycle)
+                start, end = bot.cycle[bot.cycle_at], bot.cycle[nxt_i]
+                bot.cycle_at = nxt_i
+                lane = self.town.lane(start, end)
+            else:
+                succ = sorted(g.successors(last.end), key=_key)
+                end = succ[int(self.rng.integers(len(succ)))] if len(succ) > 1 else succ[0]
+                lane = self.town.lane(last.end, end)
+            bot.route.append(lane)
+            ahead += lane.length
+
+    def pose(self, bot: _Bot) -> Pose:
+        return pose_on(bot.route[0], bot.s)
+
+    def poses(self) -> dict[str, Pose]:
+        return {b.rid: self.pose(b) for b in self.bots}
+
+    def next_intent(self, bot: _Bot) -> str | None:
+        for ln in bot.route:
+            if ln.tile in self._zone_of:
+                return ln.intent
+        return None
+
+    # -- one step ---------------------------------------------------------------------
+    def update_coordinator(self, observed: Mapping[str, Pose]) -> None:
+        spec = self.config.spec
+        bots = {b.rid: b for b in self.bots}
+        reports = [
+            RobotReport.trusted(
+                robot_id=rid,
+                position=(p[0], p[1]),
+                heading=p[2],
+                speed=bots[rid].v if rid in bots else 0.0,
+                max_speed=spec.max_speed,
+                radius=spec.radius,
+                path=None,
+                stamp=self.t,
+                intent=self.next_intent(bots[rid]) if rid in bots else None,
+            )
+            for rid, p in sorted(observed.items())
+        ]
+        signals = self.coordinator.update(reports, now=self.t)
+        self.signals = dict(signals)
+        self.grants = {
+            rid: str(z.zone_id)
+            for z in self.coordinator.zones
+            if z.static
+            for rid in z.robot_ids
+            if signals.get(rid) is Signal.GO and rid not in signals.stale
+        }
+        for b in self.bots:
+            zid = self.grants.get(b.rid)
+            if zid is not None and b.committed is None and self._target(b)[0] == zid:
+                b.committed = zid
+                if b.waiting_since is not None:
+                    self.wait_times.append(self.t - b.waiting_since)
+                b.waiting_since = None
+                b.stopped_waiting = False
+
+    def _target(self, bot: _Bot) -> tuple[str | None, int]:
+        """The next zone to stop for and the index of its first lane in the route."""
+        skipping = bot.committed is not None  # the first pass through the granted zone
+        seen = False
+        for k, ln in enumerate(bot.route):
+            zid = self._zone_of.get(ln.tile)
+            if zid is None:
+                if seen:
+                    skipping = False
+                continue
+            if skipping and zid == bot.committed:
+                seen = True
+                continue
+            return zid, k
+        return None, -1
+
+    def _leader_distance(self, bot: _Bot, keys: dict[tuple[Node, Node], float]) -> float:
+        """Metres to the robot ahead on the route, centre to centre: along the route, or,
+        when the two are not aligned (one of them in a curve), as if both were circles of
+        the robot's half diagonal, whichever is shorter (a turning robot's corners swing
+        out towards the robot behind it)."""
+        spec = self.config.spec
+        best = math.inf
+        mine: Pose | None = None
+        for other in self.bots:
+            if other is bot:
+                continue
+            lane = other.route[0]
+            off = keys.get((lane.start, lane.end))
+            if off is None:
+                continue
+            d = off + other.s - bot.s
+            if not (d > 0 or (d == 0 and other.rid > bot.rid)):
+                continue
+            if d < best and d < 3 * spec.length:
+                mine = mine or self.pose(bot)
+                theirs = self.pose(other)
+                turn = abs((theirs[2] - mine[2] + math.pi) % (2 * math.pi) - math.pi)
+                if turn > 0.05:
+                    euclid = math.hypot(theirs[0] - mine[0], theirs[1] - mine[1])
+                    d = min(d, euclid - 2 * spec.radius + spec.length)
+            best = min(best, d)
+        return best
+
+    def _room(self, bot: _Bot, keys: dict[tuple[Node, Node], float], k: int) -> bool:
+        """Whether the lane out of the zone whose first lane is ``route[k]`` has room for
+        the robot behind the last robot ahead of it there (route offsets, metres)."""
+        spec, route = self.config.spec, bot.route
+        j = k
+        while j + 1 < len(route) and self._zone_of.get(route[j + 1].tile) == self._zone_of.get(
+            route[k].tile
+        ):
+            j += 1
+        start = keys[(route[k].start, route[k].end)]
+        need = keys[(route[j].start, route[j].end)] + route[j].length
+        need += self.town.zone_margin + spec.length + spec.min_gap
+        for other in self.bots:
+            if other is bot:
+                continue
+            lane = other.route[0]
+            off = keys.get((lane.start, lane.end))
+            if off is not None and start <= off + other.s < need:
+                return False
+        return True
+
+    def _advance(self, bot: _Bot) -> None:
+        cfg, spec, town = self.config, self.config.spec, self.town
+        self._extend(bot)
+        keys: dict[tuple[Node, Node], float] = {}
+        off = 0.0
+        for ln in bot.route:
+            keys.setdefault((ln.start, ln.end), off)
+            off += ln.length
+        lead = self._leader_distance(bot, keys)
+        gap = lead - spec.length - spec.min_gap - spec.time_gap * bot.v
+        cap = min(lane_speed(bot.route[0], spec), allowed_speed(gap, spec.decel, cfg.dt))
+        zid, k = self._target(bot)
+        hold = town.zone_margin + town.approach_length + 0.03
+        if zid is not None:
+            entry = keys[(bot.route[k].start, bot.route[k].end)] - bot.s
+            if entry > hold - 1e-9 and not self._room(bot, keys, k):
+                # don't queue for an intersection whose exit is full: wait before its
+                # approach area (a robot queued there would hold up the robots behind it
+                # in first-come-first-served order; two such queues can lock each other)
+                cap = min(cap, allowed_speed(entry - hold, spec.decel, cfg.dt))
+            cap = min(cap, allowed_speed(entry - town.stop_distance, spec.decel, cfg.dt))
+            if bot.committed is None and entry <= hold + 0.02 and bot.waiting_since is None:
+                bot.waiting_since = self.t
+        if bot.committed is not None and bot.inside is None:
+            first = next(
+                (
+                    i
+                    for i, ln in enumerate(bot.route)
+                    if self._zone_of.get(ln.tile) == bot.committed
+                ),
+                None,
+            )
+            if first is not None and first > 0 and not self._room(bot, keys, first):
+                # granted, not yet in: enter only when the exit has room for the whole robot
+                entry = keys[(bot.route[first].start, bot.route[first].end)] - bot.s
+                cap = min(cap, allowed_speed(entry - town.stop_distance, spec.decel, cfg.dt))
+        v = min(bot.v + spec.accel * cfg.dt, max(cap, 0.0))
+        step = v * cfg.dt
+        bot.v = v
+        bot.s += step
+        self.distance += step
+        while bot.s > bot.route[0].length and len(bot.route) > 1:
+            bot.s -= bot.route[0].length
+            bot.route.pop(0)
+
+    def step(self, observe: Observe | None = None) -> None:
+        """Advance the world by one ``dt``."""
+        if self._step % self._every == 0:
+            truth = self.poses()
+            self.update_coordinator(truth if observe is None else observe(self.t, truth))
+        for bot in self.bots:
+            self._advance(bot)
+        self._step += 1
+        self.t = self._step * self.config.dt
+        self._account()
+
+    def _account(self) -> None:
+        poses = self.poses()
+        ids = [b.rid for b in self.bots]
+        xy = np.array([poses[r][:2] for r in ids]).reshape(-1, 2)
+        inside_any: dict[str, str] = {}
+        near_any: dict[str, set[str]] = {r: set() for r in ids}
+        for zid, z in self._zones.items():
+            ins, near = z.contains(xy)
+            count = int(ins.sum())
+            self.max_occupancy = max(self.max_occupancy, count)
+            for i in np.flatnonzero(ins).tolist():
+                inside_any[ids[i]] = zid
+            for i in np.flatnonzero(near).tolist():
+                near_any[ids[i]].add(zid)
+        for b in self.bots:
+            now_in = inside_any.get(b.rid)
+            if b.inside is not None and now_in != b.inside:
+                self.crossings += 1
+                if b.committed == b.inside:
+                    b.committed = None
+            b.inside = now_in
+            target, _ = self._target(b)
+            if b.committed is None and target is not None and target in near_any[b.rid]:
+                if b.waiting_since is None:
+                    b.waiting_since = self.t
+                if b.v < 1e-3 and not b.stopped_waiting:
+                    b.stopped_waiting = True
+                    self.waits += 1
+        self._contacts(ids, poses)
+
+    def _contacts(self, ids: list[str], poses: Mapping[str, Pose]) -> None:
+        spec = self.config.spec
+        xy = np.array([poses[r][:2] for r in ids]).reshape(-1, 2)
+        d = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
+        close = np.argwhere(np.triu(d < 2 * spec.radius, k=1))
+        touching: set[tuple[str, str]] = set()
+        for i, j in close.tolist():
+            a, b = ids[i], ids[j]
+            if rectangles_overlap(footprint(poses[a], spec), footprint(poses[b], spec)):
+                touching.add((a, b))
+        self.contacts += len(touching - self._touching)
+        self._touching = touching
+
+    def ongoing_waits(self) -> dict[str, float]:
+        return {b.rid: self.t - b.waiting_since for b in self.bots if b.waiting_since is not None}
+
+    def result(self, seed: int) -> TownResult:
+        ongoing = self.ongoing_waits()
+        waits = self.wait_times + list(ongoing.values())
+        minutes = self.t / 60.0
+        return TownResult(
+            seed=seed,
+            robots=len(self.bots),
+            duration=self.t,
+            contacts=self.contacts,
+            crossings=self.crossings,
+            crossings_per_minute=self.crossings / minutes if minutes > 0 else 0.0,
+            max_occupancy=self.max_occupancy,
+            waits=self.waits,
+            longest_wait=max(waits, default=0.0),
+            mean_wait=float(np.mean(waits)) if waits else 0.0,
+            starved=tuple(sorted(r for r, w in ongoing.items() if w > self.config.starve_after)),
+            distance=self.distance,
+            config=self.config,
+        )
+
+
+def run_town(
+    town: Town,
+    *,
+    robots: int,
+    seed: int,
+    duration: float,
+    config: TownConfig | None = None,
+    routes: Mapping[str, Sequence[Node]] | None = None,
+    observe: Observe | None = None,
+    on_step: Callable[[TownSim], None] | None = None,
+) -> TownResult:
+    """One deterministic trial of ``robots`` Duckiebots for ``duration`` seconds.
+
+    ``routes`` gives robots (``"duckie1"``, ...) a cyclic route of lane-graph nodes to follow
+    instead of random exits; ``observe`` replaces the true poses the coordinator gets (a
+    camera pipeline); ``on_step`` is called after every step (recording frames).
+
+    >>> from fleetlight.duckietown.maps import example_map, load_town
+    >>> r = run_town(load_town(example_map("small_town")), robots=3, seed=1, duration=20)
+    >>> r.contacts, r.max_occupancy <= 1
+    (0, True)
+    """
+    if robots < 1:
+        raise ValueError(f"robots must be >= 1, got {robots}")
+    if not duration > 0:
+        raise ValueError(f"duration must be > 0 seconds, got {duration}")
+    sim = TownSim(town, robots=robots, seed=seed, config=config, routes=routes)
+    steps = round(duration / sim.config.dt)
+    for _ in range(steps):
+        sim.step(observe)
+        if on_step is not None:
+            on_step(sim)
+    return sim.result(seed)
