@@ -26,7 +26,7 @@ import numpy as np
 from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.arrival import ArrivalEstimator
 from fleetlight.core.geometry import point_segment, segment_segment
-from fleetlight.core.paths import PathGeometry
+from fleetlight.core.paths import PathGeometry, TimeTables
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -308,9 +308,11 @@ class ConflictIndex:
         threshold: float,
         estimator: ArrivalEstimator,
         latch: bool,
+        timed: TimeTables | None = None,
     ) -> ConflictSet:
         """Conflicts now. Arrays are indexed by slot: progress is the arc length of each
-        robot along its path, speeds its current and nominal speed."""
+        robot along its path, speeds its current and nominal speed. ``timed``: robots (by
+        slot) that reported their own arrival times; they replace ``estimator`` for them."""
         if len(self._a) == 0:
             return ConflictSet.empty()
         a, b = self._a, self._b
@@ -321,6 +323,12 @@ class ConflictIndex:
         active = (occ_a | (self._end_a > pa)) & (occ_b | (self._end_b > pb))
         ta = estimator(np.maximum(self._sa - pa, 0.0), speed[a], max_speed[a])
         tb = estimator(np.maximum(self._sb - pb, 0.0), speed[b], max_speed[b])
+        if timed:
+            ta, tb = np.array(ta, dtype=np.float64), np.array(tb, dtype=np.float64)
+            for side, s, p, t in ((a, self._sa, pa, ta), (b, self._sb, pb, tb)):
+                m = timed.has[side]
+                if m.any():
+                    t[m] = timed.arrival(side[m], np.maximum(s[m] - p[m], 0.0))
         timely = (np.abs(ta - tb) < threshold) | occ_a | occ_b
         hit = active & (timely | self._latched) if latch else active & timely
         if latch:

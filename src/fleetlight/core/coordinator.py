@@ -29,7 +29,14 @@ from fleetlight.core.clustering import assign_zone_ids, cluster_pairs, local_zon
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict, ConflictIndex, ConflictSet
 from fleetlight.core.geometry import point_segment
-from fleetlight.core.paths import PathGeometry, point_at, refresh_geometry
+from fleetlight.core.paths import (
+    PathGeometry,
+    TimedPath,
+    TimeTables,
+    point_at,
+    refresh_geometry,
+    timed_path,
+)
 from fleetlight.core.precedence import History, Motion, Pair, PrecedencePolicy
 from fleetlight.core.queues import Fleet, inside, zone_queues
 from fleetlight.core.resolution import ResolutionPolicy, ZoneDecision, ZoneQueue, policy_from_name
@@ -109,6 +116,7 @@ class Coordinator:
         self._still_since: dict[str, float] = {}
         self._now = 0.0
         self._asked: dict[str, float] = {}
+        self._timed: dict[str, tuple[RobotReport, TimedPath]] = {}
         self._next_zone_id = 1
         self._last = _Snapshot()
         self._timing = timing
@@ -214,6 +222,7 @@ class Coordinator:
             threshold=cfg.arrival_threshold,
             estimator=self.arrival,
             latch=cfg.latch,
+            timed=self._time_tables(now, occupants, fleet.max_speed),
         )
         t3 = self._lap("conflicts", clock, t2)
 
@@ -426,6 +435,31 @@ class Coordinator:
         )
 
     # -- helpers -----------------------------------------------------------------------
+    def _time_tables(
+        self, now: float, occupants: frozenset[str], max_speed: FloatArray
+    ) -> TimeTables | None:
+        """Robots that reported their own arrival times (``path_times``), by slot; each
+        report's table is built once (reports are immutable)."""
+        cache = self._timed
+        paths: dict[int, TimedPath] = {}
+        slot = self._index.slot
+        for rid, t in self._robots.items():
+            r = t.report
+            if r.path_times is None or rid in occupants or rid not in slot:
+                continue
+            hit = cache.get(rid)
+            if hit is None or hit[0] is not r:
+                p = timed_path(r)
+                if p is None:
+                    continue
+                hit = cache[rid] = (r, p)
+            paths[slot[rid]] = hit[1]
+        for rid in [r for r in cache if r not in self._robots]:
+            del cache[rid]
+        if not paths:
+            return None
+        return TimeTables(paths, max_speed=max_speed, now=now)
+
     def _fleet(self) -> Fleet:
         """This update's fleet as arrays indexed by the conflict index's slots."""
         cfg = self.config

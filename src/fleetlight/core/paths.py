@@ -7,6 +7,10 @@ pieces no longer than the radius, so that a conflict's box is tight. Geometry is
 only for robots whose path is new (:class:`~fleetlight.core.accept.PathChange`); a robot
 without a path, stale, or whose input was refused is an *occupant*: a point at its
 position that others must keep clear of.
+
+Robots that report their own arrival times (``RobotReport.path_times``, e.g. VDA 5050
+ETAs) get a :class:`TimedPath` per report; :class:`TimeTables` answers stage 3's
+arrival-time question for all of them at once, in place of the arrival estimator.
 """
 
 from __future__ import annotations
@@ -17,10 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import FloatArray, IntArray
 from fleetlight.core.accept import PathChange, Tracked
 from fleetlight.core.config import CoordinatorConfig
-from fleetlight.core.geometry import cumulative_length, resample
+from fleetlight.core.geometry import cumulative_length, point_segment, resample
+from fleetlight.core.types import RobotReport
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -94,3 +99,88 @@ def point_at(geom: PathGeometry, arc: float) -> tuple[float, float]:
     x = float(np.interp(arc, geom.cum, geom.points[:, 0]))
     y = float(np.interp(arc, geom.cum, geom.points[:, 1]))
     return (x, y)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class TimedPath:
+    """One report's own arrival times along its path (``RobotReport.path_times``)."""
+
+    cum: FloatArray
+    """(m,) arc length at each point of the reported path, increasing (points within a
+    micrometre of the previous one are dropped, keeping the first one's time)."""
+    times: FloatArray
+    """(m,) arrival time at each point (absolute, the coordinator's clock)."""
+    start: float
+    """Arc length of the robot's position projected on the reported path."""
+
+
+def timed_path(report: RobotReport) -> TimedPath | None:
+    """The :class:`TimedPath` of ``report``, or None without ``path_times``."""
+    if report.path_times is None or report.path is None:
+        return None
+    path = report.path
+    cum = cumulative_length(path)
+    if path[0, 0] == report.position[0] and path[0, 1] == report.position[1]:
+        start = 0.0  # the usual "path from where I am": no projection needed
+    else:
+        xy = np.asarray(report.position, dtype=np.float64)
+        d, t = point_segment(xy, path[:-1], path[1:])
+        k = int(np.argmin(d))
+        start = float(cum[k] + t[k] * (cum[k + 1] - cum[k]))
+    times = np.asarray(report.path_times)
+    # repeated points (segments under a micrometre): the robot is there from the first
+    # time on; TimeTables needs strictly increasing arc lengths
+    keep = np.r_[True, np.diff(cum) > 1e-6]
+    if not keep.all():
+        cum, times = cum[keep], times[keep]
+    return TimedPath(cum, times, start)
+
+
+class TimeTables:
+    """The arrival times of every robot that reported its own (by slot), for one update.
+
+    ``arrival(slots, remaining)`` answers what the coordinator's arrival estimator answers
+    for other robots: seconds from ``now`` until robot ``slots[i]`` has driven
+    ``remaining[i]`` further along its path, interpolated from its ``path_times`` over
+    the path's cumulative arc length. Past the path's end it continues at its nominal
+    speed; times already passed count as now (0). All robots' tables sit in one array
+    (each robot's arc lengths shifted past the previous robot's), so one ``np.interp``
+    answers every entry at once.
+
+    >>> r = RobotReport(robot_id="a", position=(1, 0), heading=0, speed=1, max_speed=1,
+    ...     radius=0.5, path=[(0, 0), (4, 0)], path_times=[10.0, 18.0], stamp=10.0)
+    >>> tables = TimeTables({0: timed_path(r)}, max_speed=np.array([1.0]), now=11.0)
+    >>> tables.arrival(np.zeros(3, dtype=np.int64), np.array([0.0, 1.0, 5.0])).tolist()
+    [1.0, 3.0, 9.0]
+    """
+
+    def __init__(self, paths: Mapping[int, TimedPath], *, max_speed: FloatArray, now: float):
+        n = len(max_speed)
+        self.has = np.zeros(n, dtype=bool)
+        self._base = np.zeros(n)
+        self._start = np.zeros(n)
+        self._end = np.zeros(n)
+        self._vmax = np.asarray(max_speed, dtype=np.float64)
+        cums, times = [], []
+        base = 0.0
+        for k in sorted(paths):
+            p = paths[k]
+            self.has[k] = True
+            self._base[k] = base
+            self._start[k] = p.start
+            self._end[k] = float(p.cum[-1])
+            cums.append(p.cum + base)
+            times.append(p.times - now)
+            base += float(p.cum[-1]) + 1.0
+        self._cum = np.concatenate(cums) if cums else np.zeros(1)
+        self._times = np.concatenate(times) if times else np.zeros(1)
+
+    def __bool__(self) -> bool:
+        return bool(self.has.any())
+
+    def arrival(self, slots: IntArray, remaining: FloatArray) -> FloatArray:
+        s = self._start[slots] + np.asarray(remaining, dtype=np.float64)
+        end = self._end[slots]
+        t = np.interp(self._base[slots] + np.minimum(s, end), self._cum, self._times)
+        t = t + np.maximum(s - end, 0.0) / self._vmax[slots]
+        return np.asarray(np.maximum(t, 0.0))

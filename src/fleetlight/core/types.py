@@ -100,6 +100,35 @@ def _path(robot_id: str, value: Any) -> FloatArray | None:
     return arr
 
 
+def _path_times(robot_id: str, value: Any, path: FloatArray | None) -> FloatArray | None:
+    if value is None:
+        return None
+    if path is None:
+        raise InvalidReport(robot_id, "path_times", "given without a path")
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidReport(robot_id, "path_times", "expected a sequence of numbers") from None
+    if arr.shape != (len(path),):
+        raise InvalidReport(
+            robot_id,
+            "path_times",
+            f"expected {len(path)} times (one per path point), got shape {arr.shape}",
+        )
+    finite = np.isfinite(arr)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        raise InvalidReport(robot_id, f"path_times[{i}]", f"must be finite, got {arr[i]}")
+    back = np.flatnonzero(np.diff(arr) < 0)
+    if len(back):
+        i = int(back[0]) + 1
+        raise InvalidReport(
+            robot_id, f"path_times[{i}]", f"goes backwards: {arr[i]} after {arr[i - 1]}"
+        )
+    arr.setflags(write=False)
+    return arr
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class RobotReport:
     """One robot's state and plan, as sent to the coordinator (paper, Section 3).
@@ -130,6 +159,10 @@ class RobotReport:
     path_version: int | None = field(default=None)
     """Optional: a counter the robot bumps at every (re)plan. When given, the coordinator
     recomputes path geometry only when it changes; otherwise it compares the points."""
+    path_times: FloatArray | None = None
+    """Optional: the robot's own arrival time at each point of ``path`` (absolute seconds
+    on the coordinator's clock, one per point, non-decreasing), e.g. VDA 5050 ETAs.
+    Conflict detection then uses them for this robot instead of its arrival estimator."""
 
     def __post_init__(self) -> None:
         rid = self.robot_id
@@ -151,6 +184,7 @@ class RobotReport:
             object.__setattr__(self, "max_decel", v)
         object.__setattr__(self, "stamp", _finite(rid, "stamp", self.stamp))
         object.__setattr__(self, "path", _path(rid, self.path))
+        object.__setattr__(self, "path_times", _path_times(rid, self.path_times, self.path))
         if self.intent is not None and not isinstance(self.intent, str):
             raise InvalidReport(rid, "intent", f"expected a string, got {self.intent!r}")
 
@@ -169,10 +203,12 @@ class RobotReport:
         max_decel: float | None = None,
         intent: str | None = None,
         path_version: int | None = None,
+        path_times: FloatArray | None = None,
     ) -> RobotReport:
         """A report built without validation, for trusted in-process callers that
         already hold clean values (the simulator): ``path`` must be a read-only float
-        ``(n, 2)`` array, n >= 2, or None. Untrusted input goes through the constructor.
+        ``(n, 2)`` array, n >= 2, or None, and ``path_times`` a read-only float ``(n,)``
+        array, non-decreasing, or None. Untrusted input goes through the constructor.
         """
         r = object.__new__(cls)
         for name, value in (
@@ -187,6 +223,7 @@ class RobotReport:
             ("max_decel", max_decel),
             ("intent", intent),
             ("path_version", path_version),
+            ("path_times", path_times),
         ):
             object.__setattr__(r, name, value)
         return r

@@ -1,0 +1,475 @@
+"""Pure conversions between VDA 5050 messages (decoded JSON) and fleetlight's values.
+
+In: :func:`state_from_json` (and its short form :func:`report_from_state`) turns a
+``state`` into a :class:`~fleetlight.core.types.RobotReport` plus what the adapter needs
+besides (paused, zone requests, action states); :func:`footprint_from_factsheet` and
+:func:`connection_from_json` read the other robot topics. Out: builders of
+``instantActions`` (``startPause`` / ``stopPause`` and fleetlight's replan request),
+``responses`` and ``connection`` (what a robot sends besides: :mod:`.robot_messages`).
+
+Units: metres, seconds, radians. Wall-clock times are POSIX seconds; a state's ETAs are
+taken relative to the state's own ``timestamp`` and placed on the coordinator's clock at
+the message's arrival (``received``), so a robot whose clock is off does not shift them.
+
+>>> iso_timestamp(0.5)
+'1970-01-01T00:00:00.500Z'
+>>> parse_timestamp('1970-01-01T00:00:01.250Z')
+1.25
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import uuid
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fleetlight.adapters.vda5050.nurbs import NurbsError, nurbs_points
+from fleetlight.adapters.vda5050.topics import Version
+from fleetlight.adapters.vda5050.v2 import upgrade_state
+from fleetlight.adapters.vda5050.validate import problem_field, validate
+from fleetlight.core.types import InvalidReport, ReplanRequest, RobotReport
+
+__all__ = [
+    "PAUSE",
+    "REPLAN",
+    "RESUME",
+    "Action",
+    "ConnectionState",
+    "Footprint",
+    "StateInfo",
+    "ZoneRequest",
+    "ZoneResponse",
+    "connection_from_json",
+    "connection_to_json",
+    "footprint_from_factsheet",
+    "header_to_json",
+    "instant_actions_to_json",
+    "iso_timestamp",
+    "new_action_id",
+    "parse_timestamp",
+    "pause_action",
+    "replan_action",
+    "report_from_state",
+    "responses_to_json",
+    "state_from_json",
+]
+
+PAUSE = "startPause"
+RESUME = "stopPause"
+REPLAN = "fleetlight.replan"
+"""fleetlight's own instant action asking for a new path (not in the standard; see
+:func:`replan_action`)."""
+
+ConnectionState = str
+"""``ONLINE``, ``OFFLINE``, ``HIBERNATING`` or ``CONNECTION_BROKEN``."""
+
+
+def iso_timestamp(t: float) -> str:
+    """POSIX seconds as VDA 5050 writes them: ISO 8601, UTC, milliseconds, ``Z``."""
+    d = _dt.datetime.fromtimestamp(t, tz=_dt.UTC)
+    return d.strftime("%Y-%m-%dT%H:%M:%S.") + f"{d.microsecond // 1000:03d}Z"
+
+
+def parse_timestamp(s: str) -> float:
+    """An ISO 8601 timestamp as POSIX seconds (``Z`` or an offset; no zone means UTC)."""
+    d = _dt.datetime.fromisoformat(s.replace("Z", "+00:00").replace("z", "+00:00"))
+    if d.tzinfo is None:
+        d = d.replace(tzinfo=_dt.UTC)
+    return d.timestamp()
+
+
+def new_action_id() -> str:
+    """A fresh, unique actionId (a UUID, as the standard suggests)."""
+    return str(uuid.uuid4())
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Footprint:
+    """What the coordinator needs of a robot besides its state: disc radius (m), top
+    speed (m/s) and, if known, braking deceleration (m/s^2)."""
+
+    radius: float = 0.5
+    max_speed: float = 1.0
+    max_decel: float | None = None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ZoneRequest:
+    """One entry of ``state.zoneRequests``."""
+
+    request_id: str
+    request_type: str
+    """``ACCESS`` or ``REPLANNING``."""
+    zone_id: str
+    zone_set_id: str
+    status: str
+    """``REQUESTED``, ``GRANTED``, ``REVOKED`` or ``EXPIRED``."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ZoneResponse:
+    """One entry of a ``responses`` message."""
+
+    request_id: str
+    grant_type: str
+    """``GRANTED``, ``QUEUED``, ``REVOKED`` or ``REJECTED``."""
+    lease_expiry: float | None = None
+    """POSIX seconds, or None for no lease."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Action:
+    """An instant action: type, id and parameters (key, JSON value)."""
+
+    action_type: str
+    action_id: str
+    parameters: tuple[tuple[str, Any], ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class StateInfo:
+    """A state as fleetlight reads it."""
+
+    report: RobotReport
+    timestamp: float
+    """The message's own ``timestamp`` (POSIX seconds, the robot's clock)."""
+    map_id: str
+    paused: bool | None
+    """``state.paused`` (None when the robot does not send it)."""
+    driving: bool
+    action_states: Mapping[str, str]
+    """actionId -> actionStatus, from ``instantActionStates`` and ``actionStates``."""
+    zone_requests: tuple[ZoneRequest, ...]
+
+
+def _refuse(rid: str, problem: str) -> InvalidReport:
+    return InvalidReport(rid, problem_field(problem), problem)
+
+
+def _header_checks(msg: Mapping[str, Any], rid: str, manufacturer: str, serial_number: str) -> None:
+    if msg["manufacturer"] != manufacturer:
+        raise InvalidReport(
+            rid, "manufacturer", f"{msg['manufacturer']!r} does not match the topic's"
+        )
+    if msg["serialNumber"] != serial_number:
+        raise InvalidReport(
+            rid, "serialNumber", f"{msg['serialNumber']!r} does not match the topic's"
+        )
+
+
+def _timestamp(rid: str, value: str, name: str) -> float:
+    try:
+        t = parse_timestamp(value)
+    except (ValueError, OverflowError, OSError):
+        raise InvalidReport(rid, name, f"not an ISO 8601 timestamp: {value!r}") from None
+    if not math.isfinite(t):
+        raise InvalidReport(rid, name, f"not a finite time: {value!r}")
+    return t
+
+
+def _dedupe(points: list[tuple[float, float]], times: list[float] | None) -> None:
+    """Drop points equal to the previous one (and their times): zero-length segments."""
+    i = 1
+    while i < len(points):
+        if points[i] == points[i - 1]:
+            del points[i]
+            if times is not None:
+                times[i - 1] = min(times[i - 1], times[i])
+                del times[i]
+        else:
+            i += 1
+
+
+def _path_of(
+    msg: Mapping[str, Any],
+    rid: str,
+    xy: tuple[float, float],
+    map_id: str,
+    timestamp: float,
+    received: float,
+) -> tuple[list[tuple[float, float]] | None, list[float] | None]:
+    """The path (map frame) and, from intermediatePath, the times on the loop's clock."""
+    inter = msg.get("intermediatePath")
+    if inter is not None and inter["polyline"]:
+        points = [xy]
+        times = [received]
+        last = -math.inf
+        for i, p in enumerate(inter["polyline"]):
+            name = f"intermediatePath.polyline[{i}].eta"
+            eta = _timestamp(rid, p["eta"], name)
+            if eta < last:
+                raise InvalidReport(rid, name, "goes backwards (ETAs must not decrease)")
+            last = eta
+            points.append((float(p["x"]), float(p["y"])))
+            times.append(received + max(0.0, eta - timestamp))
+        _dedupe(points, times)
+        return (points, times) if len(points) >= 2 else (None, None)
+    planned = msg.get("plannedPath")
+    if planned is not None:
+        traj = planned["trajectory"]
+        cps = traj["controlPoints"]
+        try:
+            curve = nurbs_points(
+                [(c["x"], c["y"]) for c in cps],
+                weights=[c.get("weight", 1.0) for c in cps],
+                degree=traj.get("degree", 1),
+                knots=traj.get("knotVector"),
+            )
+        except NurbsError as exc:
+            raise InvalidReport(rid, f"plannedPath.trajectory.{exc.field}", exc.reason) from None
+        pts = [(float(x), float(y)) for x, y in curve.tolist()]
+        _dedupe(pts, None)
+        return (pts, None) if len(pts) >= 2 else (None, None)
+    nodes = [
+        n
+        for n in msg.get("nodeStates", [])
+        if n["released"] and "nodePosition" in n and n["nodePosition"]["mapId"] == map_id
+    ]
+    if nodes:
+        nodes.sort(key=lambda n: n["sequenceId"])
+        pts = [xy] + [(float(n["nodePosition"]["x"]), float(n["nodePosition"]["y"])) for n in nodes]
+        _dedupe(pts, None)
+        return (pts, None) if len(pts) >= 2 else (None, None)
+    return None, None
+
+
+def state_from_json(
+    msg: Any,
+    *,
+    manufacturer: str,
+    serial_number: str,
+    received: float,
+    footprint: Footprint = Footprint(),
+    version: Version = Version.V3,
+    offset: tuple[float, float] = (0.0, 0.0),
+) -> StateInfo:
+    """Read a ``state`` message of robot ``manufacturer/serial_number`` (from its topic).
+
+    Validated against the official schema (2.x states after :func:`~.v2.upgrade_state`),
+    then: the header must name the topic's robot, the robot must be localized. The path
+    is, in this order of preference: ``intermediatePath`` (its ETAs become
+    ``RobotReport.path_times``), ``plannedPath`` (NURBS), the released order nodes with a
+    position on the robot's map, else none. ``received`` (s, the coordinator's clock)
+    stamps the report. ``offset`` shifts the robot's map frame (robots on different maps
+    are kept apart by the caller this way). Raises :class:`InvalidReport` naming robot and
+    field for anything it refuses, and nothing else.
+    """
+    rid = f"{manufacturer}/{serial_number}"
+    if version is Version.V2:
+        msg = upgrade_state(msg)
+    problem = validate("state", msg)
+    if problem is not None:
+        raise _refuse(rid, problem)
+    _header_checks(msg, rid, manufacturer, serial_number)
+    timestamp = _timestamp(rid, msg["timestamp"], "timestamp")
+    pos = msg.get("mobileRobotPosition")
+    if pos is None:
+        raise InvalidReport(rid, "mobileRobotPosition", "missing: the robot cannot be placed")
+    if not pos["localized"]:
+        raise InvalidReport(rid, "mobileRobotPosition.localized", "false: x, y cannot be trusted")
+    map_id = str(pos["mapId"])
+    xy = (float(pos["x"]), float(pos["y"]))
+    vel = msg.get("velocity") or {}
+    speed = math.hypot(float(vel.get("vx", 0.0)), float(vel.get("vy", 0.0)))
+    points, times = _path_of(msg, rid, xy, map_id, timestamp, received)
+    dx, dy = offset
+    path = None if points is None else np.array(points, dtype=np.float64) + np.array([dx, dy])
+    states: dict[str, str] = {}
+    for key in ("actionStates", "instantActionStates"):
+        for a in msg.get(key, []):
+            states[a["actionId"]] = a["actionStatus"]
+    try:
+        report = RobotReport(
+            robot_id=rid,
+            position=(xy[0] + dx, xy[1] + dy),
+            heading=float(pos["theta"]),
+            speed=speed,
+            max_speed=footprint.max_speed,
+            radius=footprint.radius,
+            path=path,
+            stamp=received,
+            max_decel=footprint.max_decel,
+            path_times=None if times is None else np.array(times, dtype=np.float64),
+        )
+    except OverflowError:
+        raise InvalidReport(rid, "mobileRobotPosition", "coordinates out of range") from None
+    requests = tuple(
+        ZoneRequest(
+            request_id=z["requestId"],
+            request_type=z["requestType"],
+            zone_id=z["zoneId"],
+            zone_set_id=z["zoneSetId"],
+            status=z["requestStatus"],
+        )
+        for z in msg.get("zoneRequests", [])
+    )
+    return StateInfo(
+        report=report,
+        timestamp=timestamp,
+        map_id=map_id,
+        paused=msg.get("paused"),
+        driving=bool(msg["driving"]),
+        action_states=states,
+        zone_requests=requests,
+    )
+
+
+def report_from_state(msg: Any, **kwargs: Any) -> RobotReport:
+    """The :class:`RobotReport` of a ``state`` (same arguments as :func:`state_from_json`)."""
+    return state_from_json(msg, **kwargs).report
+
+
+_V2_PHYSICAL = {"maximumSpeed": "speedMax", "maximumDeceleration": "decelerationMax"}
+
+
+def footprint_from_factsheet(
+    msg: Any, default: Footprint = Footprint(), version: Version = Version.V3
+) -> Footprint:
+    """A robot's footprint from its ``factsheet.physicalParameters``: the disc around its
+    ``width`` x ``length`` rectangle (radius = half the diagonal), its ``maximumSpeed``
+    and ``maximumDeceleration`` (2.x: ``speedMax``, ``decelerationMax``); values that are
+    not positive keep ``default``'s. Raises ValueError (naming the field) for a message
+    that is not a valid factsheet (2.x: only the fields read here are checked, the 2.x
+    schema is not shipped)."""
+    names = {k: k for k in ("width", "length", "maximumSpeed", "maximumDeceleration")}
+    if version is Version.V2:
+        names.update(_V2_PHYSICAL)
+        phys = msg.get("physicalParameters") if isinstance(msg, dict) else None
+        if not isinstance(phys, dict):
+            raise ValueError("factsheet: physicalParameters: missing or not an object")
+        for key in names.values():
+            v = phys.get(key)
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ValueError(f"factsheet: physicalParameters.{key}: must be a number")
+    else:
+        problem = validate("factsheet", msg)
+        if problem is not None:
+            raise ValueError(problem)
+        phys = msg["physicalParameters"]
+    diag = math.hypot(float(phys[names["width"]]), float(phys[names["length"]])) / 2
+    vmax = float(phys[names["maximumSpeed"]])
+    decel = float(phys[names["maximumDeceleration"]])
+    return Footprint(
+        radius=diag if math.isfinite(diag) and diag > 0 else default.radius,
+        max_speed=vmax if math.isfinite(vmax) and vmax > 0 else default.max_speed,
+        max_decel=decel if math.isfinite(decel) and decel > 0 else default.max_decel,
+    )
+
+
+def connection_from_json(msg: Any) -> ConnectionState:
+    """The ``connectionState`` of a ``connection`` message (ValueError if invalid)."""
+    problem = validate("connection", msg)
+    if problem is not None:
+        raise ValueError(problem)
+    return str(msg["connectionState"])
+
+
+def header_to_json(
+    header_id: int, timestamp: float, manufacturer: str, serial_number: str, version: Version
+) -> dict[str, Any]:
+    """The header every VDA 5050 message starts with."""
+    return {
+        "headerId": int(header_id),
+        "timestamp": iso_timestamp(timestamp),
+        "version": version.protocol,
+        "manufacturer": manufacturer,
+        "serialNumber": serial_number,
+    }
+
+
+def pause_action(pause: bool, action_id: str) -> Action:
+    """``startPause`` (``pause``) or ``stopPause``."""
+    return Action(action_type=PAUSE if pause else RESUME, action_id=action_id)
+
+
+def replan_action(
+    request: ReplanRequest, action_id: str, offset: tuple[float, float] = (0.0, 0.0)
+) -> Action:
+    """fleetlight's replan request as an instant action of type ``fleetlight.replan``.
+
+    VDA 5050 has no message for "plan around this region", so the request goes out as
+    an instant action of fleetlight's own type with two parameters: ``avoid``, a list of
+    boxes ``{"xMin", "yMin", "xMax", "yMax"}`` (metres, the robot's map frame) its new
+    path should keep out of, and ``reason`` (``head-on``, ``cycle``, ``occupant`` or
+    ``blocked``). It validates against the standard's instantActions schema (parameter
+    values may be arrays of objects). A robot that does not know the type rejects it
+    (the standard's answer to an unknown action is a FAILED action state); the
+    coordinator keeps it at its signal either way, and a master control that wants to
+    act on it (a new order) can read it on the robot's ``instantActions`` topic.
+    """
+    dx, dy = offset
+    boxes = [
+        {"xMin": b[0] - dx, "yMin": b[1] - dy, "xMax": b[2] - dx, "yMax": b[3] - dy}
+        for b in request.avoid
+    ]
+    return Action(
+        action_type=REPLAN,
+        action_id=action_id,
+        parameters=(("avoid", boxes), ("reason", request.reason)),
+    )
+
+
+def instant_actions_to_json(
+    *,
+    header_id: int,
+    timestamp: float,
+    manufacturer: str,
+    serial_number: str,
+    actions: Iterable[Action],
+    version: Version = Version.V3,
+) -> dict[str, Any]:
+    """An ``instantActions`` message (every action's blockingType is NONE)."""
+    out = header_to_json(header_id, timestamp, manufacturer, serial_number, version)
+    items = []
+    for a in actions:
+        item: dict[str, Any] = {
+            "actionType": a.action_type,
+            "actionId": a.action_id,
+            "blockingType": "NONE",
+        }
+        if a.parameters:
+            item["actionParameters"] = [{"key": k, "value": v} for k, v in a.parameters]
+        items.append(item)
+    out["actions"] = items
+    return out
+
+
+def responses_to_json(
+    *,
+    header_id: int,
+    timestamp: float,
+    manufacturer: str,
+    serial_number: str,
+    responses: Iterable[ZoneResponse],
+    version: Version = Version.V3,
+) -> dict[str, Any]:
+    """A ``responses`` message answering zone requests."""
+    out = header_to_json(header_id, timestamp, manufacturer, serial_number, version)
+    items = []
+    for r in responses:
+        item: dict[str, Any] = {"requestId": r.request_id, "grantType": r.grant_type}
+        if r.lease_expiry is not None:
+            item["leaseExpiry"] = iso_timestamp(r.lease_expiry)
+        items.append(item)
+    out["responses"] = items
+    return out
+
+
+def connection_to_json(
+    *,
+    header_id: int,
+    timestamp: float,
+    manufacturer: str,
+    serial_number: str,
+    state: ConnectionState,
+    version: Version = Version.V3,
+) -> dict[str, Any]:
+    """A ``connection`` message (a robot's, or its last will)."""
+    out = header_to_json(header_id, timestamp, manufacturer, serial_number, version)
+    out["connectionState"] = state
+    return out
