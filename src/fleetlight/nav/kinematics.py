@@ -79,14 +79,22 @@ def dynamic_window(
     return v_lo, v_hi, w_lo, w_hi
 
 
+def _reach(current: float, command: float, reach: float) -> float:
+    """``command`` clamped to ``current +- reach``; a stop (0) within one step's reach
+    and float slack is reached exactly, so braking never leaves a residual speed."""
+    if command == 0.0 and abs(current) <= reach * (1.0 + _SNAP):
+        return 0.0
+    return min(max(command, current - reach), current + reach)
+
+
 def clamp_command(
     state: FloatArray, v_cmd: float, w_cmd: float, dt: float, limits: UnicycleLimits
 ) -> tuple[float, float]:
     """The command actually applied: clamped to the acceleration window, then to the limits."""
     v, w = float(state[3]), float(state[4])
     dv, dw = limits.max_accel * dt, limits.max_yaw_accel * dt
-    v_new = min(max(v_cmd, v - dv), v + dv)
-    w_new = min(max(w_cmd, w - dw), w + dw)
+    v_new = _reach(v, v_cmd, dv)
+    w_new = _reach(w, w_cmd, dw)
     v_new = min(max(v_new, limits.min_speed), limits.max_speed)
     w_new = min(max(w_new, -limits.max_yaw_rate), limits.max_yaw_rate)
     return v_new, w_new
