@@ -214,7 +214,8 @@ def test_the_router_restarted_both_sides_reconnect(start_serve, robots, router):
         down = time.monotonic()
         router.start()
         wait_until(lambda: fresh_lock(r, down + 0.1), timeout=30)
-        assert r.last_lock().value is False
+        # an outage longer than stale_after holds the robot until its next messages
+        wait_until(lambda: r.last_lock().value is False, timeout=10)
 
 
 def test_sigterm_stops_cleanly_with_a_last_stop_to_every_robot(start_serve, robots):
