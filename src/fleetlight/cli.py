@@ -1,6 +1,7 @@
 """The ``fleetlight`` command line: one trial, a sweep, its report, the paper's protocol.
 
     fleetlight run --robots 6 --mode hybrid --policy precedence --seed 3 --gif trial.gif
+    fleetlight run --map warehouse.map --cell-size 6 --robots 100 --lifelong --duration 600
     fleetlight experiment --robots 1-10 --trials 50 --policies paper,precedence --out results/sweep
     fleetlight report results/sweep
     fleetlight reproduce
@@ -42,7 +43,10 @@ if TYPE_CHECKING:
     from fleetlight.adapters.ros2.recording import McapRecorder
     from fleetlight.experiments.plan import SweepPlan, System
     from fleetlight.experiments.runner import Backend, SweepSummary, TrialOutcome
+    from fleetlight.sim.config import SimConfig
+    from fleetlight.sim.lifelong import TaskSource
     from fleetlight.sim.results import TrialResult
+    from fleetlight.sim.world import World
 
 __all__ = ["app", "main"]
 
@@ -404,12 +408,47 @@ def run(
     ),
     every: int = typer.Option(5, "--every", min=1, help="GIF: one frame every this many steps."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    map_file: str | None = typer.Option(
+        None,
+        "--map",
+        help="Map file: ROS map_server YAML (.yaml), MovingAI or text (.map, .txt), image"
+        " (.png, .pgm ...); or a built-in map, warehouse-10-20-10-2-1 or crossdock"
+        " [default: the paper world].",
+        show_default=False,
+    ),
+    cell_size: int = typer.Option(
+        1, "--cell-size", min=1, help="--map: simulation cells per map cell along each axis."
+    ),
+    lifelong: bool = typer.Option(
+        False, "--lifelong", help="A robot that reaches its goal gets a new task at once."
+    ),
+    duration: float | None = typer.Option(
+        None,
+        "--duration",
+        min=0.0,
+        help="--lifelong: simulated seconds [default: the config's timeout].",
+        show_default=False,
+    ),
+    tasks_csv: Path | None = typer.Option(
+        None,
+        "--tasks",
+        help="--lifelong: CSV of x,y goals (cells), handed out in order [default: random"
+        " free cells].",
+        show_default=False,
+    ),
 ) -> None:
-    """Run one trial and print its per-robot table and summary."""
+    """Run one trial and print its per-robot table and summary.
+
+    With --lifelong, every robot takes a new task when it reaches its goal, for --duration
+    simulated seconds; prints the task metrics (throughput, task times, STOP time, contacts).
+    """
     from fleetlight.experiments.plan import System, parse_policies
     from fleetlight.experiments.provenance import git_revision
     from fleetlight.experiments.single import StepObserver, run_observed
+    from fleetlight.sim.lifelong import lifelong_result, lifelong_scenario
     from fleetlight.sim.scenario import Scenario
+    from fleetlight.sim.simulation import Simulation
+    from fleetlight.sim.world import World
     from fleetlight.viz.frames import SNAPSHOT_TIMES, AnimationRecorder, SnapshotRecorder
 
     cfg = _config(config)
@@ -424,8 +463,24 @@ def run(
     gif_path = _output_file(gif, "--gif", (".gif",))
     snap_path = _output_file(snapshots, "--snapshots", SNAPSHOT_SUFFIXES)
     record_path = _output_file(record, "--record", (".mcap",))
+    if not lifelong and (duration is not None or tasks_csv is not None):
+        raise CliError(f"{'--duration' if duration is not None else '--tasks'} needs --lifelong")
+    if cell_size != 1 and map_file is None:
+        raise CliError("--cell-size needs --map")
+    world = None if map_file is None else _load_map(map_file, cell_size)
+    task_source = None
     try:
-        scenario = Scenario.paper(robots, seed, config=cfg.sim)
+        if lifelong:
+            task_source = _task_source(world, cfg.sim, tasks_csv, seed)
+            scenario = lifelong_scenario(
+                robots,
+                seed,
+                task_source,
+                world=world if world is not None else World.paper(cfg.sim.world),
+                config=cfg.sim,
+            )
+        else:
+            scenario = Scenario.paper(robots, seed, config=cfg.sim, world=world)
     except ValueError as e:
         raise CliError(str(e)) from None
     snap = SnapshotRecorder(SNAPSHOT_TIMES) if snap_path else None
@@ -434,7 +489,24 @@ def run(
     observers: list[StepObserver] = [o for o in (snap, anim, recorder) if o is not None]
     _note_compiling()
     try:
-        result = run_observed(scenario, mode, cfg, observers)
+        if task_source is not None:
+            sim = Simulation(
+                scenario,
+                mode,
+                coordinator_config=cfg.coordinator,
+                tasks=task_source,
+                duration=cfg.sim.timeout if duration is None else duration,
+            )
+            for o in observers:
+                o.observe(sim)
+            while not sim.done:
+                sim.step()
+                for o in observers:
+                    o.observe(sim)
+            life = lifelong_result(sim)
+            result = life.trial
+        else:
+            result = run_observed(scenario, mode, cfg, observers)
     finally:
         if recorder is not None:
             recorder.close()  # a valid file up to where an interrupted trial got
@@ -452,6 +524,31 @@ def run(
         written.append(write_gif(gif_path, scenario.world, anim.frames, caption=caption))
     if record_path is not None:
         written.append(record_path)
+    if as_json and task_source is not None:
+        from fleetlight.experiments.store import to_json
+
+        doc = {
+            **life.summary(),
+            "system": system.name,
+            "policy": system.policy,
+            "map": scenario.world.name if map_file is None else map_file,
+            "cell_size": cell_size,
+            "robots": [dataclasses.asdict(r) for r in result.robots],
+            "scenario": result.scenario,
+            "tasks": [[t.robot, *t.goal, t.started, t.finished] for t in life.tasks],
+            "tasks_columns": ["robot", "goal_x", "goal_y", "started_step", "finished_step"],
+            "config_hash": cfg.fingerprint(),
+            "version": fleetlight.__version__,
+            "git_rev": git_revision(),
+            "files": [str(p) for p in written],
+        }
+        sys.stdout.write(to_json(doc) + "\n")
+        return
+    if task_source is not None:
+        _print_lifelong(life.summary(), system.name)
+        for p in written:
+            err.print(f"wrote {p}")
+        return
     if as_json:
         from fleetlight.experiments.store import to_json
 
@@ -459,6 +556,7 @@ def run(
             **result.summary(),
             "system": system.name,
             "policy": system.policy,
+            **({} if map_file is None else {"map": map_file, "cell_size": cell_size}),
             "robots": [dataclasses.asdict(r) for r in result.robots],
             "scenario": result.scenario,
             "config_hash": cfg.fingerprint(),
@@ -471,6 +569,54 @@ def run(
     _print_trial(result, scenario.config.dt, system.name)
     for p in written:
         err.print(f"wrote {p}")
+
+
+def _load_map(name: str, cell_size: int) -> World:
+    """``--map``: a file, else a built-in map's name."""
+    from fleetlight.sim.maps import BUILTIN_MAPS, MapError, builtin_map, load_map
+
+    path = Path(name)
+    if not path.exists() and name in BUILTIN_MAPS:
+        path = builtin_map(name)
+    try:
+        return load_map(path, cell_size=cell_size)
+    except MapError as e:
+        raise CliError(f"--map {e}") from None
+
+
+def _task_source(
+    world: World | None, sim: SimConfig, tasks_csv: Path | None, seed: int
+) -> TaskSource:
+    """``--lifelong``: the CSV task list, else random free cells drawn from ``seed``."""
+    from fleetlight.sim.lifelong import RandomTasks, TaskList
+    from fleetlight.sim.world import World
+
+    w = World.paper(sim.world) if world is None else world
+    inflation = sim.planner.inflation_cells
+    try:
+        if tasks_csv is not None:
+            return TaskList.from_csv(tasks_csv, w, inflation)
+        return RandomTasks.for_seed(w, inflation, seed)
+    except ValueError as e:
+        raise CliError(f"--tasks {e}" if tasks_csv is not None else str(e)) from None
+
+
+def _print_lifelong(summary: dict[str, Any], system: str) -> None:
+    def secs(v: float | None) -> str:
+        return "-" if v is None else f"{v:.1f} s"
+
+    s = summary
+    out.print(
+        f"{system}, {s['n_robots']} robots, seed {s['seed']}, lifelong for {s['duration']:g} s:"
+        f" {s['tasks_completed']} tasks completed ({s['throughput_per_hour']:.0f} per hour),"
+        f" {s['tasks_in_progress']} in progress; task time mean {secs(s['mean_task_time'])},"
+        f" p95 {secs(s['p95_task_time'])}; STOP time {s['stop_time']:.1f} s (all robots);"
+        f" patience replans {s['replans']}, requested replans {s['requested_replans']};"
+        f" deadlock events {s['deadlocks']}; contacts {s['robot_collisions']} robot-robot,"
+        f" {s['obstacle_collisions']} robot-obstacle; {s['steps']} steps"
+        f" ({s['wall_time']:.1f} s wall)",
+        soft_wrap=True,
+    )
 
 
 def _mcap_recorder(path: Path) -> McapRecorder:

@@ -48,6 +48,7 @@ from fleetlight.nav import (
 )
 from fleetlight.nav import step as unicycle_step
 from fleetlight.sim.config import SimConfig
+from fleetlight.sim.lifelong import TaskLedger, TaskSource
 from fleetlight.sim.metrics import ContactTracker, DeadlockDetector, RobotTotals, trial_result
 from fleetlight.sim.results import Mode, TrialResult
 from fleetlight.sim.scenario import Scenario
@@ -173,6 +174,11 @@ class Simulation:
 
     ``timing=True`` accumulates wall seconds per phase (:data:`PHASES`) in ``phase_times``
     (for the benchmark; it costs two clock reads per phase and robot).
+
+    ``tasks``: a lifelong run (:mod:`fleetlight.sim.lifelong`): a robot that reaches its goal
+    takes the next one from ``tasks`` at once (and parks when it gets None); the run lasts
+    ``duration`` seconds (default ``config.timeout``) whatever the robots do, and
+    ``task_ledger`` keeps the task accounting.
     """
 
     def __init__(
@@ -184,8 +190,14 @@ class Simulation:
         policy: str | None = None,
         timing: bool = False,
         signals: SignalSource | None = None,
+        tasks: TaskSource | None = None,
+        duration: float | None = None,
     ) -> None:
         wall0 = time.perf_counter()
+        if duration is not None and tasks is None:
+            raise ValueError("a duration needs a task source (a lifelong run)")
+        if duration is not None and not (math.isfinite(duration) and duration >= 0):
+            raise ValueError(f"duration must be finite and >= 0 seconds, got {duration}")
         self._scenario = scenario
         self._mode = Mode.parse(mode)
         cfg = self._config = scenario.config
@@ -217,6 +229,11 @@ class Simulation:
         self._others = tuple(np.delete(np.arange(n), i) for i in range(n))
         self._boxes = np.array(scenario.world.boxes, dtype=np.float64)  # writable: see nav.dwa
         self._static = _static_layer(scenario.world, self._dwa.reach) if cfg.static_layer else None
+        # The LIDAR sees nothing beyond its range: per cell, only the boxes and robots that can
+        # lie within it are scanned (same ranges as scanning all: a nearer hit never comes
+        # from a farther object), so a scan costs the same however large the map and fleet.
+        # (Copied per scan: numba would compile another specialisation for read-only boxes.)
+        self._lidar_boxes = _static_layer(scenario.world, cfg.lidar.max_range)
         self._inflated = scenario.world.inflated(cfg.planner.inflation_cells)
 
         self._state = np.zeros((n, 5))  # x, y, theta, v, omega
@@ -240,7 +257,12 @@ class Simulation:
         self._signals: Mapping[str, Signal] = {}
         self._views: tuple[RobotView, ...] | None = None
         self._step_count = 0
-        self._max_steps = _steps(cfg.timeout, cfg.dt)
+        self._max_steps = _steps(cfg.timeout if duration is None else duration, cfg.dt)
+        self._tasks = tasks
+        self._ledger = None if tasks is None else TaskLedger(n)
+        if self._ledger is not None:
+            for i in range(n):
+                self._ledger.start(i, (float(self._goal[i, 0]), float(self._goal[i, 1])), 0)
         self._contacts = ContactTracker(scenario.world, self._radius)
         self._deadlocks = DeadlockDetector(after_steps=int(cfg.deadlock_after / cfg.dt + _EPS))
         self._timing = timing
@@ -279,8 +301,16 @@ class Simulation:
 
     @property
     def done(self) -> bool:
-        """Every robot reached its goal, or the timeout (``config.timeout``) has passed."""
+        """Every robot reached its goal, or the timeout (``config.timeout``) has passed;
+        a lifelong run: its duration has passed."""
+        if self._ledger is not None:
+            return self._step_count >= self._max_steps
         return bool(self._reached.all()) or self._step_count >= self._max_steps
+
+    @property
+    def task_ledger(self) -> TaskLedger | None:
+        """A lifelong run's task accounting; None otherwise."""
+        return self._ledger
 
     @property
     def robots(self) -> tuple[RobotView, ...]:
@@ -426,6 +456,12 @@ class Simulation:
         parked = s[self._reached, :2]
         r_parked = self._radius[self._reached][:, None]
         parked_boxes = np.hstack([parked - r_parked, parked + r_parked])
+        # Robots the LIDAR can see at all: centres within range plus both radii. One (n, n)
+        # distance pass per step (a few microseconds per robot at 200 robots).
+        rel = s[:, None, :2] - s[None, :, :2]
+        seen = np.hypot(rel[..., 0], rel[..., 1]) < (
+            lid.max_range + self._radius[:, None] + self._radius[None, :]
+        )
         for i in np.flatnonzero(~self._reached).tolist():
             si = s[i]
             if self._held[i]:
@@ -433,9 +469,10 @@ class Simulation:
                 v, w = brake(si, dt, limits)
             else:
                 t0 = clock() if clock else 0.0
+                others = self._others[i]
                 pts = scan_points(
-                    si[0], si[1], si[2], self._boxes, discs[self._others[i]],
-                    lid.n_rays, lid.fov, lid.max_range,
+                    si[0], si[1], si[2], np.array(self._lidar_boxes.near(si[0], si[1])),
+                    discs[others[seen[i, others]]], lid.n_rays, lid.fov, lid.max_range,
                 )  # fmt: skip
                 near = None if self._static is None else self._static.near(si[0], si[1])
                 if near is not None and len(parked):
@@ -467,8 +504,30 @@ class Simulation:
         if now_reached.any():
             self._reached |= now_reached
             self._reach_step[now_reached] = self._step_count
+            if self._tasks is not None:
+                self._next_tasks(now_reached)
+                now_reached &= self._reached  # those left without a task park
             # Arrived: stands still where it is from now on (an obstacle for the others).
             self._state[now_reached, 3:] = 0.0
+
+    def _next_tasks(self, reached: npt.NDArray[np.bool_]) -> None:
+        """Lifelong: every robot in ``reached`` finishes its task and takes the next one,
+        planned on the static map (a new task, not a replan); without one it parks."""
+        assert self._tasks is not None
+        assert self._ledger is not None
+        for i in np.flatnonzero(reached).tolist():
+            self._ledger.finish(i, self._step_count)
+            s = self._state[i]
+            goal = self._tasks.next_goal(i, float(s[0]), float(s[1]))
+            if goal is None:
+                continue
+            self._goal[i] = goal
+            self._reached[i] = False
+            self._paths[i] = self._initial_plan(i)
+            self._plans[i] += 1
+            self._stuck[i] = 0
+            self._ledger.start(i, goal, self._step_count)
+        self._views = None
 
     def _patience(self, clock: _Clock | None) -> None:
         """Replan every robot stuck for its patience (paper Section 4.1: 3-6 s).
