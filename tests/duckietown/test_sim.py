@@ -55,8 +55,20 @@ def test_a_robot_following_a_route_keeps_to_it() -> None:
     # the western loop: through the 4-way straight west to east? no: a cycle of lanes
     import networkx as nx
 
-    cycle = next(c for c in nx.simple_cycles(town.graph) if len(c) > 4)
-    r = run_town(town, robots=1, seed=0, duration=30, routes={"duckie1": cycle})
+    # the shortest long cycle, found the same way whatever order networkx yields them in
+    cycles = [c for c in nx.simple_cycles(town.graph) if len(c) > 4]
+    cycle = min(cycles, key=lambda c: (len(c), sorted(map(str, c))))
+    # start it on a lane a robot may be placed on (never inside an intersection's area)
+    for k in range(len(cycle)):
+        try:
+            r = run_town(
+                town, robots=1, seed=0, duration=30, routes={"duckie1": cycle[k:] + cycle[:k]}
+            )
+            break
+        except ValueError:
+            continue
+    else:
+        raise AssertionError("no lane of the cycle takes a robot")
     assert r.distance > 5
     assert r.contacts == 0
 

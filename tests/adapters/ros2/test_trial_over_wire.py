@@ -23,6 +23,9 @@ ROBOTS = ["--radius", "1.5", "--max-speed", "3", "--max-decel", "5"]
 
 
 def test_six_robots_over_the_wire_reach_what_they_reach_in_process(start_serve, router):
+    # in process first: it also compiles the navigation kernels into numba's disk cache,
+    # so that the sim process does not stall its first step compiling them
+    local = run(Scenario.paper(6, 0), "hybrid").summary()
     serve = start_serve(*ROBOTS)
     serve.wait_for("serving ros2")
     sim = Proc(
@@ -31,7 +34,6 @@ def test_six_robots_over_the_wire_reach_what_they_reach_in_process(start_serve, 
     )  # fmt: skip
     assert sim.p.wait(timeout=300) == 0, sim.output
     wire = json.loads(sim.lines[-1])
-    local = run(Scenario.paper(6, 0), "hybrid").summary()
     assert wire["collisions"] == 0
     assert wire["success_rate"] == local["success_rate"] == 1.0
     # the same decisions, one network hop later: the same trial to within a few steps

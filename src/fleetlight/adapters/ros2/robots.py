@@ -49,6 +49,19 @@ __all__ = ["SimulatedRos2Robots"]
 
 _DONE = np.zeros((0, 2))
 
+
+def _warm_up(scenario: Scenario) -> None:
+    """One step of a throwaway copy of the trial, every robot told GO: the first call of
+    the navigation kernels compiles them (up to a minute when numba's disk cache is
+    cold), and a robot that stalls that long on the wire looks stale to the coordinator."""
+    warm = Simulation(
+        scenario,
+        "hybrid",
+        signals=lambda s: dict.fromkeys((r.robot_id for r in s.robots), Signal.GO),
+    )
+    warm.step()
+
+
 log = logging.getLogger("fleetlight.ros2.sim")
 
 
@@ -113,6 +126,7 @@ class SimulatedRos2Robots:
         real time until it ends (or ``stop`` is set). TimeoutError if the router or the
         coordinator is not there within ``connect_timeout`` seconds."""
         stop = stop or threading.Event()
+        _warm_up(self.scenario)
         self._session.open(self._subscribe)
         deadline = self.clock() + connect_timeout
         while not self._session.connected:  # the router, then (below) the coordinator
