@@ -28,7 +28,6 @@ import json
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -40,12 +39,6 @@ TARGET_ROBOTS = 100
 TARGET_P99_MS = 20.0
 SPEED = 0.5
 SPACING = 4.0
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def lanes(n: int) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -177,18 +170,11 @@ def main() -> None:
     )
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    router = subprocess.Popen(
-        [sys.executable, "-m", "fleetlight.adapters.ros2.router", "--listen", endpoint],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    assert router.stdout is not None
-    if not router.stdout.readline().startswith("ready"):
-        raise SystemExit("the router did not start")
-    print(f"router {endpoint}; load average before: {os.getloadavg()[0]:.2f}", flush=True)
+    from fleetlight.adapters.ros2.router import spawn_router
+
     rows = []
-    try:
+    with spawn_router() as endpoint:
+        print(f"router {endpoint}; load average before: {os.getloadavg()[0]:.2f}", flush=True)
         runs = [(n, p) for n in map(int, args.robots.split(",")) for p in args.policies.split(",")]
         for n, policy in runs:
             r = measure(endpoint, n, args.seconds, args.warmup, policy)
@@ -207,9 +193,6 @@ def main() -> None:
                 f" STOP {r['stopped_at_end']}{verdict}",
                 flush=True,
             )
-    finally:
-        router.send_signal(signal.SIGTERM)
-        router.wait(timeout=10)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as f:
             json.dump({"rows": rows, "load_before": os.getloadavg()[0]}, f, indent=2)

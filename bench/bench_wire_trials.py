@@ -15,16 +15,8 @@ from __future__ import annotations
 import argparse
 import json
 import signal
-import socket
 import subprocess
 import sys
-import time
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def seeds(text: str) -> list[int]:
@@ -41,16 +33,10 @@ def main() -> None:
     ap.add_argument("--policy", default="paper")
     ap.add_argument("--json", help="also write the rows to this file")
     args = ap.parse_args()
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    router = subprocess.Popen(
-        [sys.executable, "-m", "fleetlight.adapters.ros2.router", "--listen", endpoint],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    assert router.stdout is not None
-    router.stdout.readline()
+    from fleetlight.adapters.ros2.router import spawn_router
+
     rows = []
-    try:
+    with spawn_router() as endpoint:
         for seed in seeds(args.seeds):
             local = run(Scenario.paper(args.robots, seed), "hybrid", policy=args.policy).summary()
             serve = subprocess.Popen(
@@ -59,7 +45,6 @@ def main() -> None:
                  "--policy", args.policy, "--status-every", "0"],
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
             )  # fmt: skip
-            time.sleep(1.5)  # the service's own start-up (imports, session); robots wait anyway
             out = subprocess.run(
                 [sys.executable, "-m", "fleetlight", "sim", "--robots", str(args.robots),
                  "--seed", str(seed), "--ros2", "--connect", endpoint, "--json"],
@@ -85,9 +70,6 @@ def main() -> None:
                 "  (in process / over the wire)",
                 flush=True,
             )
-    finally:
-        router.send_signal(signal.SIGTERM)
-        router.wait(timeout=10)
     same = sum(
         r["success_local"] == r["success_wire"] and r["contacts_local"] == r["contacts_wire"]
         for r in rows
