@@ -233,6 +233,9 @@ class Vda5050Transport:
         self, client: mqtt.Client, userdata: Any, flags: Any, reason: Any, props: Any
     ) -> None:
         self.connected.clear()
+        if self._client is None:  # our own close(): nothing was lost
+            log.info("disconnected from %s:%s", self.url.host, self.url.port)
+            return
         log.warning(
             "lost the broker %s:%s (%s); reconnecting", self.url.host, self.url.port, reason
         )
