@@ -36,8 +36,9 @@ def test_six_robots_over_the_wire_reach_what_they_reach_in_process(start_serve, 
     wire = json.loads(sim.lines[-1])
     assert wire["collisions"] == 0
     assert wire["success_rate"] == local["success_rate"] == 1.0
-    # the same decisions, one network hop later: the same trial to within a few steps
-    assert abs(wire["makespan"] - local["makespan"]) <= 1.0
+    # The makespan is not compared: the order in which reports cross the wire can send a
+    # trial down another (equally successful) course; docs/results/ros2-split.md has how
+    # often (bench/bench_wire_trials.py).
     assert serve.p.poll() is None
 
 
