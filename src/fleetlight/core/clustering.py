@@ -135,6 +135,30 @@ class LocalZones:
     """(z, 4) bounding box of each zone's regions."""
     members: tuple[frozenset[str], ...]
     """Robots with a region in each zone, ordered like ``boxes``."""
+    slots: IntArray
+    """The members' slots, zone after zone (ascending within a zone)."""
+    offsets: IntArray
+    """(z,) where each zone's members begin in ``slots``."""
+
+
+def _empty_local() -> LocalZones:
+    zi = np.zeros(0, dtype=np.int64)
+    return LocalZones(boxes=np.zeros((0, 4)), members=(), slots=zi, offsets=zi)
+
+
+def _pairs_within(key: IntArray) -> tuple[IntArray, IntArray]:
+    """Every pair (i, j), i before j in a stable sort by ``key``, of items with equal key."""
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    start = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
+    size = np.diff(np.r_[start, len(sk)])
+    pos = np.arange(len(sk))
+    end = np.repeat(start + size, size)
+    after = end - pos - 1  # partners that follow each item in its group
+    first = np.cumsum(after) - after
+    i = np.repeat(pos, after)
+    j = i + 1 + np.arange(int(after.sum())) - np.repeat(first, after)
+    return order[i], order[j]
 
 
 def local_zones(
@@ -157,39 +181,61 @@ def local_zones(
     ...                 list("abcd"))
     >>> z.boxes.tolist(), [sorted(m) for m in z.members]
     ([[0.0, 0.0, 3.0, 3.0], [9.0, 9.0, 10.0, 10.0]], [['a', 'b', 'c'], ['b', 'd']])
+    >>> z.slots.tolist(), z.offsets.tolist()
+    ([0, 1, 2, 1, 3], [0, 3])
     """
     k = len(run_boxes)
     if k == 0:
-        return LocalZones(boxes=np.zeros((0, 4)), members=())
+        return _empty_local()
     lo, hi = run_boxes[:, :2], run_boxes[:, 2:]
-    if k <= 64:
-        ov = (lo[:, None, :] <= hi[None, :, :]).all(-1)
-        ov &= (lo[None, :, :] <= hi[:, None, :]).all(-1)
-        qi, qj = np.nonzero(np.triu(ov, 1))
-    else:
-        geoms = shapely.box(*lo.T, *hi.T)
-        qi, qj = shapely.STRtree(geoms).query(geoms, predicate="intersects")
-        keep = qi < qj
-        qi, qj = qi[keep], qj[keep]
     # Regions merge where they overlap, within tiles of the cap's size: a zone spans at
     # most a tile plus one region, so it stays local however densely regions chain across
     # the map (a tile boundary may split two overlapping regions; never the reverse).
-    if np.isfinite(max_extent) and len(qi):
+    if np.isfinite(max_extent):
         tile = max(max_extent, 1e-9)
-        centre = (lo + hi) / 2
-        cell = np.floor(centre / tile).astype(np.int64)
-        same = (cell[qi] == cell[qj]).all(axis=1)
-        qi, qj = qi[same], qj[same]
+        cell = np.floor((lo + hi) / 2 / tile).astype(np.int64)
+        cell -= cell.min(axis=0)
+        qi, qj = _pairs_within(cell[:, 0] * (int(cell[:, 1].max()) + 1) + cell[:, 1])
+    elif k <= 64:
+        qi, qj = np.triu_indices(k, 1)
+    else:
+        geoms = shapely.box(*lo.T, *hi.T)
+        qi, qj = shapely.STRtree(geoms).query(geoms, predicate="intersects")
+    ov = (lo[qi] <= hi[qj]).all(axis=1) & (lo[qj] <= hi[qi]).all(axis=1) & (qi != qj)
+    qi, qj = qi[ov], qj[ov]
     comp = _components(qi.astype(np.int64), qj.astype(np.int64), k)
-    groups: dict[int, list[int]] = {}
-    for r, root in enumerate(comp.tolist()):
-        groups.setdefault(root, []).append(r)
-    zones = []
-    for runs in groups.values():
-        idx = np.array(runs)
-        zbox = np.concatenate([lo[idx].min(axis=0), hi[idx].max(axis=0)])
-        pairs = run_pair[idx]
-        robots = frozenset(str(names[s]) for s in (*a[pairs].tolist(), *b[pairs].tolist()))
-        zones.append((min(robots), zbox.tolist(), zbox, robots))
-    zones.sort(key=lambda z: (z[0], z[1]))
-    return LocalZones(boxes=np.array([z[2] for z in zones]), members=tuple(z[3] for z in zones))
+    # zones in order of their first region (the order components are labelled in)
+    order = np.argsort(comp, kind="stable")
+    sc = comp[order]
+    zstart = np.flatnonzero(np.r_[True, sc[1:] != sc[:-1]])
+    nz = len(zstart)
+    zlo = np.minimum.reduceat(lo[order], zstart, axis=0)
+    zhi = np.maximum.reduceat(hi[order], zstart, axis=0)
+    zone_of = np.empty(k, dtype=np.int64)
+    zone_of[order] = np.repeat(np.arange(nz), np.diff(np.r_[zstart, k]))
+    # members: the robots of every region's pair, once per zone
+    n = len(names)
+    pr = run_pair
+    code = np.unique(np.r_[zone_of * n + a[pr], zone_of * n + b[pr]])
+    mzone, mslot = code // n, code % n
+    offsets = np.searchsorted(mzone, np.arange(nz))
+    rank = np.zeros(n, dtype=np.int64)
+    live = sorted((str(nm), s) for s, nm in enumerate(names) if nm is not None)
+    rank[[s for _, s in live]] = np.arange(len(live))
+    first = np.minimum.reduceat(rank[mslot], offsets)
+    zorder = np.lexsort((zhi[:, 1], zhi[:, 0], zlo[:, 1], zlo[:, 0], first))
+    boxes = np.hstack([zlo, zhi])[zorder]
+    sizes = np.diff(np.r_[offsets, len(mslot)])
+    named = np.array([str(nm) for nm in names], dtype=object)
+    members = []
+    slots = []
+    for z in zorder.tolist():
+        s = mslot[offsets[z] : offsets[z] + sizes[z]]
+        slots.append(s)
+        members.append(frozenset(named[s].tolist()))
+    return LocalZones(
+        boxes=boxes,
+        members=tuple(members),
+        slots=np.concatenate(slots),
+        offsets=np.r_[0, np.cumsum(sizes[zorder])[:-1]].astype(np.int64),
+    )

@@ -27,6 +27,13 @@ class CoordinatorConfig:
     horizon: float = 2.0
     """Seconds: resolution compares each robot's future path over this horizon, i.e. the
     next ``horizon * max_speed`` of its path (at least one diameter)."""
+    lookahead: float | None = 30.0
+    """Seconds at nominal speed: paths are compared over a window of twice this far ahead
+    of each robot (at least this far), which moves on with the robot. Arrival estimates
+    further out are noise against ``arrival_threshold``, robots replan long before, and a
+    warehouse path of hundreds of metres would otherwise cost conflict work along all of
+    it. ``None``: whole paths (the paper's test; paths up to twice the lookahead are
+    compared whole anyway)."""
     max_segment: float | None = None
     """Length: paths are subdivided into pieces no longer than this before conflict
     detection, so that a conflict's box is tight. ``None``: each robot's radius."""
@@ -99,7 +106,7 @@ class CoordinatorConfig:
             raise ValueError(
                 f"CoordinatorConfig.clearance must be >= 0 or None, got {self.clearance}"
             )
-        for name in ("stop_margin", "max_segment", "detour_after"):
+        for name in ("stop_margin", "max_segment", "detour_after", "lookahead"):
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise ValueError(f"CoordinatorConfig.{name} must be > 0 or None, got {v}")

@@ -191,6 +191,10 @@ class ConflictIndex:
         self._start_b = np.zeros(0)
         self._boxes = np.zeros((0, 4))
         self._latched = np.zeros(0, dtype=bool)
+        # the table's pairs: group of every entry, first entry and size of every group
+        self._group = _EMPTY_I
+        self._gstart = _EMPTY_I
+        self._gsize = _EMPTY_I
         self.segments = SegmentTable([])
 
     @property
@@ -233,6 +237,14 @@ class ConflictIndex:
         self.segments = SegmentTable(self.geoms)
         if changed:
             self._add_entries(changed)
+        self._regroup()
+
+    def _regroup(self) -> None:
+        a, b = self._a, self._b
+        first = np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])] if len(a) else _EMPTY_I
+        self._gstart = np.flatnonzero(first)
+        self._gsize = np.diff(np.r_[self._gstart, len(a)])
+        self._group = np.cumsum(first) - 1
 
     def _take(self, keep: BoolArray) -> None:
         self._a, self._b, self._ia = self._a[keep], self._b[keep], self._ia[keep]
@@ -338,7 +350,13 @@ class ConflictIndex:
         # The conflict's box covers the whole overlap the timely entries belong to: the
         # run of consecutive segments of a (ahead of both robots) around them. Boxes of
         # only the timely entries would breathe with the estimates from step to step.
-        act = np.flatnonzero(active)
+        # Only the pairs with a hit matter: their entries, still ahead of both robots.
+        groups = np.unique(self._group[hit])
+        size = self._gsize[groups]
+        sel = np.repeat(self._gstart[groups] - (np.cumsum(size) - size), size) + np.arange(
+            int(size.sum())
+        )
+        act = sel[active[sel]]
         key = a[act] * self.n_slots + b[act]
         ia = self._ia[act]
         new_run = np.ones(len(act), dtype=bool)
@@ -351,7 +369,7 @@ class ConflictIndex:
         )
         run = np.cumsum(new_run) - 1
         run_hit = np.zeros(int(run[-1]) + 1, dtype=bool)
-        np.logical_or.at(run_hit, run, hit[act])
+        run_hit[run[hit[act]]] = True
         in_hit = run_hit[run]
         idx = act[in_hit]
         hit_run = run[in_hit]  # non-decreasing: entries stay in table order

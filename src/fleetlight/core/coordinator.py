@@ -25,7 +25,7 @@ import numpy as np
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.accept import Tracked, accept
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
-from fleetlight.core.clustering import assign_zone_ids, cluster_pairs, local_zones
+from fleetlight.core.clustering import LocalZones, assign_zone_ids, cluster_pairs, local_zones
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict, ConflictIndex, ConflictSet
 from fleetlight.core.geometry import point_segment
@@ -107,6 +107,7 @@ class Coordinator:
         self._static_state = {z.zone_id: StaticZoneState() for z in static_zones}
         self._robots: dict[str, Tracked] = {}
         self._geoms: dict[str, PathGeometry] = {}
+        self._progress: dict[str, float] = {}
         self._index = ConflictIndex()
         self._zone_members: dict[int, frozenset[str]] = {}
         self._cleared: dict[int, frozenset[str]] = {}
@@ -208,10 +209,12 @@ class Coordinator:
         t1 = self._lap("accept", clock, t0)
 
         # 2. path geometry
-        self._geoms = refresh_geometry(self._geoms, robots, occupants, cfg)
+        self._geoms = refresh_geometry(self._geoms, robots, occupants, cfg, self._progress)
         index = self._index
         index.set_paths(self._geoms)
         fleet = self._fleet()
+        slots = list(index.slot.values())
+        self._progress = dict(zip(index.slot, fleet.progress[slots].tolist(), strict=True))
         t2 = self._lap("geometry", clock, t1)
 
         # 3. conflict detection
@@ -335,7 +338,7 @@ class Coordinator:
             local.members, self._zone_members, self._next_zone_id
         )
         self._zone_members = dict(zip(zone_ids, local.members, strict=True))
-        zones = self._zones_of(local.boxes, local.members, zone_ids, fleet)
+        zones = self._zones_of(local, zone_ids, fleet)
         t4 = self._lap("zones", clock, t3)
 
         motion = Motion(
@@ -491,38 +494,39 @@ class Coordinator:
             brake_reach=_stop_distance(vmax, decel, 0.0, cfg.reaction_time),
         )
 
-    def _zones_of(
-        self,
-        boxes: FloatArray,
-        members: Sequence[frozenset[str]],
-        zone_ids: Sequence[int],
-        fleet: Fleet,
-    ) -> list[Zone]:
+    def _zones_of(self, local: LocalZones, zone_ids: Sequence[int], fleet: Fleet) -> list[Zone]:
+        """The ``precedence`` zones as :class:`Zone` values, by id: stop areas padded by
+        the margin (or a diameter of the zone's largest robot), occupied if a member's
+        centre is inside the box."""
         cfg = self.config
-        out = []
-        slot = self._index.slot
-        for box, robots, zid in zip(boxes, members, zone_ids, strict=True):
-            ks = [slot[r] for r in sorted(robots)]
-            if cfg.stop_margin is not None:
-                margin = cfg.stop_margin
-            else:
-                margin = cfg.stop_margin_diameters * 2 * float(fleet.segments.radius[ks].max())
-            xy = fleet.position[ks]
-            occupied = bool(inside(xy, np.repeat(box[None, :], len(ks), axis=0)).any())
-            out.append(
-                Zone(
-                    zone_id=zid,
-                    box=(float(box[0]), float(box[1]), float(box[2]), float(box[3])),
-                    stop_area=(
-                        float(box[0] - margin),
-                        float(box[1] - margin),
-                        float(box[2] + margin),
-                        float(box[3] + margin),
-                    ),
-                    robot_ids=robots,
-                    occupied=occupied,
-                )
+        if not len(local.boxes):
+            return []
+        boxes, slots, offsets = local.boxes, local.slots, local.offsets
+        zone_of = np.repeat(np.arange(len(boxes)), np.diff(np.r_[offsets, len(slots)]))
+        if cfg.stop_margin is not None:
+            margin = np.full(len(boxes), cfg.stop_margin)
+        else:
+            biggest = np.maximum.reduceat(fleet.segments.radius[slots], offsets)
+            margin = cfg.stop_margin_diameters * 2 * biggest
+        occupied = np.logical_or.reduceat(inside(fleet.position[slots], boxes[zone_of]), offsets)
+        pad = np.column_stack([-margin, -margin, margin, margin])
+        out = [
+            Zone(
+                zone_id=zid,
+                box=(box[0], box[1], box[2], box[3]),
+                stop_area=(area[0], area[1], area[2], area[3]),
+                robot_ids=robots,
+                occupied=occ,
             )
+            for box, area, robots, zid, occ in zip(
+                boxes.tolist(),
+                (boxes + pad).tolist(),
+                local.members,
+                zone_ids,
+                occupied.tolist(),
+                strict=True,
+            )
+        ]
         out.sort(key=lambda z: int(z.zone_id))
         return out
 

@@ -30,16 +30,19 @@ from fleetlight.core.types import RobotReport
 
 @dataclass(frozen=True, slots=True, eq=False)
 class PathGeometry:
-    """A robot's path prepared for conflict detection."""
+    """A robot's path prepared for conflict detection, or the window of it that lies
+    ahead (:meth:`window`)."""
 
     points: FloatArray
     """(n, 2) resampled polyline; an occupant is a single point repeated twice."""
     cum: FloatArray
-    """(n,) arc length at each vertex."""
+    """(n,) arc length at each vertex along the whole path (a window's starts where the
+    window begins on the path, so progress and regions mean the same in both)."""
     radius: float
     occupant: bool
     """A stopped robot kept as an obstacle at its position (stale or failed input)."""
-    line: shapely.Geometry
+    whole: PathGeometry | None = None
+    """On a window: the whole prepared path it is cut from. None: this is the whole path."""
 
     @classmethod
     def of_path(
@@ -55,12 +58,48 @@ class PathGeometry:
             if len(simple) >= 2:
                 pts = simple
         pts = resample(pts, max_segment)
-        return cls(pts, cumulative_length(pts), radius, False, shapely.linestrings(pts))
+        return cls(pts, cumulative_length(pts), radius, False)
 
     @classmethod
     def of_occupant(cls, position: tuple[float, float], radius: float) -> PathGeometry:
         pts = np.array([position, position], dtype=np.float64)
-        return cls(pts, np.zeros(2), radius, True, shapely.points(pts[0]))
+        return cls(pts, np.zeros(2), radius, True)
+
+    @property
+    def reaches_end(self) -> bool:
+        """This is the whole path, or a window that runs to its end."""
+        return self.whole is None or bool(self.cum[-1] >= self.whole.cum[-1])
+
+    def window(self, start: float, length: float) -> PathGeometry:
+        """The whole path's vertices from the segment at arc length ``start`` to the first
+        vertex at least ``length`` beyond that segment's start (or the path's end): the
+        same segments as the whole path, so conflicts inside the window are found exactly
+        as on the whole path. A path that fits from its first vertex is returned whole.
+
+        >>> g = PathGeometry.of_path(np.array([[0.0, 0], [10, 0]]), 0.5, 1.0)
+        >>> w = g.window(3.5, 2.0)
+        >>> w.cum.tolist(), w.whole is g, w.reaches_end
+        ([3.0, 4.0, 5.0], True, False)
+        >>> g.window(0.0, 20.0) is g
+        True
+        """
+        whole = self.whole or self
+        cum = whole.cum
+        last = len(cum) - 1
+        i0 = min(max(int(np.searchsorted(cum, start, side="right")) - 1, 0), last - 1)
+        i1 = min(max(int(np.searchsorted(cum, cum[i0] + length, side="left")), i0 + 1), last)
+        if i0 == 0 and i1 == last:
+            return whole
+        return PathGeometry(whole.points[i0 : i1 + 1], cum[i0 : i1 + 1], whole.radius, False, whole)
+
+    def arc_of(self, position: tuple[float, float]) -> float:
+        """Arc length of ``position`` projected on this path (nearest segment, the
+        earliest on ties)."""
+        d, t = point_segment(
+            np.asarray(position, dtype=np.float64), self.points[:-1], self.points[1:]
+        )
+        k = int(np.argmin(d))
+        return float(self.cum[k] + t[k] * (self.cum[k + 1] - self.cum[k]))
 
 
 def refresh_geometry(
@@ -68,6 +107,7 @@ def refresh_geometry(
     robots: Mapping[str, Tracked],
     occupants: frozenset[str],
     config: CoordinatorConfig,
+    progress: Mapping[str, float] | None = None,
 ) -> dict[str, PathGeometry]:
     """Every robot's geometry for this update; unchanged robots keep the very same object
     (the conflict index recognises them by identity and does no work for them).
@@ -75,12 +115,21 @@ def refresh_geometry(
     ``occupants``: robots held as obstacles (stale or failed); robots without a path are
     occupants too. Footprints of moving robots are inflated by half the policy's clearance
     each, so that two paths are compared at the sum of the radii plus the clearance.
+
+    With ``config.lookahead``, a path longer than twice the lookahead distance (lookahead
+    seconds at the robot's nominal speed) is compared only over a window of that length
+    from where the robot is; the window moves on (a new geometry) once the robot is more
+    than the lookahead distance into it, judged from last update's ``progress`` (arc
+    length by robot id), so the window always covers at least the next lookahead
+    distance of the path.
     """
     out: dict[str, PathGeometry] = {}
+    seen = progress or {}
     for rid, t in robots.items():
         r = t.report
         g = previous.get(rid)
         radius = r.radius + config.clearance_for(r.radius) / 2
+        ahead = None if config.lookahead is None else config.lookahead * r.max_speed
         if rid in occupants or r.path is None:
             # an occupant does not move: no path-following error to allow for on its side
             radius = r.radius
@@ -90,6 +139,12 @@ def refresh_geometry(
             seg = config.max_segment or max(r.radius, 1e-6)
             basis = t.basis if t.basis is not None else r.path
             g = PathGeometry.of_path(basis, radius, seg, config.simplify * r.radius)
+            if ahead is not None and g.cum[-1] > 2 * ahead:
+                g = g.window(g.arc_of(r.position), 2 * ahead)
+        elif ahead is not None and not g.reaches_end:
+            p = seen.get(rid)
+            if p is not None and p > g.cum[0] + ahead:
+                g = g.window(p, 2 * ahead)
         out[rid] = g
     return out
 
