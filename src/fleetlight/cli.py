@@ -38,21 +38,46 @@ from rich.table import Table
 import fleetlight
 from fleetlight.configfile import ConfigError, RunConfig, load_config
 from fleetlight.sim.results import Mode
+from fleetlight.sim.workload import Prepared, Workload
 
 if TYPE_CHECKING:
     from fleetlight.adapters.ros2.recording import McapRecorder
     from fleetlight.experiments.plan import SweepPlan, System
     from fleetlight.experiments.runner import Backend, SweepSummary, TrialOutcome
     from fleetlight.sim.config import SimConfig
-    from fleetlight.sim.lifelong import TaskSource
     from fleetlight.sim.results import TrialResult
-    from fleetlight.sim.world import World
 
 __all__ = ["app", "main"]
 
 USAGE_EXIT = 2
 FAILURE_EXIT = 1
 INTERRUPT_EXIT = 130
+
+_MAP_HELP = (
+    "Map file: ROS map_server YAML (.yaml), MovingAI or text (.map, .txt), image (.png, .pgm"
+    " ...); or a built-in map, warehouse-10-20-10-2-1 or crossdock [default: the config's"
+    " workload, else the paper world]."
+)
+_CELL_SIZE_HELP = "--map: simulation cells per map cell along each axis [default: 1]."
+_LIFELONG_HELP = "A robot that reaches its goal gets a new task at once."
+_DURATION_HELP = "--lifelong: simulated seconds [default: the config's timeout]."
+_TASKS_HELP = (
+    "--lifelong: CSV of x,y goals (cells), handed out in order [default: random free cells]."
+)
+_DIAMETER_HELP = (
+    "--map: the robot's diameter in the map's units (metres for a map_server map); the"
+    " robot, its sensor range, clearances and planner inflation are scaled to it."
+)
+_SPEED_HELP = "--map: the robot's top speed in map units per second (m/s for map_server)."
+_WORKLOAD_FLAGS = {
+    "robot_diameter": "--robot-diameter",
+    "robot_speed": "--robot-speed",
+    "cell_size": "--cell-size",
+    "lifelong": "--lifelong",
+    "duration": "--duration",
+    "tasks": "--tasks",
+    "map": "--map",
+}
 PAPER_COUNTS = "1-10"
 DEFAULT_REPRODUCE_DIR = Path("results/paper-protocol")
 SNAPSHOT_SUFFIXES = (".png", ".svg", ".pdf")
@@ -226,6 +251,7 @@ def _sweep(
     cluster: str | None,
     config_path: Path | None,
     seed: int,
+    workload: dict[str, Any] | None = None,
 ) -> tuple[SweepSummary, SweepPlan]:
     """Validate, run the sweep with a progress bar, print what it did; CliError on failure.
 
@@ -242,6 +268,8 @@ def _sweep(
     if seed < 0:
         raise CliError(f"--seed must be >= 0, got {seed}")
     config = _config(config_path)
+    if workload is not None:
+        config = dataclasses.replace(config, workload=_workload(config.workload, **workload))
     chosen = tuple(systems) if systems is not None else _systems(modes, policies, config)
     backend = _backend(jobs, cluster)
     plan = SweepPlan(robot_counts=counts, trials=trials, systems=chosen, base_seed=seed)
@@ -263,7 +291,7 @@ def _sweep(
         # Fail on an unusable directory before printing anything else (run_sweep reopens it).
         ResultStore.open(out_dir, config, plan.base_seed)
         err.print(
-            f"sweep: robots {robots}, {trials} trials, systems"
+            f"sweep: {config.workload.label}, robots {robots}, {trials} trials, systems"
             f" {', '.join(s.name for s in chosen)} ({len(plan.specs())} simulations)"
             f" on {backend.describe()} -> {out_dir}",
             soft_wrap=True,
@@ -408,33 +436,18 @@ def run(
     ),
     every: int = typer.Option(5, "--every", min=1, help="GIF: one frame every this many steps."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
-    map_file: str | None = typer.Option(
-        None,
-        "--map",
-        help="Map file: ROS map_server YAML (.yaml), MovingAI or text (.map, .txt), image"
-        " (.png, .pgm ...); or a built-in map, warehouse-10-20-10-2-1 or crossdock"
-        " [default: the paper world].",
-        show_default=False,
-    ),
-    cell_size: int = typer.Option(
-        1, "--cell-size", min=1, help="--map: simulation cells per map cell along each axis."
-    ),
-    lifelong: bool = typer.Option(
-        False, "--lifelong", help="A robot that reaches its goal gets a new task at once."
-    ),
+    map_file: str | None = typer.Option(None, "--map", help=_MAP_HELP, show_default=False),
+    cell_size: int | None = typer.Option(None, "--cell-size", min=1, help=_CELL_SIZE_HELP),
+    lifelong: bool = typer.Option(False, "--lifelong", help=_LIFELONG_HELP),
     duration: float | None = typer.Option(
-        None,
-        "--duration",
-        min=0.0,
-        help="--lifelong: simulated seconds [default: the config's timeout].",
-        show_default=False,
+        None, "--duration", min=0.0, help=_DURATION_HELP, show_default=False
     ),
-    tasks_csv: Path | None = typer.Option(
-        None,
-        "--tasks",
-        help="--lifelong: CSV of x,y goals (cells), handed out in order [default: random"
-        " free cells].",
-        show_default=False,
+    tasks_csv: Path | None = typer.Option(None, "--tasks", help=_TASKS_HELP, show_default=False),
+    robot_diameter: float | None = typer.Option(
+        None, "--robot-diameter", help=_DIAMETER_HELP, show_default=False
+    ),
+    robot_speed: float | None = typer.Option(
+        None, "--robot-speed", help=_SPEED_HELP, show_default=False
     ),
 ) -> None:
     """Run one trial and print its per-robot table and summary.
@@ -445,10 +458,7 @@ def run(
     from fleetlight.experiments.plan import System, parse_policies
     from fleetlight.experiments.provenance import git_revision
     from fleetlight.experiments.single import StepObserver, run_observed
-    from fleetlight.sim.lifelong import lifelong_result, lifelong_scenario
-    from fleetlight.sim.scenario import Scenario
-    from fleetlight.sim.simulation import Simulation
-    from fleetlight.sim.world import World
+    from fleetlight.sim.lifelong import lifelong_result
     from fleetlight.viz.frames import SNAPSHOT_TIMES, AnimationRecorder, SnapshotRecorder
 
     cfg = _config(config)
@@ -463,24 +473,24 @@ def run(
     gif_path = _output_file(gif, "--gif", (".gif",))
     snap_path = _output_file(snapshots, "--snapshots", SNAPSHOT_SUFFIXES)
     record_path = _output_file(record, "--record", (".mcap",))
-    if not lifelong and (duration is not None or tasks_csv is not None):
-        raise CliError(f"{'--duration' if duration is not None else '--tasks'} needs --lifelong")
-    if cell_size != 1 and map_file is None:
-        raise CliError("--cell-size needs --map")
-    world = None if map_file is None else _load_map(map_file, cell_size)
-    task_source = None
+    work = _workload(
+        cfg.workload,
+        map_file=map_file,
+        cell_size=cell_size,
+        lifelong=lifelong,
+        duration=duration,
+        tasks=tasks_csv,
+        robot_diameter=robot_diameter,
+        robot_speed=robot_speed,
+    )
+    cfg = dataclasses.replace(cfg, workload=work)
+    ready = _prepare(work, cfg.sim)
     try:
-        if lifelong:
-            task_source = _task_source(world, cfg.sim, tasks_csv, seed)
-            scenario = lifelong_scenario(
-                robots,
-                seed,
-                task_source,
-                world=world if world is not None else World.paper(cfg.sim.world),
-                config=cfg.sim,
-            )
-        else:
-            scenario = Scenario.paper(robots, seed, config=cfg.sim, world=world)
+        task_source = ready.task_source(work, seed)
+    except ValueError as e:
+        raise CliError(f"--tasks {e}" if work.tasks is not None else str(e)) from None
+    try:
+        scenario = ready.scenario(work, robots, seed, task_source)
     except ValueError as e:
         raise CliError(str(e)) from None
     snap = SnapshotRecorder(SNAPSHOT_TIMES) if snap_path else None
@@ -490,13 +500,7 @@ def run(
     _note_compiling()
     try:
         if task_source is not None:
-            sim = Simulation(
-                scenario,
-                mode,
-                coordinator_config=cfg.coordinator,
-                tasks=task_source,
-                duration=cfg.sim.timeout if duration is None else duration,
-            )
+            sim = ready.simulation(work, scenario, task_source, mode, coordinator=cfg.coordinator)
             for o in observers:
                 o.observe(sim)
             while not sim.done:
@@ -525,18 +529,18 @@ def run(
     if record_path is not None:
         written.append(record_path)
     if as_json and task_source is not None:
-        from fleetlight.experiments.store import to_json
+        from fleetlight.experiments.store import TASK_COLUMNS, to_json
 
         doc = {
             **life.summary(),
             "system": system.name,
             "policy": system.policy,
-            "map": scenario.world.name if map_file is None else map_file,
-            "cell_size": cell_size,
+            "map": scenario.world.name if work.map is None else work.map,
+            "cell_size": work.cell_size,
             "robots": [dataclasses.asdict(r) for r in result.robots],
             "scenario": result.scenario,
             "tasks": [[t.robot, *t.goal, t.started, t.finished] for t in life.tasks],
-            "tasks_columns": ["robot", "goal_x", "goal_y", "started_step", "finished_step"],
+            "tasks_columns": TASK_COLUMNS,
             "config_hash": cfg.fingerprint(),
             "version": fleetlight.__version__,
             "git_rev": git_revision(),
@@ -556,7 +560,7 @@ def run(
             **result.summary(),
             "system": system.name,
             "policy": system.policy,
-            **({} if map_file is None else {"map": map_file, "cell_size": cell_size}),
+            **({} if work.map is None else {"map": work.map, "cell_size": work.cell_size}),
             "robots": [dataclasses.asdict(r) for r in result.robots],
             "scenario": result.scenario,
             "config_hash": cfg.fingerprint(),
@@ -571,34 +575,45 @@ def run(
         err.print(f"wrote {p}")
 
 
-def _load_map(name: str, cell_size: int) -> World:
-    """``--map``: a file, else a built-in map's name."""
-    from fleetlight.sim.maps import BUILTIN_MAPS, MapError, builtin_map, load_map
-
-    path = Path(name)
-    if not path.exists() and name in BUILTIN_MAPS:
-        path = builtin_map(name)
+def _workload(
+    base: Workload,
+    *,
+    map_file: str | None,
+    cell_size: int | None,
+    lifelong: bool,
+    duration: float | None,
+    tasks: Path | None,
+    robot_diameter: float | None,
+    robot_speed: float | None,
+) -> Workload:
+    """The config's workload with the command line's flags on top; CliError in the flags'
+    words (``--duration needs --lifelong``)."""
+    given: dict[str, Any] = {
+        "map": map_file,
+        "cell_size": cell_size,
+        "duration": duration,
+        "tasks": None if tasks is None else str(tasks),
+        "robot_diameter": robot_diameter,
+        "robot_speed": robot_speed,
+    }
+    changes = {k: v for k, v in given.items() if v is not None}
+    if lifelong:
+        changes["lifelong"] = True
     try:
-        return load_map(path, cell_size=cell_size)
-    except MapError as e:
-        raise CliError(f"--map {e}") from None
-
-
-def _task_source(
-    world: World | None, sim: SimConfig, tasks_csv: Path | None, seed: int
-) -> TaskSource:
-    """``--lifelong``: the CSV task list, else random free cells drawn from ``seed``."""
-    from fleetlight.sim.lifelong import RandomTasks, TaskList
-    from fleetlight.sim.world import World
-
-    w = World.paper(sim.world) if world is None else world
-    inflation = sim.planner.inflation_cells
-    try:
-        if tasks_csv is not None:
-            return TaskList.from_csv(tasks_csv, w, inflation)
-        return RandomTasks.for_seed(w, inflation, seed)
+        return dataclasses.replace(base, **changes)
     except ValueError as e:
-        raise CliError(f"--tasks {e}" if tasks_csv is not None else str(e)) from None
+        message = str(e)
+        for name, flag in _WORKLOAD_FLAGS.items():
+            message = message.replace(f"Workload.{name}", flag)
+        raise CliError(message) from None
+
+
+def _prepare(work: Workload, sim: SimConfig) -> Prepared:
+    """The workload's map loaded (CliError naming the file and line of a bad map)."""
+    try:
+        return work.prepare(sim)
+    except ValueError as e:
+        raise CliError(f"--map {e}") from None
 
 
 def _print_lifelong(summary: dict[str, Any], system: str) -> None:
@@ -716,6 +731,19 @@ def experiment(
     ),
     config: Path | None = typer.Option(None, "--config", "-c", help="TOML or YAML config file."),
     seed: int = typer.Option(0, "--seed", "-s", help="Base seed; trial seeds derive from it."),
+    map_file: str | None = typer.Option(None, "--map", help=_MAP_HELP, show_default=False),
+    cell_size: int | None = typer.Option(None, "--cell-size", min=1, help=_CELL_SIZE_HELP),
+    lifelong: bool = typer.Option(False, "--lifelong", help=_LIFELONG_HELP),
+    duration: float | None = typer.Option(
+        None, "--duration", min=0.0, help=_DURATION_HELP, show_default=False
+    ),
+    tasks_csv: Path | None = typer.Option(None, "--tasks", help=_TASKS_HELP, show_default=False),
+    robot_diameter: float | None = typer.Option(
+        None, "--robot-diameter", help=_DIAMETER_HELP, show_default=False
+    ),
+    robot_speed: float | None = typer.Option(
+        None, "--robot-speed", help=_SPEED_HELP, show_default=False
+    ),
 ) -> None:
     """Run a sweep of trials (paired: every system shares each trial's seed), resumably.
 
@@ -725,8 +753,23 @@ def experiment(
     hybrid-precedence-n05-t0003.json) and the tables DIR/trials.parquet|csv and
     DIR/robots.parquet|csv. Trial i with n robots uses seed SeedSequence(entropy=SEED,
     spawn_key=(n, i)).generate_state(1)[0] in every system.
+
+    With --map (and --lifelong), every trial runs on that map (lifelong: for --duration
+    seconds, a new task whenever a robot reaches its goal); the workload is part of the
+    sweep's config (DIR/config.toml's [workload] table), and 'fleetlight report' draws
+    throughput, task times, STOP time and contacts against fleet size.
     """
+    overrides = {
+        "map_file": map_file,
+        "cell_size": cell_size,
+        "lifelong": lifelong,
+        "duration": duration,
+        "tasks": tasks_csv,
+        "robot_diameter": robot_diameter,
+        "robot_speed": robot_speed,
+    }
     _sweep(
+        workload=overrides,
         robots=robots,
         trials=trials,
         systems=None,

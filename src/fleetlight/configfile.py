@@ -1,8 +1,9 @@
 """Config files: TOML or YAML parsed once, at the edge, into the typed dataclasses.
 
 The file's top level holds :class:`~fleetlight.sim.config.SimConfig` fields, its nested tables
-``[world]``, ``[robot]``, ``[dwa]``, ``[lidar]``, ``[planner]`` and ``[scenario]``, and a
-``[coordinator]`` table for :class:`fleetlight.CoordinatorConfig`. Every key is optional
+``[world]``, ``[robot]``, ``[dwa]``, ``[lidar]``, ``[planner]`` and ``[scenario]``, a
+``[coordinator]`` table for :class:`fleetlight.CoordinatorConfig`, and a ``[workload]`` table
+for :class:`fleetlight.sim.workload.Workload` (map, lifelong tasks, duration). Every key is optional
 (omitted keys keep their defaults). Unknown keys and values of the wrong type are errors that
 name the full key path, e.g. ``unknown key 'dwa.heading_wieght'``. Integers are accepted where
 a float is expected; booleans are never taken for numbers. TOML has no null, so an optional
@@ -46,6 +47,7 @@ import yaml
 
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.sim.config import SimConfig
+from fleetlight.sim.workload import Workload
 
 __all__ = [
     "RULES",
@@ -76,14 +78,19 @@ class RunConfig:
 
     sim: SimConfig = field(default_factory=SimConfig)
     coordinator: CoordinatorConfig = field(default_factory=CoordinatorConfig)
+    workload: Workload = field(default_factory=Workload)
+    """Map, tasks and duration (default: the paper's world, one trip per robot)."""
 
     def to_dict(self) -> dict[str, Any]:
-        """Nested plain dict in the file's layout (SimConfig keys plus ``coordinator``).
+        """Nested plain dict in the file's layout (SimConfig keys plus ``coordinator``, and
+        ``workload`` unless it is the paper's, so the paper study's records keep their hash).
 
         ``parse_config(c.to_dict()) == c``.
         """
         d = dataclasses.asdict(self.sim)
         d["coordinator"] = dataclasses.asdict(self.coordinator)
+        if not self.workload.is_paper:
+            d["workload"] = self.workload.to_dict()
         return d
 
     def fingerprint(self) -> str:
@@ -224,10 +231,12 @@ def parse_config(data: Any) -> RunConfig:
         raise ConfigError(f"expected a table of keys at the top level, got {_kind(data)}")
     body = dict(data)
     coordinator = body.pop("coordinator", {})
+    workload = body.pop("workload", {})
     sim = _build(SimConfig, body, "")
     coord = _build(CoordinatorConfig, coordinator, "coordinator")
+    work = _build(Workload, workload, "workload")
     _check_relations(sim)
-    return RunConfig(sim=sim, coordinator=coord)
+    return RunConfig(sim=sim, coordinator=coord, workload=work)
 
 
 def _check_relations(sim: SimConfig) -> None:
@@ -339,7 +348,7 @@ def _build(cls: type[Any], data: Any, path: str) -> Any:
     for key, value in data.items():
         full = f"{path}.{key}" if path else str(key)
         if key not in fields:
-            known = sorted(fields) + (["coordinator"] if cls is SimConfig else [])
+            known = sorted(fields) + (["coordinator", "workload"] if cls is SimConfig else [])
             raise ConfigError(f"unknown key '{full}' (known: {', '.join(sorted(known))})")
         kwargs[key] = _convert(value, hints[key], full)
         _check_value(full, kwargs[key])

@@ -30,8 +30,9 @@ from fleetlight.experiments.plan import SweepPlan, TrialSpec, trial_seed
 from fleetlight.experiments.provenance import environment, git_revision
 from fleetlight.experiments.store import ResultStore, record_from_result
 from fleetlight.experiments.tables import TablePaths, write_tables
+from fleetlight.sim.lifelong import LifelongResult
 from fleetlight.sim.results import TrialResult
-from fleetlight.sim.scenario import Scenario
+from fleetlight.sim.workload import run_trial
 
 __all__ = [
     "Backend",
@@ -52,7 +53,7 @@ __all__ = [
     "simulate",
 ]
 
-TrialFunction = Callable[[TrialSpec, RunConfig], TrialResult]
+TrialFunction = Callable[[TrialSpec, RunConfig], TrialResult | LifelongResult]
 """Runs one trial. Must be a module-level function so that worker processes can import it."""
 
 MAX_CHUNK = 4
@@ -71,40 +72,50 @@ class PreflightError(ValueError):
     """The plan cannot run with this config (checked before any trial starts)."""
 
 
-def simulate(spec: TrialSpec, config: RunConfig) -> TrialResult:
-    """Run one trial of the paper's study: ``Scenario.paper`` drawn from the seed, then ``run``
-    under the spec's system (mode and policy; the policy overrides ``config.coordinator``'s).
+def simulate(spec: TrialSpec, config: RunConfig) -> TrialResult | LifelongResult:
+    """Run one trial: the scenario of ``config.workload`` drawn from the seed (the paper's
+    ``Scenario.paper`` by default; a map, lifelong tasks), then run under the spec's system
+    (mode and policy; the policy overrides ``config.coordinator``'s).
 
-    The scenario depends on ``(n_robots, seed, config.sim)`` only, never on the system: this
-    is what makes the design paired.
+    The scenario depends on ``(n_robots, seed, config.sim, config.workload)`` only, never on
+    the system: this is what makes the design paired.
     """
-    from fleetlight.sim.simulation import run  # heavy (numba); imported where trials run
-
-    scenario = Scenario.paper(spec.n_robots, spec.seed, config=config.sim)
-    return run(scenario, spec.mode, coordinator_config=config.coordinator, policy=spec.policy)
+    return run_trial(
+        config.workload,
+        spec.n_robots,
+        spec.seed,
+        spec.mode,
+        sim=config.sim,
+        coordinator=config.coordinator,
+        policy=spec.policy,
+    )
 
 
 def preflight(plan: SweepPlan, config: RunConfig) -> None:
     """Check that the plan can run with ``config`` before starting it; PreflightError if not.
 
-    Draws the scenario of the largest robot count's first trial and steps it once under every
-    system: a config no trial could run with (robots that cannot be placed, a policy that
-    fails) stops the sweep here, not in every trial.
+    Loads the workload's map, draws the scenario of the largest robot count's first trial and
+    steps it once under every system: a config no trial could run with (a map that cannot be
+    read, robots that cannot be placed, a policy that fails) stops the sweep here, not in
+    every trial.
     """
-    from fleetlight.sim.simulation import Simulation
-
     n = max(plan.robot_counts)
     seed = trial_seed(plan.base_seed, n, 0)
+    work = config.workload
     try:
-        scenario = Scenario.paper(n, seed, config=config.sim)
+        ready = work.prepare(config.sim)
+        tasks = ready.task_source(work, seed)
+        scenario = ready.scenario(work, n, seed, tasks)
     except ValueError as e:
         raise PreflightError(f"the config cannot run {n} robots: {e}") from None
     for system in plan.systems:
         try:
-            sim = Simulation(
+            sim = ready.simulation(
+                work,
                 scenario,
+                tasks,
                 system.mode,
-                coordinator_config=config.coordinator,
+                coordinator=config.coordinator,
                 policy=system.policy,
             )
             sim.step()
@@ -120,7 +131,7 @@ class TrialOutcome:
     """What came back for one trial: its result, or the error it raised."""
 
     spec: TrialSpec
-    result: TrialResult | None
+    result: TrialResult | LifelongResult | None
     error: str | None = None
     """``"ValueError: ..."`` when the trial raised (the sweep goes on; a rerun retries it)."""
     detail: str | None = None

@@ -46,6 +46,7 @@ from fleetlight.experiments.plan import (
     canonical_key,
     ordered,
 )
+from fleetlight.sim.lifelong import LifelongResult
 from fleetlight.sim.results import TrialResult
 
 __all__ = [
@@ -144,12 +145,22 @@ def config_fingerprint(config: RunConfig) -> str:
 
 
 def record_from_result(
-    spec: TrialSpec, result: TrialResult, *, config_hash: str, version: str, git_rev: str
+    spec: TrialSpec,
+    result: TrialResult | LifelongResult,
+    *,
+    config_hash: str,
+    version: str,
+    git_rev: str,
 ) -> dict[str, Any]:
-    """The JSON record of one finished trial (what ``trials/<key>.json`` holds)."""
-    summary = result.summary()
+    """The JSON record of one finished trial (what ``trials/<key>.json`` holds). A lifelong
+    trial's summary carries the task metrics too (throughput, task times, STOP time), and
+    its record every task: ``tasks`` rows of ``tasks_columns``."""
+    life = result if isinstance(result, LifelongResult) else None
+    trial = life.trial if life is not None else result
+    assert isinstance(trial, TrialResult)
+    summary = life.summary() if life is not None else trial.summary()
     summary["policy"] = spec.policy  # the system that ran, whatever the result reports
-    return {
+    record = {
         "format": FORMAT,
         "key": spec.key,
         "system": spec.system.name,
@@ -162,9 +173,17 @@ def record_from_result(
         "version": version,
         "git_rev": git_rev,
         "summary": summary,
-        "robots": [dataclasses.asdict(r) for r in result.robots],
-        "scenario": result.scenario,
+        "robots": [dataclasses.asdict(r) for r in trial.robots],
+        "scenario": trial.scenario,
     }
+    if life is not None:
+        record["tasks"] = [[t.robot, *t.goal, t.started, t.finished] for t in life.tasks]
+        record["tasks_columns"] = TASK_COLUMNS
+    return record
+
+
+TASK_COLUMNS = ["robot", "goal_x", "goal_y", "started_step", "finished_step"]
+"""Columns of a lifelong record's ``tasks`` (steps; ``finished_step`` null: in progress)."""
 
 
 def normalise_record(record: dict[str, Any]) -> dict[str, Any]:
