@@ -3,14 +3,17 @@
 1. Per robot-step cost at 10 and 200 robots on the same map (the built-in
    ``warehouse-10-20-10-2-1`` at cell size 6: 966 x 378 cells), lifelong, after a warm-up:
    wall seconds of ``--sample-steps`` steps / (robots x steps), for decentralized and for
-   hybrid with ``--policy``; the 200 / 10 ratio against the target (<= 1.5), and the share
-   per phase (``Simulation(timing=True)``).
+   hybrid with each of ``--policies``; the 200 / 10 ratio against the target (<= 1.5), and
+   the share per phase (``Simulation(timing=True)``). ``--repeats`` samples per point, the
+   median taken (the upper one of an even count).
 2. Global planning on the large map: A* between random free cells (median and max ms).
 3. The wall time of one 200-robot lifelong run of ``--steps`` steps (6,000 = 10 simulated
-   minutes at dt 0.1 s) in ``--long-mode``, against the target (<= 300 s), set-up included.
+   minutes at dt 0.1 s) in each of ``--long-modes`` (hybrid: the first policy), against the
+   target (<= 300 s), set-up included.
 
-    python bench/bench_scale.py [--steps 6000] [--sample-steps 100] [--policy precedence]
-                                [--long-mode decentralized] [--seed 1]
+    python bench/bench_scale.py [--steps 6000] [--sample-steps 100] [--repeats 3]
+                                [--policies paper,precedence]
+                                [--long-modes decentralized,hybrid] [--seed 1]
 
 numba kernels are compiled (or loaded from cache) before timing. One process, one thread.
 """
@@ -80,28 +83,42 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=6000, help="Steps of the 200-robot long run.")
     ap.add_argument("--sample-steps", type=int, default=100, help="Timed steps per cost sample.")
     ap.add_argument("--warmup", type=int, default=20)
-    ap.add_argument("--policy", default="precedence")
-    ap.add_argument("--long-mode", default="decentralized", choices=["decentralized", "hybrid"])
+    ap.add_argument("--policies", default="precedence,paper")
+    ap.add_argument("--repeats", type=int, default=3, help="Samples per point (median).")
+    ap.add_argument("--long-modes", default="decentralized,hybrid")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--sizes", default="10,200")
     args = ap.parse_args()
     small, large = (int(s) for s in args.sizes.split(","))
     world = load_map(builtin_map("warehouse-10-20-10-2-1"), cell_size=6)
     print(f"map {world.name} x6: {world.width} x {world.height} cells, {len(world.boxes)} boxes")
+    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
     # compile / load the kernels outside the timings
-    per_robot_step(world, 2, args.seed, "hybrid", args.policy, 2, 2)
+    per_robot_step(world, 2, args.seed, "hybrid", policies[0], 2, 2)
 
-    print(f"\n1. per robot-step cost, {args.sample_steps} steps after {args.warmup}, lifelong")
-    for mode in ("decentralized", "hybrid"):
-        label = mode if mode == "decentralized" else f"hybrid-{args.policy}"
+    print(
+        f"\n1. per robot-step cost, {args.sample_steps} steps after {args.warmup}, lifelong,"
+        f" median of {args.repeats}"
+    )
+    systems = [("decentralized", None)] + [("hybrid", p) for p in policies]
+    for mode, policy in systems:
+        label = mode if policy is None else f"hybrid-{policy}"
+        # the two sizes alternate, so that a change in machine load hits both alike
+        samples: dict[int, list[tuple[float, dict[str, float]]]] = {small: [], large: []}
+        for _ in range(args.repeats):
+            for n in (small, large):
+                samples[n].append(
+                    per_robot_step(
+                        world, n, args.seed, mode, policy, args.warmup, args.sample_steps
+                    )
+                )
         costs = {}
         for n in (small, large):
-            us, share = per_robot_step(
-                world, n, args.seed, mode, args.policy, args.warmup, args.sample_steps
-            )
+            spread = ", ".join(f"{s[0]:.1f}" for s in samples[n])
+            us, share = sorted(samples[n], key=lambda s: s[0])[len(samples[n]) // 2]
             costs[n] = us
             top = ", ".join(f"{k} {100 * v:.0f}%" for k, v in share.items() if v >= 0.01)
-            print(f"  {label:24s} {n:4d} robots: {us:8.1f} us/robot-step  ({top})")
+            print(f"  {label:24s} {n:4d} robots: {us:8.1f} us/robot-step  [{spread}]  ({top})")
         ratio = costs[large] / costs[small]
         verdict = "PASS" if ratio <= PER_STEP_RATIO_TARGET else "FAIL"
         print(
@@ -115,23 +132,26 @@ def main() -> None:
         f" median {1e3 * statistics.median(times):.1f} ms, max {1e3 * max(times):.1f} ms"
     )
 
-    print(f"\n3. {large}-robot lifelong run, {args.steps} steps ({args.long_mode})")
-    t0 = time.perf_counter()
-    sim = simulation(world, large, args.seed, args.long_mode, args.policy, args.steps)
-    setup = time.perf_counter() - t0
-    sim.run()
-    wall = time.perf_counter() - t0
-    s = lifelong_result(sim).summary()
-    verdict = "PASS" if wall <= LONG_RUN_TARGET_S * args.steps / 6000 else "FAIL"
-    print(
-        f"  wall {wall:.1f} s (set-up {setup:.1f} s), target <= {LONG_RUN_TARGET_S:.0f} s for"
-        f" 6,000 steps, scaled to {args.steps}: {verdict}"
-    )
-    print(
-        f"  tasks completed {s['tasks_completed']} ({s['throughput_per_hour']:.0f} per hour),"
-        f" contacts {s['robot_collisions']} robot-robot / {s['obstacle_collisions']}"
-        f" robot-obstacle, replans {s['replans']}, deadlocks {s['deadlocks']}"
-    )
+    for long_mode in [m.strip() for m in args.long_modes.split(",") if m.strip()]:
+        policy = policies[0] if long_mode == "hybrid" else None
+        label = long_mode if policy is None else f"hybrid-{policy}"
+        print(f"\n3. {large}-robot lifelong run, {args.steps} steps ({label})")
+        t0 = time.perf_counter()
+        sim = simulation(world, large, args.seed, long_mode, policy, args.steps)
+        setup = time.perf_counter() - t0
+        sim.run()
+        wall = time.perf_counter() - t0
+        s = lifelong_result(sim).summary()
+        verdict = "PASS" if wall <= LONG_RUN_TARGET_S * args.steps / 6000 else "FAIL"
+        print(
+            f"  wall {wall:.1f} s (set-up {setup:.1f} s), target <= {LONG_RUN_TARGET_S:.0f} s"
+            f" for 6,000 steps, scaled to {args.steps}: {verdict}"
+        )
+        print(
+            f"  tasks completed {s['tasks_completed']} ({s['throughput_per_hour']:.0f} per hour),"
+            f" contacts {s['robot_collisions']} robot-robot / {s['obstacle_collisions']}"
+            f" robot-obstacle, replans {s['replans']}, deadlocks {s['deadlocks']}"
+        )
 
 
 if __name__ == "__main__":

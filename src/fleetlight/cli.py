@@ -354,7 +354,12 @@ def _report(results: Path, report_dir: Path | None, plan: SweepPlan | None = Non
         raise CliError(str(e)) from None
     import pandas as pd
 
-    claims = pd.read_csv(paths.out_dir / "claims.csv", dtype=str, keep_default_na=False)
+    claims_csv = paths.out_dir / "claims.csv"
+    claims = (
+        pd.read_csv(claims_csv, dtype=str, keep_default_na=False)
+        if any(p == claims_csv for p in paths.tables)
+        else pd.DataFrame(columns=["verdict"])
+    )
     tested = claims[claims["verdict"] != "not tested"]
     if not tested.empty:
         table = Table(title="The paper's results beside ours", show_lines=False)

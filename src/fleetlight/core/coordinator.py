@@ -169,6 +169,7 @@ class Coordinator:
         """Forget a robot that has left the fleet for good (it is no longer an occupant)."""
         self._robots.pop(robot_id, None)
         self._geoms.pop(robot_id, None)
+        self._progress.pop(robot_id, None)
 
     def stopping_distance(self, report: RobotReport, speed: float | None = None) -> float:
         """How far ``report``'s robot travels before it stands, from ``speed`` (default:

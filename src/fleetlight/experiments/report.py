@@ -17,7 +17,9 @@ plan) and writes to ``DIR/report/`` (or another directory):
     report.md               all of it in words, with the figures
 
 Every system of the sweep appears in the figures and tables; the paper's claims compare only
-the paper's two systems (``hybrid-paper`` and ``decentralized``).
+the paper's two systems (``hybrid-paper`` and ``decentralized``). A lifelong sweep
+(``experiment --map ... --lifelong``) gets its own figures and tables instead: throughput, task
+times, STOP share and contacts against fleet size (:mod:`fleetlight.experiments.lifelong_report`).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import pandas as pd
 
 from fleetlight.experiments.claims import PAPER, check_claims
 from fleetlight.experiments.coverage import Coverage, coverage, pairs_present
+from fleetlight.experiments.lifelong_report import is_lifelong, write_lifelong_report
 from fleetlight.experiments.markdown import render_markdown
 from fleetlight.experiments.plan import DECENTRALIZED, HYBRID_PAPER, SweepPlan, System
 from fleetlight.experiments.store import ResultStore, atomic_write_text
@@ -86,6 +89,12 @@ def write_report(
         cov = coverage(trials, planned=planned)
     out = out_dir if out_dir is not None else results_dir / "report"
     out.mkdir(parents=True, exist_ok=True)
+
+    if is_lifelong(trials):
+        md_path, figs, tabs = write_lifelong_report(
+            manifest=store.manifest, trials=trials, coverage=cov, out=out, resamples=resamples
+        )
+        return ReportPaths(out_dir=out, markdown=md_path, figures=figs, tables=tabs, coverage=cov)
 
     summary = summarise(trials)
     pairs = [(System.parse(a), System.parse(b)) for a, b in pairs_present(cov.systems)]
