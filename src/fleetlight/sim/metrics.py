@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from fleetlight.core._typing import BoolArray, FloatArray, IntArray
 from fleetlight.sim.results import Mode, RobotRecord, TrialResult
@@ -20,20 +21,27 @@ from fleetlight.sim.world import World
 __all__ = ["ContactTracker", "DeadlockDetector", "RobotTotals", "trial_result"]
 
 
+_DENSE_MAX = 64
+"""Fleets up to this size are checked with one (n, n) distance matrix; larger ones with a
+KD-tree over the robots' centres, so the cost per robot stays flat as the fleet grows."""
+
+
 class ContactTracker:
     """Counts contact events (rising edges) and tracks each robot's minimum separation.
 
     Robot-robot contact: centre distance < sum of radii (the public baseline). Robot-obstacle
     contact: the disc overlaps an occupied cell or leaves the map (``World.discs_collide``).
-    Vectorised over all robots: one (n, n) distance matrix and one world query per check.
+    Up to :data:`_DENSE_MAX` robots, one (n, n) distance matrix per check; beyond, a KD-tree
+    (scipy's ``cKDTree``) finds the pairs within reach and each robot's nearest neighbour
+    (robots of different sizes fall back to the matrix: the nearest centre need not be the
+    smallest gap). Both give the same contacts; one world query per check.
     """
 
     __slots__ = (
         "_obstacle_contact",
-        "_pair_contact",
         "_radius",
-        "_rsum",
-        "_upper",
+        "_touching",
+        "_uniform",
         "_world",
         "min_separation",
         "obstacle_events",
@@ -45,9 +53,9 @@ class ContactTracker:
         n = radius.shape[0]
         self._world = world
         self._radius = radius
-        self._rsum = radius[:, None] + radius[None, :]
-        self._upper = np.triu(np.ones((n, n), dtype=np.bool_), k=1)
-        self._pair_contact = np.zeros((n, n), dtype=np.bool_)
+        self._uniform = bool(n == 0 or np.ptp(radius) == 0)
+        self._touching = np.zeros(0, dtype=np.int64)
+        """Pairs in contact at the last check, as i * n + j with i < j, sorted."""
         self._obstacle_contact = np.zeros(n, dtype=np.bool_)
         self.robot_events = 0
         self.obstacle_events = 0
@@ -59,25 +67,49 @@ class ContactTracker:
         """Record the contacts of positions ``xy`` (n, 2); count those that just began."""
         n = xy.shape[0]
         if n > 1:
-            d = xy[:, None, :] - xy[None, :, :]
-            dist = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
-            gap = dist - self._rsum
-            np.fill_diagonal(gap, math.inf)
-            np.minimum(self.min_separation, gap.min(axis=1), out=self.min_separation)
-            touching = (dist < self._rsum) & self._upper
-            new = touching & ~self._pair_contact
-            if new.any():
-                rows, cols = np.nonzero(new)
-                self.robot_events += len(rows)
+            dense = n <= _DENSE_MAX or not self._uniform
+            touching = self._dense(xy) if dense else self._sparse(xy)
+            new = np.setdiff1d(touching, self._touching, assume_unique=True)
+            if len(new):
+                rows, cols = new // n, new % n
+                self.robot_events += len(new)
                 np.add.at(self.per_robot, rows, 1)
                 np.add.at(self.per_robot, cols, 1)
-            self._pair_contact = touching
+            self._touching = touching
         hit = self._world.discs_collide(xy, self._radius)
         new_hit = hit & ~self._obstacle_contact
         if new_hit.any():
             self.obstacle_events += int(new_hit.sum())
             self.per_robot += new_hit
         self._obstacle_contact = hit
+
+    def _dense(self, xy: FloatArray) -> IntArray:
+        n = xy.shape[0]
+        r = self._radius
+        d = xy[:, None, :] - xy[None, :, :]
+        dist = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+        rsum = r[:, None] + r[None, :]
+        gap = dist - rsum
+        np.fill_diagonal(gap, math.inf)
+        np.minimum(self.min_separation, gap.min(axis=1), out=self.min_separation)
+        rows, cols = np.nonzero(np.triu(dist < rsum, k=1))
+        return np.asarray(rows * n + cols, dtype=np.int64)
+
+    def _sparse(self, xy: FloatArray) -> IntArray:
+        n = xy.shape[0]
+        r = self._radius
+        tree = cKDTree(xy)
+        near, _ = tree.query(xy, k=2)
+        gap = near[:, 1] - 2 * r
+        np.minimum(self.min_separation, gap, out=self.min_separation)
+        pairs = tree.query_pairs(float(2 * r.max()), output_type="ndarray")
+        if len(pairs) == 0:
+            return np.zeros(0, dtype=np.int64)
+        i, j = pairs[:, 0], pairs[:, 1]
+        d = xy[i] - xy[j]
+        touch = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2) < r[i] + r[j]
+        lo, hi = np.minimum(i, j)[touch], np.maximum(i, j)[touch]
+        return np.sort(lo * n + hi).astype(np.int64)
 
 
 @dataclass(slots=True, kw_only=True)
