@@ -95,3 +95,17 @@ def test_window_always_covers_the_lookahead_while_the_robot_drives() -> None:
 def test_config_rejects_a_non_positive_lookahead() -> None:
     with pytest.raises(ValueError, match="lookahead"):
         fl.CoordinatorConfig(lookahead=0.0)
+
+
+@pytest.mark.parametrize("policy", ["paper", "precedence"])
+def test_a_short_lookahead_keeps_the_safety_invariants(policy: str) -> None:
+    """Windows much shorter than the paths (1.5 s ahead) move on every few updates; the
+    invariants of ``fleetlight.testing`` hold at every update, and ideal followers under
+    ``precedence`` never touch."""
+    from fleetlight.testing import drive, random_followers
+
+    cfg = fl.CoordinatorConfig(policy=policy, lookahead=1.5)
+    for case in range(15):
+        rng = np.random.default_rng([1, case])
+        fleet = random_followers(rng, int(rng.integers(2, 9)))
+        drive(policy, fleet, updates=200, config=cfg, contacts=policy == "precedence")
