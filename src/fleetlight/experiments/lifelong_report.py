@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from fleetlight.experiments.coverage import Coverage
+from fleetlight.experiments.markdown import _ci, _diff, _f, _table
 from fleetlight.experiments.plan import DECENTRALIZED, System, ordered
 from fleetlight.experiments.stats import mean_ci, paired_bootstrap
 from fleetlight.experiments.store import atomic_write_text
@@ -177,29 +178,6 @@ def compare_lifelong(
     return pd.DataFrame(rows) if rows else pd.DataFrame(columns=["a", "b", "n_robots", "pairs"])
 
 
-def _f(x: object, digits: int = 1) -> str:
-    try:
-        v = float(x)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return "n/a"
-    return "n/a" if np.isnan(v) else f"{v:,.{digits}f}"
-
-
-def _ci(row: Mapping[str, object], name: str, digits: int = 1) -> str:
-    mean, low, high = (_f(row.get(f"{name}_{k}"), digits) for k in ("mean", "low", "high"))
-    return mean if low == "n/a" else f"{mean} [{low}, {high}]"
-
-
-def _dci(row: Mapping[Any, object], name: str, digits: int = 1) -> str:
-    d, low, high = (_f(row.get(f"d_{name}{k}"), digits) for k in ("", "_low", "_high"))
-    return d if low == "n/a" else f"{d} [{low}, {high}]"
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(" --- " for _ in header) + "|"]
-    return lines + ["| " + " | ".join(r) + " |" for r in rows]
-
-
 def render_lifelong_markdown(
     *,
     manifest: Mapping[str, Any],
@@ -282,11 +260,14 @@ def render_lifelong_markdown(
                 str(d["n_robots"]),
                 str(d["a"]),
                 str(d["pairs"]),
-                _dci(d, "throughput", 0),
-                _dci(d, "task_time_p95"),
-                _dci(d, "robot_contacts"),
+                _diff(d, "throughput", 0),
+                _diff(d, "task_time_p95"),
+                _diff(d, "robot_contacts"),
             ]
-            for d in comparison.sort_values(["n_robots", "a"]).to_dict("records")
+            for d in (
+                {str(k): v for k, v in rec.items()}
+                for rec in comparison.sort_values(["n_robots", "a"]).to_dict("records")
+            )
         ]
         lines += _table(
             ["robots", "system", "pairs", "d tasks/hour", "d p95 task (s)", "d robot contacts"],
