@@ -13,10 +13,11 @@ resume). Progress and messages go to stderr, results (``--json``) to stdout.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -508,10 +509,13 @@ def run(
             sim = ready.simulation(work, scenario, task_source, mode, coordinator=cfg.coordinator)
             for o in observers:
                 o.observe(sim)
-            while not sim.done:
-                sim.step()
-                for o in observers:
-                    o.observe(sim)
+            total = ready.sim.timeout if work.duration is None else work.duration
+            with _sim_progress(total) as advance:
+                while not sim.done:
+                    sim.step()
+                    advance(sim.t)
+                    for o in observers:
+                        o.observe(sim)
             life = lifelong_result(sim)
             result = life.trial
         else:
@@ -578,6 +582,25 @@ def run(
     _print_trial(result, scenario.config.dt, system.name)
     for p in written:
         err.print(f"wrote {p}")
+
+
+@contextlib.contextmanager
+def _sim_progress(duration: float | None) -> Iterator[Callable[[float], None]]:
+    """A progress bar of simulated seconds on a terminal's stderr (a lifelong run of
+    hundreds of robots takes minutes); nothing when stderr is not a terminal."""
+    if duration is None or not err.is_terminal:
+        yield lambda t: None
+        return
+    with Progress(
+        TextColumn("[bold]simulated"),
+        BarColumn(),
+        TextColumn("{task.completed:.0f} / {task.total:.0f} s"),
+        TimeRemainingColumn(),
+        console=err,
+        transient=True,
+    ) as bar:
+        task = bar.add_task("sim", total=duration)
+        yield lambda t: bar.update(task, completed=t)
 
 
 def _workload(

@@ -120,10 +120,12 @@ def summarise_lifelong(trials: pd.DataFrame, level: float = 0.95) -> pd.DataFram
             "trials": len(g),
         }
         for m in LIFELONG_METRICS:
+            # every metric is a count, a time or a share: an interval below 0 says only
+            # that the trials are few, so its lower end is clipped at 0
             ci = mean_ci(_values(g, m.column), level)
             row[f"{m.name}_mean"], row[f"{m.name}_low"], row[f"{m.name}_high"] = (
                 ci.mean,
-                ci.low,
+                max(ci.low, 0.0),
                 ci.high,
             )
         for col in ("tasks_completed", "mean_task_time"):
@@ -208,8 +210,8 @@ def render_lifelong_markdown(
         "",
         "## Per fleet size",
         "",
-        "Means over trials, with 95% CIs (Student t) in brackets; contacts are totals over"
-        " the point's runs.",
+        "Means over trials, with 95% CIs (Student t, clipped at 0) in brackets; contacts are"
+        " totals over the point's runs.",
         "",
     ]
     header = [
