@@ -89,3 +89,19 @@ def test_zones_are_overlapping_regions_merged_within_tiles(
     ends = [*got.offsets.tolist()[1:], len(got.slots)]
     for z, (lo, hi) in enumerate(zip(got.offsets.tolist(), ends, strict=True)):
         assert frozenset(names[s] for s in got.slots[lo:hi].tolist()) == got.members[z]
+
+
+def test_a_crowded_tile_gives_the_same_zones_as_the_reference() -> None:
+    """A jam: hundreds of regions in a few tiles (the tree path, not every pair of a tile)."""
+    rng = np.random.default_rng(5)
+    k, n = 400, 60
+    lo = rng.uniform(0, 14, (k, 2))
+    boxes = np.hstack([lo, lo + rng.uniform(0.1, 0.6, (k, 2))])
+    a = rng.integers(0, n - 1, k)
+    b = a + 1
+    run_pair = np.arange(k)
+    names = [f"r{i:02d}" for i in range(n)]
+    got = local_zones(boxes, run_pair, a, b, names, max_extent=10.0)
+    want_boxes, want_members = _reference(boxes.tolist(), run_pair, a, b, names, 10.0)
+    assert got.boxes.tolist() == want_boxes
+    assert list(got.members) == want_members

@@ -191,17 +191,23 @@ def local_zones(
     # Regions merge where they overlap, within tiles of the cap's size: a zone spans at
     # most a tile plus one region, so it stays local however densely regions chain across
     # the map (a tile boundary may split two overlapping regions; never the reverse).
+    tile_of = None
     if np.isfinite(max_extent):
         tile = max(max_extent, 1e-9)
         cell = np.floor((lo + hi) / 2 / tile).astype(np.int64)
         cell -= cell.min(axis=0)
-        qi, qj = _pairs_within(cell[:, 0] * (int(cell[:, 1].max()) + 1) + cell[:, 1])
+        tile_of = cell[:, 0] * (int(cell[:, 1].max()) + 1) + cell[:, 1]
+        _, per_tile = np.unique(tile_of, return_counts=True)
+    if tile_of is not None and int((per_tile * (per_tile - 1) // 2).sum()) <= 16 * k:
+        qi, qj = _pairs_within(tile_of)  # few regions per tile: every pair of a tile
     elif k <= 64:
         qi, qj = np.triu_indices(k, 1)
-    else:
+    else:  # a crowded tile (a jam): only the boxes that touch, from a tree
         geoms = shapely.box(*lo.T, *hi.T)
         qi, qj = shapely.STRtree(geoms).query(geoms, predicate="intersects")
     ov = (lo[qi] <= hi[qj]).all(axis=1) & (lo[qj] <= hi[qi]).all(axis=1) & (qi != qj)
+    if tile_of is not None:
+        ov &= tile_of[qi] == tile_of[qj]
     qi, qj = qi[ov], qj[ov]
     comp = _components(qi.astype(np.int64), qj.astype(np.int64), k)
     # zones in order of their first region (the order components are labelled in)
