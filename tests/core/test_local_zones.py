@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fleetlight.core import clustering
 from fleetlight.core.clustering import local_zones
 
 
@@ -91,8 +93,13 @@ def test_zones_are_overlapping_regions_merged_within_tiles(
         assert frozenset(names[s] for s in got.slots[lo:hi].tolist()) == got.members[z]
 
 
-def test_a_crowded_tile_gives_the_same_zones_as_the_reference() -> None:
-    """A jam: hundreds of regions in a few tiles (the tree path, not every pair of a tile)."""
+@pytest.mark.parametrize("pairs_max", [0, 1_000_000])
+def test_a_crowded_tile_gives_the_same_zones_as_the_reference(
+    pairs_max: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A jam: hundreds of regions in a few tiles, paired all within a tile or (over the
+    budget) through a box tree."""
+    monkeypatch.setattr(clustering, "_TILE_PAIRS_MAX", pairs_max)
     rng = np.random.default_rng(5)
     k, n = 400, 60
     lo = rng.uniform(0, 14, (k, 2))

@@ -146,6 +146,11 @@ def _empty_local() -> LocalZones:
     return LocalZones(boxes=np.zeros((0, 4)), members=(), slots=zi, offsets=zi)
 
 
+_TILE_PAIRS_MAX = 1_000_000
+"""Up to this many pairs of regions sharing a tile, all are tested (a vectorised pass, ~10 ms
+for 50,000 pairs in a jam of 200 robots); beyond, a box tree gives the touching ones."""
+
+
 def _pairs_within(key: IntArray) -> tuple[IntArray, IntArray]:
     """Every pair (i, j), i before j in a stable sort by ``key``, of items with equal key."""
     order = np.argsort(key, kind="stable")
@@ -198,11 +203,11 @@ def local_zones(
         cell -= cell.min(axis=0)
         tile_of = cell[:, 0] * (int(cell[:, 1].max()) + 1) + cell[:, 1]
         _, per_tile = np.unique(tile_of, return_counts=True)
-    if tile_of is not None and int((per_tile * (per_tile - 1) // 2).sum()) <= 16 * k:
-        qi, qj = _pairs_within(tile_of)  # few regions per tile: every pair of a tile
+    if tile_of is not None and int((per_tile * (per_tile - 1) // 2).sum()) <= _TILE_PAIRS_MAX:
+        qi, qj = _pairs_within(tile_of)  # every pair of regions within a tile
     elif k <= 64:
         qi, qj = np.triu_indices(k, 1)
-    else:  # a crowded tile (a jam): only the boxes that touch, from a tree
+    else:  # tiles too crowded to pair every two: the boxes that touch, from a tree
         geoms = shapely.box(*lo.T, *hi.T)
         qi, qj = shapely.STRtree(geoms).query(geoms, predicate="intersects")
     ov = (lo[qi] <= hi[qj]).all(axis=1) & (lo[qj] <= hi[qi]).all(axis=1) & (qi != qj)
