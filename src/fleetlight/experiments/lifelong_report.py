@@ -180,6 +180,11 @@ def compare_lifelong(
     return pd.DataFrame(rows) if rows else pd.DataFrame(columns=["a", "b", "n_robots", "pairs"])
 
 
+def _runs(n: object) -> str:
+    k = int(n)  # type: ignore[call-overload]
+    return f"{k} run" if k == 1 else f"{k} runs"
+
+
 def render_lifelong_markdown(
     *,
     manifest: Mapping[str, Any],
@@ -242,8 +247,9 @@ def render_lifelong_markdown(
                     _f(r.get("mean_task_time_mean")),
                     _ci(r, "task_time_p95"),
                     "-" if s.policy is None else _ci(r, "stop_share"),
-                    f"{_f(r['robot_collisions'], 0)} ({r['trials_with_robot_contact']} runs)",
-                    f"{_f(r['obstacle_collisions'], 0)} ({r['trials_with_obstacle_contact']} runs)",
+                    f"{_f(r['robot_collisions'], 0)} ({_runs(r['trials_with_robot_contact'])})",
+                    f"{_f(r['obstacle_collisions'], 0)}"
+                    f" ({_runs(r['trials_with_obstacle_contact'])})",
                     _f(r.get("deadlocks"), 0),
                 ]
             )
