@@ -213,6 +213,8 @@ def render_lifelong_markdown(
         f" (git {', '.join(revs) or 'n/a'}). Trials are paired: trial i with n robots has the"
         " same starts and task stream in every system.",
         "",
+        *(f"- {w}" for w in coverage.warnings()),
+        "",
         "## Per fleet size",
         "",
         "Means over trials, with 95% CIs (Student t, clipped at 0) in brackets; contacts are"
