@@ -163,6 +163,11 @@ class RobotReport:
     """Optional: the robot's own arrival time at each point of ``path`` (absolute seconds
     on the coordinator's clock, one per point, non-decreasing), e.g. VDA 5050 ETAs.
     Conflict detection then uses them for this robot instead of its arrival estimator."""
+    stop_refused: bool = False
+    """Optional: the robot's own side says it is not obeying its last STOP (an adapter's
+    judgement: the command was refused, failed or never confirmed, e.g. a VDA 5050 FAILED
+    ``startPause``). The coordinator then treats the robot as one that will not stop:
+    every robot in conflict with it is held until it is seen standing or past."""
 
     def __post_init__(self) -> None:
         rid = self.robot_id
@@ -187,6 +192,10 @@ class RobotReport:
         object.__setattr__(self, "path_times", _path_times(rid, self.path_times, self.path))
         if self.intent is not None and not isinstance(self.intent, str):
             raise InvalidReport(rid, "intent", f"expected a string, got {self.intent!r}")
+        if not isinstance(self.stop_refused, bool):
+            raise InvalidReport(
+                rid, "stop_refused", f"expected true or false, got {self.stop_refused!r}"
+            )
 
     @classmethod
     def trusted(
@@ -204,6 +213,7 @@ class RobotReport:
         intent: str | None = None,
         path_version: int | None = None,
         path_times: FloatArray | None = None,
+        stop_refused: bool = False,
     ) -> RobotReport:
         """A report built without validation, for trusted in-process callers that
         already hold clean values (the simulator): ``path`` must be a read-only float
@@ -224,6 +234,7 @@ class RobotReport:
             ("intent", intent),
             ("path_version", path_version),
             ("path_times", path_times),
+            ("stop_refused", stop_refused),
         ):
             object.__setattr__(r, name, value)
         return r
