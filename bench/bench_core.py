@@ -19,7 +19,12 @@ workload:
 * ``nav2``: the full plan, re-sent every update as a new array equal in content to the
   last one, and 10% of the robots (drawn at random each update) replan: a new path from
   their position to their goal (the remaining path with a random sideways detour), as
-  Nav2's planner at 1 Hz under a coordinator at 10 Hz.
+  Nav2's planner at 1 Hz under a coordinator at 10 Hz; at most ``NAV2_REPLAN_MAX``
+  (100) per update, so 1% at 10,000 robots.
+* ``quiet``: every robot reports a new pose and re-sends its plan (a new array equal in
+  content to the last one), but only ``QUIET_NEW_PLANS`` (4) new plans come per update:
+  the robots that reached their goal, topped up by random detours to 4 (a fleet whose
+  robots rarely replan; the coordinator's cost should follow the 4, not the fleet).
 * ``replan3``: the old benchmark's churn, kept for comparison with the old figure: 3
   robots replan per update (a new random path from where they are), every other robot
   re-sends the very same frozen array object. Goal renewals come on top of the 3 (a few
@@ -35,9 +40,10 @@ STOP share (robot-updates told STOP); then the 1,000/100 growth of the median pe
 (workload, policy). The issue's targets, printed next to each figure with ok/MISSED
 (times are judged on the median):
 
-* trim, 100 robots: <= 10 ms per update (both policies);
-* nav2, 1,000 robots: <= 20 ms with precedence, <= 50 ms with paper;
-  growth 1,000/100 <= 12;
+* trim, 100 robots: <= 3 ms per update (both policies);
+* quiet, 1,000 robots: <= 3 ms per update (both policies);
+* nav2, 1,000 robots: <= 20 ms (both policies); growth 1,000/100 <= 12;
+* nav2, 10,000 robots: <= 100 ms, and the process's peak resident memory <= 2 GiB;
 * precedence, 400 robots: largest zone <= 12 robots and its box <= 1% of the map.
 
 Run (from the repository root, with the project installed)::
@@ -59,6 +65,7 @@ import json
 import math
 import os
 import platform
+import resource
 import statistics
 import sys
 import time
@@ -73,7 +80,7 @@ import fleetlight as fl
 
 FloatArray = npt.NDArray[np.float64]
 
-WORKLOADS = ("trim", "nav2", "replan3")
+WORKLOADS = ("trim", "nav2", "replan3", "quiet")
 POLICIES = ("paper", "precedence")
 DT = 0.1
 SPEED = 3.0
@@ -85,6 +92,8 @@ PATH_LENGTH = (40.0, 80.0)
 MARGIN = 2.0
 """Paths keep this far from the map's border."""
 NAV2_REPLAN_SHARE = 0.1
+NAV2_REPLAN_MAX = 100
+QUIET_NEW_PLANS = 4
 REPLAN3_COUNT = 3
 WARMUP = 5
 DENSITY = 10 / (50.0 * 50.0)
@@ -278,8 +287,11 @@ class Fleet:
             if f.s >= f.cum[-1]:  # at the goal: a new goal, a new path from here
                 f.replace(self._new_plan(make_path(rng, f.plan[-1].copy(), self.side)))
                 changed += 1
-        if self.workload == "nav2":
-            k = max(1, round(NAV2_REPLAN_SHARE * self.n))
+        if self.workload in ("nav2", "quiet"):
+            if self.workload == "nav2":
+                k = min(max(1, round(NAV2_REPLAN_SHARE * self.n)), NAV2_REPLAN_MAX)
+            else:
+                k = max(0, QUIET_NEW_PLANS - changed)
             for i in rng.choice(self.n, size=min(k, self.n), replace=False).tolist():
                 f = self.robots[i]
                 f.replace(detour(rng, f.remaining(), self.side))
@@ -297,7 +309,7 @@ class Fleet:
         for f in self.robots:
             if self.workload == "trim":
                 path = f.remaining()
-            elif self.workload == "nav2":
+            elif self.workload in ("nav2", "quiet"):
                 path = f.plan.copy()
             else:
                 path = f.plan
@@ -467,6 +479,8 @@ def run_config(
         "path_changes_per_update": statistics.fmean(changes) if changes else 0.0,
         "critical_point_share": critical / robot_updates if robot_updates else 0.0,
         "report_extras": sorted(fleet.extra),
+        # the process's peak so far (Linux: KiB): the largest configuration run sets it
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
 
 
@@ -490,9 +504,11 @@ class Target:
 
 
 TARGETS = (
-    Target("trim", 100, None, "median_ms", 10.0),
-    Target("nav2", 1000, "precedence", "median_ms", 20.0),
-    Target("nav2", 1000, "paper", "median_ms", 50.0),
+    Target("trim", 100, None, "median_ms", 3.0),
+    Target("quiet", 1000, None, "median_ms", 3.0),
+    Target("nav2", 1000, None, "median_ms", 20.0),
+    Target("nav2", 10000, None, "median_ms", 100.0),
+    Target("nav2", 10000, None, "peak_rss_mib", 2048.0),
     Target(None, 400, "precedence", "largest_zone_robots", 12),
     Target(None, 400, "precedence", "largest_zone_box_pct", 1.0),
 )
@@ -544,6 +560,10 @@ def report_config(fig: dict[str, Any]) -> None:
         + mark("median_ms")
     )
     print(f"   CPU time per update (process_time): median {fig['cpu_median_ms']:.2f} ms")
+    print(
+        f"   peak resident memory of the process so far: {fig['peak_rss_mib']:.0f} MiB"
+        + mark("peak_rss_mib")
+    )
     shares = fig["stage_share"]
     if shares is None:
         print("   stage shares: not available")
@@ -608,7 +628,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
         description=(__doc__ or "").splitlines()[0],
         epilog="See the module docstring for the workloads, the fleet model and the targets.",
     )
-    ap.add_argument("--workload", default=",".join(WORKLOADS), help="trim|nav2|replan3, csv")
+    ap.add_argument("--workload", default=",".join(WORKLOADS), help="trim|nav2|replan3|quiet, csv")
     ap.add_argument("--sizes", default=None, help="fleet sizes, csv (default 100,400,1000)")
     ap.add_argument("--policies", default=",".join(POLICIES), help="paper,precedence")
     ap.add_argument("--updates", type=int, default=None, help="measured updates (default 60)")
@@ -723,6 +743,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "path_length": list(PATH_LENGTH),
                 "density_robots_per_area": DENSITY,
                 "nav2_replan_share": NAV2_REPLAN_SHARE,
+                "nav2_replan_max": NAV2_REPLAN_MAX,
+                "quiet_new_plans": QUIET_NEW_PLANS,
                 "replan3_count": REPLAN3_COUNT,
                 "timing_available": timing,
             },

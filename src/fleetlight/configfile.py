@@ -88,7 +88,7 @@ class RunConfig:
         ``parse_config(c.to_dict()) == c``.
         """
         d = dataclasses.asdict(self.sim)
-        d["coordinator"] = dataclasses.asdict(self.coordinator)
+        d["coordinator"] = self.coordinator.to_dict()
         if not self.workload.is_paper:
             d["workload"] = self.workload.to_dict()
         return d

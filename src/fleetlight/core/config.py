@@ -3,10 +3,15 @@ hold in metres on real robots and in cells in the simulator."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 POLICIES = ("paper", "precedence")
 """Names of the built-in resolution policies."""
+
+LATER_FIELDS: dict[str, Any] = {"stop_grace": 0.3}
+"""Fields added after the committed studies, with their defaults (see ``to_dict``)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -73,6 +78,12 @@ class CoordinatorConfig:
     replan_retry: float = 3.0
     """Seconds: a replan request that is still needed is repeated after this long (the
     robot's new path may still conflict)."""
+    stop_grace: float | None = 0.3
+    """Seconds after a STOP, on top of ``reaction_time``, within which a robot must be
+    seen braking (its reported speed falling, its travel within its stopping distance;
+    ``fleetlight.core.obedience``). A robot that is not, or whose adapter reports the
+    STOP refused, is disobeying: every robot in conflict with it is held until it stands
+    or is released. ``None``: trust every STOP."""
     latch: bool = True
     """Keep a detected conflict until one of its robots has passed it, even if the
     arrival-time estimates drift apart (they do as soon as one robot is held)."""
@@ -106,10 +117,20 @@ class CoordinatorConfig:
             raise ValueError(
                 f"CoordinatorConfig.clearance must be >= 0 or None, got {self.clearance}"
             )
-        for name in ("stop_margin", "max_segment", "detour_after", "lookahead"):
+        for name in ("stop_margin", "max_segment", "detour_after", "lookahead", "stop_grace"):
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise ValueError(f"CoordinatorConfig.{name} must be > 0 or None, got {v}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as a plain dict, for records; fields added after the committed
+        studies (:data:`LATER_FIELDS`) are left out at their defaults, so that those
+        studies' records and config hashes stay as they were."""
+        d = dataclasses.asdict(self)
+        for name, default in LATER_FIELDS.items():
+            if d[name] == default:
+                del d[name]
+        return d
 
     def clearance_for(self, radius: float) -> float:
         """The clearance in length units for robots of ``radius`` under this policy."""

@@ -29,6 +29,7 @@ from fleetlight.core.clustering import LocalZones, assign_zone_ids, cluster_pair
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict, ConflictIndex, ConflictSet
 from fleetlight.core.geometry import point_segment
+from fleetlight.core.obedience import StopWatch, hold_partners, watch_stops
 from fleetlight.core.paths import (
     PathGeometry,
     TimedPath,
@@ -118,6 +119,7 @@ class Coordinator:
         self._now = 0.0
         self._asked: dict[str, float] = {}
         self._timed: dict[str, tuple[RobotReport, TimedPath]] = {}
+        self._watches: dict[str, StopWatch] = {}
         self._next_zone_id = 1
         self._last = _Snapshot()
         self._timing = timing
@@ -207,6 +209,7 @@ class Coordinator:
             rid for rid, t in robots.items() if now - t.report.stamp > cfg.stale_after
         )
         occupants = stale | {rid for rid, t in robots.items() if t.failed}
+        disobeying = self._watch_stops(occupants)
         t1 = self._lap("accept", clock, t0)
 
         # 2. path geometry
@@ -243,6 +246,7 @@ class Coordinator:
             )
             critical, waits = {}, ()
         stop |= decided
+        held_for = hold_partners(stop, disobeying, found.a, found.b, index.names)
         t5 = self._lap("resolution", clock, t4)
 
         # 6. signals
@@ -261,6 +265,8 @@ class Coordinator:
             deadlocks=deadlocks,
             replans=asked,
             critical_points=points,
+            disobeying=disobeying,
+            held_for=held_for,
         )
         self._last = _Snapshot(
             zones=tuple(zones), found=found, signals=result, queues=queues, waits=waits
@@ -584,6 +590,30 @@ class Coordinator:
         for rid in [r for r in still if r not in self._robots]:
             del still[rid]
         self._now = now
+
+    def _watch_stops(self, occupants: frozenset[str]) -> dict[str, str]:
+        """Watch every robot told STOP at the last update (``fleetlight.core.obedience``);
+        the disobeying ones (not occupants: those are held as obstacles anyway), and why."""
+        cfg = self.config
+        if cfg.stop_grace is None:
+            return {}
+        told = self._last.signals
+        robots = self._robots
+        reports = {
+            rid: robots[rid].report
+            for rid, s in told.items()
+            if s is Signal.STOP and rid in robots and rid not in occupants
+        }
+        decel = {rid: _decel(r, cfg) for rid, r in reports.items()}
+        self._watches = watch_stops(
+            self._watches,
+            reports,
+            told,
+            decel,
+            grace=cfg.reaction_time + cfg.stop_grace,
+            stand_speed=cfg.stall_speed,
+        )
+        return {rid: w.disobeying for rid, w in self._watches.items() if w.disobeying}
 
     def _stalled(self) -> frozenset[str]:
         after = self.config.stall_after

@@ -293,10 +293,21 @@ class SignalMap(Mapping[str, Signal]):
     are only remembered (``stale``), the deadlocks found and repaired (``deadlocks``, new
     ones only), the replans asked for (``replans``, by robot id) and, for robots told GO
     that follow another robot through a conflict, the point on their path they may drive
-    up to but not past (``critical_points``, ``(x, y)``), so nothing is silently swallowed.
+    up to but not past (``critical_points``, ``(x, y)``), the robots seen not obeying a
+    STOP (``disobeying``, id -> why) and those held for them (``held_for``), so nothing is
+    silently swallowed.
     """
 
-    __slots__ = ("_signals", "critical_points", "deadlocks", "problems", "replans", "stale")
+    __slots__ = (
+        "_signals",
+        "critical_points",
+        "deadlocks",
+        "disobeying",
+        "held_for",
+        "problems",
+        "replans",
+        "stale",
+    )
 
     def __init__(
         self,
@@ -307,6 +318,8 @@ class SignalMap(Mapping[str, Signal]):
         deadlocks: Sequence[Deadlock] = (),
         replans: Mapping[str, ReplanRequest] | None = None,
         critical_points: Mapping[str, tuple[float, float]] | None = None,
+        disobeying: Mapping[str, str] | None = None,
+        held_for: Mapping[str, str] | None = None,
     ) -> None:
         self._signals = dict(signals)
         self.problems: tuple[InvalidReport, ...] = tuple(problems)
@@ -314,6 +327,11 @@ class SignalMap(Mapping[str, Signal]):
         self.deadlocks: tuple[Deadlock, ...] = tuple(deadlocks)
         self.replans: dict[str, ReplanRequest] = dict(replans or {})
         self.critical_points: dict[str, tuple[float, float]] = dict(critical_points or {})
+        self.disobeying: dict[str, str] = dict(disobeying or {})
+        """Robots told STOP that are not seen obeying it, and why (they are still told
+        STOP; every robot in conflict with them is held)."""
+        self.held_for: dict[str, str] = dict(held_for or {})
+        """Robots held because a robot they conflict with is disobeying: id -> its id."""
 
     def __getitem__(self, key: str) -> Signal:
         return self._signals[key]

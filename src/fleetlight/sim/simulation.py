@@ -367,7 +367,7 @@ class Simulation:
         """The metrics so far (final once ``done``)."""
         cfg: dict[str, object] = dict(dataclasses.asdict(self._config))
         cfg["coordinator"] = (
-            None if self._coordinator is None else dataclasses.asdict(self._coordinator_config)
+            None if self._coordinator is None else self._coordinator_config.to_dict()
         )
         return trial_result(
             mode=self._mode,
