@@ -23,10 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fleetlight.core import _kernels
 from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
-from fleetlight.core.arrival import ArrivalEstimator
-from fleetlight.core.geometry import point_segment, segment_segment
+from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
+from fleetlight.core.entries import EntryTable
+from fleetlight.core.geometry import segment_segment
 from fleetlight.core.paths import PathGeometry, TimeTables
+from fleetlight.core.segments import SegmentTable
+from fleetlight.core.spatial_hash import SpatialHash
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -85,14 +89,20 @@ def near_segment_pairs(
     if not qs:
         zi, zf = np.zeros(0, dtype=np.int64), np.zeros(0)
         return zi, zi, zf, zf, zf
-    qi = np.concatenate(qs)
-    di = np.concatenate(ds)
-    qi, di = qi[seg.owner[qi] != seg.owner[di]], di[seg.owner[qi] != seg.owner[di]]
-    reach = rad[qi] + rad[di]
-    lo_q, hi_q = np.minimum(a[qi], b[qi]), np.maximum(a[qi], b[qi])
-    lo_d, hi_d = np.minimum(a[di], b[di]), np.maximum(a[di], b[di])
-    box = ((lo_q - reach[:, None] < hi_d) & (lo_d - reach[:, None] < hi_q)).all(axis=1)
-    qi, di, reach = qi[box], di[box], reach[box]
+    return within_reach(seg, np.concatenate(qs), np.concatenate(ds))
+
+
+def within_reach(
+    seg: SegmentTable, qi: IntArray, di: IntArray
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray]:
+    """Of candidate segment pairs (rows ``qi``, ``di``), those of two different robots
+    closer than the sum of their radii, with distances and closest-point parameters
+    (boxes within reach first, in a kernel; then the exact distance on the few left)."""
+    a, b = seg.a, seg.b
+    owner = seg.owner
+    box = _kernels.reach_boxes(qi, di, owner, seg.radius, a[:, 0], a[:, 1], b[:, 0], b[:, 1])
+    qi, di = qi[box], di[box]
+    reach = seg.radius[owner[qi]] + seg.radius[owner[di]]
     d, s, t = segment_segment(a[qi], b[qi], a[di], b[di])
     near = d < reach
     return qi[near], di[near], d[near], s[near], t[near]
@@ -170,7 +180,12 @@ class ConflictIndex:
 
     Robots live in integer *slots* (stable while the robot is known). Call
     :meth:`set_paths` with the current geometry of every robot (unchanged objects are
-    recognised by identity and cost nothing), then :meth:`evaluate` every update.
+    recognised by identity and cost nothing), then :meth:`evaluate` every update. A
+    changed path costs its own segments and entries: its segments leave and enter a
+    persistent :class:`~fleetlight.core.segments.SegmentTable` and
+    :class:`~fleetlight.core.spatial_hash.SpatialHash`, its near pairs come from probing
+    the cells around its own segments, and its entries leave and enter the
+    :class:`~fleetlight.core.entries.EntryTable` as whole blocks.
     """
 
     def __init__(self) -> None:
@@ -178,24 +193,11 @@ class ConflictIndex:
         self.names: list[str | None] = []
         self.geoms: list[PathGeometry | None] = []
         self._free: list[int] = []
-        # flat entry table; a < b by robot id; the entries of one pair are contiguous and
-        # ordered by a's segment index (evaluate's runs rely on it)
-        self._a = _EMPTY_I
-        self._b = _EMPTY_I
-        self._ia = _EMPTY_I
-        self._sa = np.zeros(0)
-        self._sb = np.zeros(0)
-        self._end_a = np.zeros(0)
-        self._end_b = np.zeros(0)
-        self._start_a = np.zeros(0)
-        self._start_b = np.zeros(0)
-        self._boxes = np.zeros((0, 4))
-        self._latched = np.zeros(0, dtype=bool)
-        # the table's pairs: group of every entry, first entry and size of every group
-        self._group = _EMPTY_I
-        self._gstart = _EMPTY_I
-        self._gsize = _EMPTY_I
-        self.segments = SegmentTable([])
+        self.segments = SegmentTable()
+        self._hash = SpatialHash()
+        # a < b by robot id; the entries of one pair are one block, ordered by a's
+        # segment index (evaluate's runs rely on it)
+        self._entries = EntryTable()
 
     @property
     def n_slots(self) -> int:
@@ -211,12 +213,11 @@ class ConflictIndex:
         )
         if not changed and not removed:
             return
+        seg, grid, entries = self.segments, self._hash, self._entries
         stale = [self.slot[r] for r in removed] + [self.slot[r] for r in changed if r in self.slot]
-        if stale and len(self._a):
-            bad = np.zeros(self.n_slots, dtype=bool)
-            bad[stale] = True
-            keep = ~(bad[self._a] | bad[self._b])
-            self._take(keep)
+        for k in stale:
+            entries.drop_slot(k)
+            grid.remove(seg.drop(k))
         for rid in removed:
             k = self.slot.pop(rid)
             self.names[k] = None
@@ -234,28 +235,20 @@ class ConflictIndex:
                 self.slot[rid] = k
                 self.names[k] = rid
             self.geoms[self.slot[rid]] = geoms[rid]
-        self.segments = SegmentTable(self.geoms)
-        if changed:
-            self._add_entries(changed)
-        self._regroup()
+        seg.ensure_slots(self.n_slots)
+        if seg.compact():
+            grid.rebuild(seg, grid.cell)
+        rows = [seg.put(self.slot[rid], geoms[rid]) for rid in changed]
+        if rows:
+            query = np.concatenate(rows)
+            grid.insert(seg, query)
+            self._add_entries(changed, query)
+        entries.compact()
 
-    def _regroup(self) -> None:
-        a, b = self._a, self._b
-        first = np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])] if len(a) else _EMPTY_I
-        self._gstart = np.flatnonzero(first)
-        self._gsize = np.diff(np.r_[self._gstart, len(a)])
-        self._group = np.cumsum(first) - 1
-
-    def _take(self, keep: BoolArray) -> None:
-        self._a, self._b, self._ia = self._a[keep], self._b[keep], self._ia[keep]
-        self._sa, self._sb = self._sa[keep], self._sb[keep]
-        self._end_a, self._end_b = self._end_a[keep], self._end_b[keep]
-        self._start_a, self._start_b = self._start_a[keep], self._start_b[keep]
-        self._boxes, self._latched = self._boxes[keep], self._latched[keep]
-
-    def _add_entries(self, changed: Sequence[str]) -> None:
+    def _add_entries(self, changed: Sequence[str], query: IntArray) -> None:
         """Entries of every pair with a changed robot, in one vectorised pass over all
-        changed segments at once (:func:`near_segment_pairs`)."""
+        changed segments (``query``, their rows) at once: candidates from the spatial
+        hash, kept where within reach (:func:`within_reach`)."""
         seg = self.segments
         n = self.n_slots
         is_changed = np.zeros(n, dtype=bool)
@@ -264,8 +257,8 @@ class ConflictIndex:
         rank = np.full(n, -1, dtype=np.int64)
         live = sorted((str(nm), k) for k, nm in enumerate(self.names) if nm is not None)
         rank[[k for _, k in live]] = np.arange(len(live))
-        q = np.flatnonzero(is_changed[seg.owner])
-        qi, di, _, sq, sd = near_segment_pairs(seg, q)
+        qi, di = self._hash.probe(seg, query)
+        qi, di, _, sq, sd = within_reach(seg, qi, di)
         oq, od = seg.owner[qi], seg.owner[di]
         # a pair of two changed robots is found from both sides: keep it once
         keep = (oq != od) & ~(is_changed[od] & (rank[od] < rank[oq]))
@@ -274,34 +267,38 @@ class ConflictIndex:
             return
         # orient every entry a < b by id
         flip = rank[oq] > rank[od]
-        ga = np.where(flip, di, qi)  # global segment index on a's path
+        ga = np.where(flip, di, qi)  # segment row on a's path
         gb = np.where(flip, qi, di)
         ta = np.where(flip, sd, sq)  # closest-point parameter along each segment
         tb = np.where(flip, sq, sd)
         a_slot, b_slot = seg.owner[ga], seg.owner[gb]
+        # rows of one robot are one block in path order: sorting by row is path order
         order = np.lexsort((gb, ga, rank[b_slot], rank[a_slot]))
         ga, gb, ta, tb = ga[order], gb[order], ta[order], tb[order]
         a_slot, b_slot = a_slot[order], b_slot[order]
-        lo_a = np.minimum(seg.a[ga], seg.b[ga])
-        hi_a = np.maximum(seg.a[ga], seg.b[ga])
-        lo_b = np.minimum(seg.a[gb], seg.b[gb])
-        hi_b = np.maximum(seg.a[gb], seg.b[gb])
-        self._a = np.concatenate([self._a, a_slot])
-        self._b = np.concatenate([self._b, b_slot])
-        self._ia = np.concatenate([self._ia, ga - seg.starts[a_slot]])
-        self._sa = np.concatenate([self._sa, seg.c0[ga] + ta * (seg.c1[ga] - seg.c0[ga])])
-        self._sb = np.concatenate([self._sb, seg.c0[gb] + tb * (seg.c1[gb] - seg.c0[gb])])
-        # arc length at the end of each entry's segment: "ahead" means not yet passed
-        self._end_a = np.concatenate([self._end_a, seg.c1[ga]])
-        self._end_b = np.concatenate([self._end_b, seg.c1[gb]])
-        # arc length at the start of each entry's segment: where the region begins
-        self._start_a = np.concatenate([self._start_a, seg.c0[ga]])
-        self._start_b = np.concatenate([self._start_b, seg.c0[gb]])
-        boxes = np.hstack([np.minimum(lo_a, lo_b), np.maximum(hi_a, hi_b)])
-        self._boxes = np.concatenate([self._boxes, boxes])
-        self._latched = np.concatenate([self._latched, np.zeros(len(ga), dtype=bool)])
+        sa_, sb_ = seg.a[ga], seg.b[ga]
+        ta_, tb_ = seg.a[gb], seg.b[gb]
+        lo_a, hi_a = np.minimum(sa_, sb_), np.maximum(sa_, sb_)
+        lo_b, hi_b = np.minimum(ta_, tb_), np.maximum(ta_, tb_)
+        c0, c1 = seg.c0, seg.c1
+        self._entries.append(
+            a_slot,
+            b_slot,
+            ga - seg.starts[a_slot],
+            {
+                "sa": c0[ga] + ta * (c1[ga] - c0[ga]),
+                "sb": c0[gb] + tb * (c1[gb] - c0[gb]),
+                # arc length at the end of each entry's segment: "ahead" = not yet passed
+                "end_a": c1[ga],
+                "end_b": c1[gb],
+                # arc length at the start of each entry's segment: where a region begins
+                "start_a": c0[ga],
+                "start_b": c0[gb],
+            },
+            np.hstack([np.minimum(lo_a, lo_b), np.maximum(hi_a, hi_b)]),
+        )
         # The table stays grouped by pair (evaluate's runs rely on it): pairs with a
-        # changed robot were removed before, and come back whole, sorted, at the end.
+        # changed robot were dropped before, and come back whole, sorted, at the end.
 
     def _geom(self, rid: str) -> PathGeometry:
         return self._geom_at(self.slot[rid])
@@ -310,6 +307,38 @@ class ConflictIndex:
         g = self.geoms[k]
         assert g is not None
         return g
+
+    def _entry_pass(
+        self,
+        progress: FloatArray,
+        speed: FloatArray,
+        max_speed: FloatArray,
+        threshold: float,
+        estimator: ArrivalEstimator,
+        latch: bool,
+        timed: TimeTables | None,
+    ) -> tuple[BoolArray, BoolArray, FloatArray, FloatArray]:
+        """Which entries are ahead of both robots (active) and in conflict now (hit),
+        with both arrival times: the numpy version of ``_kernels.entry_pass``, for any
+        estimator and for robots that report their own times."""
+        e = self._entries
+        a, b = e.a, e.b
+        occ = self.segments.occupant
+        pa, pb = progress[a], progress[b]
+        occ_a, occ_b = occ[a], occ[b]
+        # an occupant never moves: only the other robot must still be before the place
+        active = e.alive & (occ_a | (e.end_a > pa)) & (occ_b | (e.end_b > pb))
+        ta = estimator(np.maximum(e.sa - pa, 0.0), speed[a], max_speed[a])
+        tb = estimator(np.maximum(e.sb - pb, 0.0), speed[b], max_speed[b])
+        if timed:
+            ta, tb = np.array(ta, dtype=np.float64), np.array(tb, dtype=np.float64)
+            for side, s, p, t in ((a, e.sa, pa, ta), (b, e.sb, pb, tb)):
+                m = timed.has[side]
+                if m.any():
+                    t[m] = timed.arrival(side[m], np.maximum(s[m] - p[m], 0.0))
+        timely = (np.abs(ta - tb) < threshold) | occ_a | occ_b
+        hit = active & (timely | e.latched) if latch else active & timely
+        return active, hit, np.asarray(ta), np.asarray(tb)
 
     def evaluate(
         self,
@@ -325,40 +354,54 @@ class ConflictIndex:
         """Conflicts now. Arrays are indexed by slot: progress is the arc length of each
         robot along its path, speeds its current and nominal speed. ``timed``: robots (by
         slot) that reported their own arrival times; they replace ``estimator`` for them."""
-        if len(self._a) == 0:
+        entries = self._entries
+        if entries.live == 0:
             return ConflictSet.empty()
-        a, b = self._a, self._b
+        a, b = entries.a, entries.b
         occ = self.segments.occupant
-        pa, pb = progress[a], progress[b]
-        occ_a, occ_b = occ[a], occ[b]
-        # an occupant never moves: only the other robot must still be before the place
-        active = (occ_a | (self._end_a > pa)) & (occ_b | (self._end_b > pb))
-        ta = estimator(np.maximum(self._sa - pa, 0.0), speed[a], max_speed[a])
-        tb = estimator(np.maximum(self._sb - pb, 0.0), speed[b], max_speed[b])
-        if timed:
-            ta, tb = np.array(ta, dtype=np.float64), np.array(tb, dtype=np.float64)
-            for side, s, p, t in ((a, self._sa, pa, ta), (b, self._sb, pb, tb)):
-                m = timed.has[side]
-                if m.any():
-                    t[m] = timed.arrival(side[m], np.maximum(s[m] - p[m], 0.0))
-        timely = (np.abs(ta - tb) < threshold) | occ_a | occ_b
-        hit = active & (timely | self._latched) if latch else active & timely
+        if type(estimator) is NominalSpeedArrival and not timed:
+            m = entries.used
+            active, hit = np.empty(m, dtype=bool), np.empty(m, dtype=bool)
+            ta, tb = np.empty(m), np.empty(m)
+            _kernels.entry_pass(
+                a,
+                b,
+                entries.sa,
+                entries.sb,
+                entries.end_a,
+                entries.end_b,
+                entries.alive,
+                entries.latched,
+                occ,
+                progress,
+                max_speed,
+                threshold,
+                latch,
+                active,
+                hit,
+                ta,
+                tb,
+            )
+        else:
+            active, hit, ta, tb = self._entry_pass(
+                progress, speed, max_speed, threshold, estimator, latch, timed
+            )
         if latch:
-            self._latched = hit
+            entries.set_latched(hit)
         if not hit.any():
             return ConflictSet.empty()
         # The conflict's box covers the whole overlap the timely entries belong to: the
         # run of consecutive segments of a (ahead of both robots) around them. Boxes of
         # only the timely entries would breathe with the estimates from step to step.
         # Only the pairs with a hit matter: their entries, still ahead of both robots.
-        groups = np.unique(self._group[hit])
-        size = self._gsize[groups]
-        sel = np.repeat(self._gstart[groups] - (np.cumsum(size) - size), size) + np.arange(
+        groups = np.unique(entries.group[hit])
+        size = entries.gsize[groups]
+        sel = np.repeat(entries.gstart[groups] - (np.cumsum(size) - size), size) + np.arange(
             int(size.sum())
         )
         act = sel[active[sel]]
         key = a[act] * self.n_slots + b[act]
-        ia = self._ia[act]
+        ia = entries.ia[act]
         new_run = np.ones(len(act), dtype=bool)
         # a run is consecutive near segments of a, cut every _RUN_SEGMENTS segments so
         # that a long shared stretch is a chain of small regions, not one big box
@@ -378,7 +421,8 @@ class ConflictIndex:
         rad = self.segments.radius
         # one box per region (run), in table order: runs of one pair are adjacent
         rstart = np.flatnonzero(np.r_[True, hit_run[1:] != hit_run[:-1]])
-        rbx = self._boxes[idx]
+        ent_boxes = entries.boxes
+        rbx = ent_boxes[idx]
         rlo = np.minimum.reduceat(rbx[:, :2], rstart, axis=0)
         rhi = np.maximum.reduceat(rbx[:, 2:], rstart, axis=0)
         rpad = np.maximum(rad[a[idx[rstart]]], rad[b[idx[rstart]]])[:, None]
@@ -388,15 +432,15 @@ class ConflictIndex:
         first = np.ones(len(key), dtype=bool)
         first[1:] = key[1:] != key[:-1]
         start = np.flatnonzero(first)
-        bx = self._boxes[idx]
+        bx = ent_boxes[idx]
         lo = np.minimum.reduceat(bx[:, :2], start, axis=0)
         hi = np.maximum.reduceat(bx[:, 2:], start, axis=0)
         pa_, pb_ = a[idx[start]], b[idx[start]]
         pad = np.maximum(rad[pa_], rad[pb_])[:, None]
         j = idx[start]  # the earliest entry of each pair (sorted by tmin within a pair)
         # where the region begins on each path: the first near segment still ahead
-        ra = np.minimum.reduceat(self._start_a[idx], start)
-        rb = np.minimum.reduceat(self._start_b[idx], start)
+        ra = np.minimum.reduceat(entries.start_a[idx], start)
+        rb = np.minimum.reduceat(entries.start_b[idx], start)
         return ConflictSet(
             a=pa_,
             b=pb_,
@@ -406,8 +450,8 @@ class ConflictIndex:
             distances=np.column_stack([ra - progress[pa_], rb - progress[pb_]]),
             region_ends=np.column_stack(
                 [
-                    np.maximum.reduceat(self._end_a[idx], start),
-                    np.maximum.reduceat(self._end_b[idx], start),
+                    np.maximum.reduceat(entries.end_a[idx], start),
+                    np.maximum.reduceat(entries.end_b[idx], start),
                 ]
             ),
             run_boxes=np.hstack([rlo - rpad, rhi + rpad]),
@@ -415,58 +459,11 @@ class ConflictIndex:
         )
 
 
-class SegmentTable:
-    """All segments of a fleet's paths stacked by slot, for per-update projections."""
-
-    def __init__(self, geoms: Sequence[PathGeometry | None]) -> None:
-        self.n = len(geoms)
-        live = [g for g in geoms if g is not None]
-        counts = np.array([0 if g is None else len(g.points) - 1 for g in geoms], dtype=np.int64)
-        self.counts = counts
-        self.owner = np.repeat(np.arange(self.n), counts)
-        self.starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        self.has = counts > 0
-        self.radius = np.array([0.0 if g is None else g.radius for g in geoms])
-        self.occupant = np.array([g is not None and g.occupant for g in geoms], dtype=bool)
-        self.a = np.concatenate([g.points[:-1] for g in live] or [np.zeros((0, 2))])
-        self.b = np.concatenate([g.points[1:] for g in live] or [np.zeros((0, 2))])
-        self.c0 = np.concatenate([g.cum[:-1] for g in live] or [np.zeros(0)])
-        self.c1 = np.concatenate([g.cum[1:] for g in live] or [np.zeros(0)])
-
-    def progress(self, positions: FloatArray) -> FloatArray:
-        """Arc length of each slot's position projected on its own path (0 for empty
-        slots); each robot takes its nearest segment, the earliest on ties."""
-        out = np.zeros(self.n)
-        if len(self.owner) == 0:
-            return out
-        d, t = point_segment(positions[self.owner], self.a, self.b)
-        st = self.starts[self.has]
-        dmin = np.full(self.n, np.inf)
-        dmin[self.has] = np.minimum.reduceat(d, st)
-        cand = np.flatnonzero(d <= dmin[self.owner] + 1e-12)
-        own, first = np.unique(self.owner[cand], return_index=True)
-        best = cand[first]
-        out[own] = self.c0[best] + t[best] * (self.c1[best] - self.c0[best])
-        return out
-
-    def futures(
-        self, members: IntArray, progress: FloatArray, reach: FloatArray
-    ) -> tuple[IntArray, FloatArray, FloatArray]:
-        """The path of each slot in ``members`` between its progress and progress + reach.
-
-        Returns (owner slot, start point, end point) of the clipped segments, grouped by
-        owner in slot order. An occupant's future is its position.
-        """
-        want = np.zeros(self.n, dtype=bool)
-        want[members] = True
-        o = self.owner
-        p = progress[o]
-        sel = want[o] & (self.occupant[o] | ((self.c1 >= p) & (self.c0 <= p + reach[o])))
-        idx = np.flatnonzero(sel)
-        o = o[idx]
-        c0, c1 = self.c0[idx], self.c1[idx]
-        ln = np.maximum(c1 - c0, 1e-12)
-        t0 = np.clip((progress[o] - c0) / ln, 0.0, 1.0)
-        t1 = np.clip((progress[o] + reach[o] - c0) / ln, 0.0, 1.0)
-        a, d = self.a[idx], self.b[idx] - self.a[idx]
-        return o, a + d * t0[:, None], a + d * t1[:, None]
+__all__ = [
+    "Conflict",
+    "ConflictIndex",
+    "ConflictSet",
+    "SegmentTable",
+    "near_segment_pairs",
+    "within_reach",
+]

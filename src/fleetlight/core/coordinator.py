@@ -22,13 +22,13 @@ from typing import Any
 
 import numpy as np
 
+from fleetlight.core import _kernels
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.accept import Tracked, accept
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
 from fleetlight.core.clustering import LocalZones, assign_zone_ids, cluster_pairs, local_zones
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict, ConflictIndex, ConflictSet
-from fleetlight.core.geometry import point_segment
 from fleetlight.core.obedience import StopWatch, hold_partners, watch_stops
 from fleetlight.core.paths import (
     PathGeometry,
@@ -545,14 +545,15 @@ class Coordinator:
             return False
         lo = int(seg.starts[y])
         hi = lo + int(seg.counts[y])
-        dist, t = point_segment(fleet.position[x], seg.a[lo:hi], seg.b[lo:hi])
-        arc = seg.c0[lo:hi] + t * (seg.c1[lo:hi] - seg.c0[lo:hi])
-        ahead = arc > fleet.progress[y]
-        if not ahead.any():
+        px, py = fleet.position[x]
+        after = float(fleet.progress[y])
+        dist, arc = _kernels.nearest_ahead(
+            float(px), float(py), seg.a[lo:hi], seg.b[lo:hi], seg.c0[lo:hi], seg.c1[lo:hi], after
+        )
+        if not np.isfinite(dist):
             return False
-        k = int(np.argmin(np.where(ahead, dist, np.inf)))
         reach = float(seg.radius[x] + seg.radius[y])
-        return bool(dist[k] < reach and arc[k] > fleet.progress[y] + 0.5 * seg.radius[y])
+        return bool(dist < reach and arc > after + 0.5 * seg.radius[y])
 
     def _asked_now(
         self, replans: Sequence[ReplanRequest], deadlocks: Sequence[Deadlock], now: float

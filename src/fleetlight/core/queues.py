@@ -17,8 +17,9 @@ import numpy as np
 
 from fleetlight.core._typing import BoolArray, FloatArray, IntArray
 from fleetlight.core.clustering import Clusters
-from fleetlight.core.conflicts import ConflictSet, SegmentTable
+from fleetlight.core.conflicts import ConflictSet
 from fleetlight.core.resolution import Candidate, ZoneQueue, future_conflicts
+from fleetlight.core.segments import SegmentTable
 from fleetlight.core.types import Zone
 
 

@@ -17,8 +17,9 @@ from typing import Protocol
 import numpy as np
 import shapely
 
+from fleetlight.core import _kernels
 from fleetlight.core._typing import Box, FloatArray, IntArray
-from fleetlight.core.geometry import point_segment, segment_segment
+from fleetlight.core.geometry import segment_segment
 from fleetlight.core.precedence import PrecedencePolicy
 from fleetlight.core.types import Deadlock, ReplanRequest, Signal, Zone
 
@@ -74,8 +75,11 @@ class ZoneQueue:
             p0, p1, bounds = self.segments
             lo, hi = int(bounds[j]), int(bounds[j + 1])
             ci, cj = self.candidates[i], self.candidates[j]
-            d, _ = point_segment(np.asarray(ci.position), p0[lo:hi], p1[lo:hi])
-            hit = self._cache[(i, j)] = bool(d.min() < ci.radius + cj.radius)
+            x, y = ci.position
+            d = _kernels.min_distance(x, y, p0[lo:hi], p1[lo:hi]) if hi > lo else np.inf
+            if not np.isfinite(d):  # no future segment: as numpy's min of nothing would
+                raise ValueError(f"candidate {cj.robot_id!r} has no future path")
+            hit = self._cache[(i, j)] = bool(d < ci.radius + cj.radius)
         return hit
 
 

@@ -31,7 +31,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from fleetlight.nav._jit import njit, njit_fast, njit_inline
+from fleetlight._jit import njit, njit_fast, njit_inline
 from fleetlight.nav._types import BoolArray, FloatArray
 from fleetlight.nav.kinematics import _SNAP
 

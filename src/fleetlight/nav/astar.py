@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from fleetlight.nav._jit import njit
+from fleetlight._jit import njit
 from fleetlight.nav._types import BoolArray, Cell, FloatArray, IntArray
 from fleetlight.nav.grid import cell_of, in_grid
 

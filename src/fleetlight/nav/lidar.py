@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from fleetlight.nav._jit import njit
+from fleetlight._jit import njit
 from fleetlight.nav._types import FloatArray
 
 DEFAULT_N_RAYS = 90

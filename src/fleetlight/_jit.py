@@ -1,4 +1,5 @@
-"""Numba compilation that keeps each kernel's Python signature visible to ``mypy --strict``.
+"""Numba compilation for the nav and core kernels that keeps each kernel's Python
+signature visible to ``mypy --strict``.
 
 numba ships no type information, so a bare ``@numba.njit`` would turn every kernel into
 ``Any``. These wrappers cast the compiled dispatcher back to the decorated function's type.

@@ -1,0 +1,412 @@
+"""Compiled kernels of the coordinator's hot loops (numba, IEEE-exact: no fast-math).
+
+Each kernel replaces a vectorised numpy expression that cost many small array passes per
+update; each has its numpy reference in the module that calls it, and the tests check the
+two agree bit for bit (``tests/core/test_kernels.py``):
+
+* :func:`progress` - every robot's arc length along its own path (``SegmentStore``);
+* :func:`entry_pass` - which entries of the conflict table are ahead of both robots and
+  timely (``ConflictIndex.evaluate`` with the default arrival estimate);
+* the spatial hash of segment midpoints (``fleetlight.core.spatial_hash``): insert,
+  remove and probe, so a changed path costs its own segments, not the fleet's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fleetlight._jit import njit
+from fleetlight.core._typing import BoolArray, FloatArray, IntArray
+
+_EPS = 1e-12
+
+
+@njit
+def progress(
+    px: FloatArray,
+    py: FloatArray,
+    starts: IntArray,
+    counts: IntArray,
+    ax: FloatArray,
+    ay: FloatArray,
+    bx: FloatArray,
+    by: FloatArray,
+    c0: FloatArray,
+    c1: FloatArray,
+) -> FloatArray:
+    """Arc length of each slot's position projected on its own block of segments: the
+    nearest segment, the earliest within 1e-12 of the nearest (0 for empty slots).
+    The same arithmetic as ``geometry.point_segment``, in the same order."""
+    n = len(starts)
+    out = np.zeros(n)
+    for k in range(n):
+        cnt = counts[k]
+        if cnt == 0:
+            continue
+        lo = starts[k]
+        x, y = px[k], py[k]
+        dmin = np.inf
+        for i in range(lo, lo + cnt):
+            abx, aby = bx[i] - ax[i], by[i] - ay[i]
+            den = abx * abx + aby * aby
+            t = ((x - ax[i]) * abx + (y - ay[i]) * aby) / max(den, _EPS)
+            t = min(max(t, 0.0), 1.0)
+            d = math.hypot(x - (ax[i] + abx * t), y - (ay[i] + aby * t))
+            if d < dmin:
+                dmin = d
+        for i in range(lo, lo + cnt):
+            abx, aby = bx[i] - ax[i], by[i] - ay[i]
+            den = abx * abx + aby * aby
+            t = ((x - ax[i]) * abx + (y - ay[i]) * aby) / max(den, _EPS)
+            t = min(max(t, 0.0), 1.0)
+            d = math.hypot(x - (ax[i] + abx * t), y - (ay[i] + aby * t))
+            if d <= dmin + 1e-12:
+                out[k] = c0[i] + t * (c1[i] - c0[i])
+                break
+    return out
+
+
+@njit
+def _point_segment(
+    x: float, y: float, ax: float, ay: float, bx: float, by: float
+) -> tuple[float, float]:
+    """``geometry.point_segment`` for one point and segment, the same arithmetic."""
+    abx, aby = bx - ax, by - ay
+    den = abx * abx + aby * aby
+    t = ((x - ax) * abx + (y - ay) * aby) / max(den, _EPS)
+    t = min(max(t, 0.0), 1.0)
+    return math.hypot(x - (ax + abx * t), y - (ay + aby * t)), t
+
+
+@njit
+def min_distance(x: float, y: float, a: FloatArray, b: FloatArray) -> float:
+    """Distance from (x, y) to the nearest of segments ``a``-``b`` ((m, 2) each)."""
+    best = np.inf
+    for i in range(len(a)):
+        d, _ = _point_segment(x, y, a[i, 0], a[i, 1], b[i, 0], b[i, 1])
+        best = min(best, d)
+    return best
+
+
+@njit
+def nearest_ahead(
+    x: float, y: float, a: FloatArray, b: FloatArray, c0: FloatArray, c1: FloatArray, after: float
+) -> tuple[float, float]:
+    """Of the points of segments ``a``-``b`` closest to (x, y), the nearest one whose arc
+    length (``c0``-``c1`` along the path) lies beyond ``after``: (distance, arc length);
+    (inf, nan) if none does. Ties go to the earliest segment."""
+    best, arc_best = np.inf, np.nan
+    for i in range(len(a)):
+        d, t = _point_segment(x, y, a[i, 0], a[i, 1], b[i, 0], b[i, 1])
+        arc = c0[i] + t * (c1[i] - c0[i])
+        if arc > after and d < best:
+            best, arc_best = d, arc
+    return best, arc_best
+
+
+@njit
+def entry_pass(
+    a: IntArray,
+    b: IntArray,
+    sa: FloatArray,
+    sb: FloatArray,
+    end_a: FloatArray,
+    end_b: FloatArray,
+    alive: BoolArray,
+    latched: BoolArray,
+    occupant: BoolArray,
+    progress: FloatArray,
+    max_speed: FloatArray,
+    threshold: float,
+    latch: bool,
+    active: BoolArray,
+    hit: BoolArray,
+    ta: FloatArray,
+    tb: FloatArray,
+) -> int:
+    """``ConflictIndex.evaluate``'s per-entry test with the nominal-speed estimate, into
+    ``active``, ``hit``, ``ta`` and ``tb``; returns the number of hits."""
+    hits = 0
+    for e in range(len(a)):
+        i, j = a[e], b[e]
+        pa, pb = progress[i], progress[j]
+        oa, ob = occupant[i], occupant[j]
+        act = alive[e] and (oa or end_a[e] > pa) and (ob or end_b[e] > pb)
+        t1 = max(sa[e] - pa, 0.0) / max_speed[i]
+        t2 = max(sb[e] - pb, 0.0) / max_speed[j]
+        timely = abs(t1 - t2) < threshold or oa or ob
+        h = act and (timely or latched[e]) if latch else act and timely
+        active[e] = act
+        hit[e] = h
+        ta[e] = t1
+        tb[e] = t2
+        if h:
+            hits += 1
+    return hits
+
+
+@njit
+def reach_boxes(
+    qi: IntArray,
+    di: IntArray,
+    owner: IntArray,
+    radius: FloatArray,
+    ax: FloatArray,
+    ay: FloatArray,
+    bx: FloatArray,
+    by: FloatArray,
+) -> BoolArray:
+    """Candidate segment pairs of two different robots whose bounding boxes come within
+    reach (the sum of the owners' radii): ``conflicts.within_reach``'s first filter."""
+    out = np.zeros(len(qi), dtype=np.bool_)
+    for m in range(len(qi)):
+        q, d = qi[m], di[m]
+        oq, od = owner[q], owner[d]
+        if oq == od:
+            continue
+        reach = radius[oq] + radius[od]
+        near_x = min(ax[q], bx[q]) - reach < max(ax[d], bx[d]) and min(ax[d], bx[d]) - reach < max(
+            ax[q], bx[q]
+        )
+        near_y = min(ay[q], by[q]) - reach < max(ay[d], by[d]) and min(ay[d], by[d]) - reach < max(
+            ay[q], by[q]
+        )
+        out[m] = near_x and near_y
+    return out
+
+
+@njit
+def _slot(kx: IntArray, ky: IntArray, used: BoolArray, x: int, y: int) -> int:
+    """The table slot of cell (x, y): where it is, or the empty slot where it goes."""
+    mask = len(kx) - 1
+    h = ((x * 73856093) ^ (y * 19349663)) & mask
+    while used[h] and (kx[h] != x or ky[h] != y):
+        h = (h + 1) & mask
+    return h
+
+
+@njit
+def hash_insert(
+    kx: IntArray,
+    ky: IntArray,
+    used: BoolArray,
+    head: IntArray,
+    ids: IntArray,
+    cx: IntArray,
+    cy: IntArray,
+    nxt: IntArray,
+    prv: IntArray,
+    cell_of: IntArray,
+) -> int:
+    """Put segments ``ids`` (cells ``cx``, ``cy``) at the head of their cells' lists;
+    returns how many cells were new (the caller grows the table past half full)."""
+    new = 0
+    for m in range(len(ids)):
+        s = ids[m]
+        h = _slot(kx, ky, used, cx[m], cy[m])
+        if not used[h]:
+            used[h] = True
+            kx[h], ky[h] = cx[m], cy[m]
+            head[h] = -1
+            new += 1
+        first = head[h]
+        nxt[s] = first
+        prv[s] = -1
+        if first >= 0:
+            prv[first] = s
+        head[h] = s
+        cell_of[s] = h
+    return new
+
+
+@njit
+def hash_place(
+    kx: IntArray,
+    ky: IntArray,
+    used: BoolArray,
+    head: IntArray,
+    cx: IntArray,
+    cy: IntArray,
+    heads: IntArray,
+) -> IntArray:
+    """Put cells (``cx``, ``cy``) with their lists' heads into an empty table (growth);
+    returns each cell's table slot."""
+    out = np.empty(len(cx), dtype=np.int64)
+    for m in range(len(cx)):
+        h = _slot(kx, ky, used, cx[m], cy[m])
+        used[h] = True
+        kx[h], ky[h] = cx[m], cy[m]
+        head[h] = heads[m]
+        out[m] = h
+    return out
+
+
+@njit
+def hash_remove(
+    head: IntArray, ids: IntArray, nxt: IntArray, prv: IntArray, cell_of: IntArray
+) -> None:
+    """Unlink segments ``ids`` from their cells' lists (cells stay, possibly empty)."""
+    for m in range(len(ids)):
+        s = ids[m]
+        p, q = prv[s], nxt[s]
+        if p >= 0:
+            nxt[p] = q
+        else:
+            head[cell_of[s]] = q
+        if q >= 0:
+            prv[q] = p
+        nxt[s] = -1
+        prv[s] = -1
+        cell_of[s] = -1
+
+
+@njit
+def _probe(
+    kx: IntArray,
+    ky: IntArray,
+    used: BoolArray,
+    head: IntArray,
+    nxt: IntArray,
+    query: IntArray,
+    cx: IntArray,
+    cy: IntArray,
+    qs: IntArray,
+    ds: IntArray,
+    fill: bool,
+) -> int:
+    k = 0
+    for m in range(len(query)):
+        for dx in range(-1, 2):
+            for dy in range(-1, 2):
+                h = _slot(kx, ky, used, cx[m] + dx, cy[m] + dy)
+                if not used[h]:
+                    continue
+                s = head[h]
+                while s >= 0:
+                    if fill:
+                        qs[k] = query[m]
+                        ds[k] = s
+                    k += 1
+                    s = nxt[s]
+    return k
+
+
+@njit
+def hash_probe(
+    kx: IntArray,
+    ky: IntArray,
+    used: BoolArray,
+    head: IntArray,
+    nxt: IntArray,
+    query: IntArray,
+    cx: IntArray,
+    cy: IntArray,
+) -> tuple[IntArray, IntArray]:
+    """Every (query segment, segment) pair whose cells are neighbours (3 x 3): counted,
+    then filled."""
+    none = np.empty(0, dtype=np.int64)
+    total = _probe(kx, ky, used, head, nxt, query, cx, cy, none, none, False)
+    qs = np.empty(total, dtype=np.int64)
+    ds = np.empty(total, dtype=np.int64)
+    _probe(kx, ky, used, head, nxt, query, cx, cy, qs, ds, True)
+    return qs, ds
+
+
+@njit
+def holds(
+    lead: IntArray,
+    a: IntArray,
+    b: IntArray,
+    regions: FloatArray,
+    ends: FloatArray,
+    progress: FloatArray,
+    hold: FloatArray,
+    occupant: BoolArray,
+    jam: BoolArray,
+) -> tuple[IntArray, FloatArray, BoolArray, IntArray, IntArray]:
+    """``precedence.holds`` over arrays: pair k's leader ``lead[k]`` (-1: unordered).
+
+    Returns the followers in order of their first pair, each one's stop (arc length;
+    NaN for an occupant, which has none), whether it is held, and the pairs each held
+    one waits for (flat, with offsets); ``precedence.holds_reference`` is the same in
+    Python."""
+    n_pairs = len(lead)
+    n = len(progress)
+    fol = np.full(n_pairs, -1, dtype=np.int64)
+    index = np.full(n, -1, dtype=np.int64)
+    order = np.empty(n_pairs, dtype=np.int64)
+    nf = 0
+    lead_count = np.zeros(n + 1, dtype=np.int64)
+    for k in range(n_pairs):
+        if lead[k] < 0:
+            continue
+        f = b[k] if lead[k] == a[k] else a[k]
+        fol[k] = f
+        if index[f] < 0:
+            index[f] = nf
+            order[nf] = f
+            nf += 1
+        lead_count[lead[k] + 1] += 1
+    # pairs by follower (index) and by leader (slot), each in ascending pair order
+    foff = np.zeros(nf + 1, dtype=np.int64)
+    for k in range(n_pairs):
+        if fol[k] >= 0:
+            foff[index[fol[k]] + 1] += 1
+    for i in range(nf):
+        foff[i + 1] += foff[i]
+    loff = np.cumsum(lead_count)
+    fpairs = np.empty(foff[nf], dtype=np.int64)
+    lpairs = np.empty(loff[n], dtype=np.int64)
+    fpos = foff[:-1].copy()
+    lpos = loff[:-1].copy()
+    for k in range(n_pairs):
+        if fol[k] < 0:
+            continue
+        i = index[fol[k]]
+        fpairs[fpos[i]] = k
+        fpos[i] += 1
+        lpairs[lpos[lead[k]]] = k
+        lpos[lead[k]] += 1
+    stop_at = np.zeros(nf)
+    held = np.zeros(nf, dtype=np.bool_)
+    waits = np.empty(foff[nf], dtype=np.int64)
+    woff = np.zeros(nf + 1, dtype=np.int64)
+    w = 0
+    for i in range(nf):
+        f = order[i]
+        woff[i] = w
+        if occupant[f]:
+            stop_at[i] = np.nan  # an occupant follower has no stop of its own
+            continue
+        p = progress[f]
+        cp = np.inf
+        any_jam = False
+        for m in range(foff[i], foff[i + 1]):
+            k = fpairs[m]
+            cp = min(cp, regions[k, 0] if a[k] == f else regions[k, 1])
+            any_jam = any_jam or jam[k]
+        at = cp
+        moved = True
+        while moved:
+            moved = False
+            for m in range(loff[f], loff[f + 1]):
+                j = lpairs[m]
+                s0 = regions[j, 0] if a[j] == f else regions[j, 1]
+                e0 = ends[j, 0] if a[j] == f else ends[j, 1]
+                if s0 > p and s0 < at < e0:
+                    at = s0
+                    moved = True
+        shift = cp - at
+        stop_at[i] = at
+        if at - p <= hold[f] or any_jam:
+            held[i] = True
+            for m in range(foff[i], foff[i + 1]):
+                k = fpairs[m]
+                r = regions[k, 0] if a[k] == f else regions[k, 1]
+                if r - p <= hold[f] + shift or jam[k]:
+                    waits[w] = k
+                    w += 1
+    woff[nf] = w
+    return order[:nf], stop_at, held, waits[:w], woff

@@ -1,0 +1,230 @@
+"""The conflict index's entry table: every near segment pair of every robot pair.
+
+One row per entry (a segment of robot a within reach of a segment of robot b, a < b by
+id), the rows of one robot pair contiguous (a *block*, ordered by a's segment). A changed
+path drops the blocks of its robot (their rows become dead, in time proportional to that
+robot's entries) and its new entries are appended as new blocks, so the table is never
+copied or re-sorted for a change; dead rows are squeezed out once they outnumber the live
+ones (amortised, order kept). The live rows are therefore always in the order a fully
+rebuilt table would have: surviving pairs as they were, new pairs after them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from fleetlight.core._typing import BoolArray, FloatArray, IntArray
+
+_FLOATS = ("sa", "sb", "end_a", "end_b", "start_a", "start_b")
+_INTS = ("a", "b", "ia", "group")
+_MIN_DEAD = 8192
+"""Dead rows are squeezed out only past this many."""
+
+
+class EntryTable:
+    """Entries of all robot pairs within reach, in blocks per pair (see the module)."""
+
+    def __init__(self) -> None:
+        self.used = 0
+        """Rows in use, live and dead."""
+        self.live = 0
+        self._cols: dict[str, np.ndarray[Any, Any]] = {}
+        for name in _FLOATS:
+            self._cols[name] = np.zeros(0)
+        for name in _INTS:
+            self._cols[name] = np.zeros(0, dtype=np.int64)
+        self._cols["boxes"] = np.zeros((0, 4))
+        self._cols["latched"] = np.zeros(0, dtype=bool)
+        self._cols["alive"] = np.zeros(0, dtype=bool)
+        self.n_blocks = 0
+        self._bstart = np.zeros(0, dtype=np.int64)
+        self._bsize = np.zeros(0, dtype=np.int64)
+        self._bpair = np.zeros((0, 2), dtype=np.int64)
+        self._of_slot: dict[int, set[int]] = {}
+
+    # -- views over the used rows --------------------------------------------------------
+    @property
+    def a(self) -> IntArray:
+        """Slot of robot a of each row."""
+        return self._cols["a"][: self.used]
+
+    @property
+    def b(self) -> IntArray:
+        """Slot of robot b of each row."""
+        return self._cols["b"][: self.used]
+
+    @property
+    def ia(self) -> IntArray:
+        """a's segment index along its path."""
+        return self._cols["ia"][: self.used]
+
+    @property
+    def sa(self) -> FloatArray:
+        """Arc length of the closest point on a's segment."""
+        return self._cols["sa"][: self.used]
+
+    @property
+    def sb(self) -> FloatArray:
+        """Arc length of the closest point on b's segment."""
+        return self._cols["sb"][: self.used]
+
+    @property
+    def end_a(self) -> FloatArray:
+        """Arc length at the end of a's segment: past it, a has passed."""
+        return self._cols["end_a"][: self.used]
+
+    @property
+    def end_b(self) -> FloatArray:
+        """Arc length at the end of b's segment."""
+        return self._cols["end_b"][: self.used]
+
+    @property
+    def start_a(self) -> FloatArray:
+        """Arc length at the start of a's segment: where a region begins."""
+        return self._cols["start_a"][: self.used]
+
+    @property
+    def start_b(self) -> FloatArray:
+        """Arc length at the start of b's segment."""
+        return self._cols["start_b"][: self.used]
+
+    @property
+    def boxes(self) -> FloatArray:
+        """(m, 4) bounding box of both segments."""
+        return self._cols["boxes"][: self.used]
+
+    @property
+    def latched(self) -> BoolArray:
+        """Hit at the last update."""
+        return self._cols["latched"][: self.used]
+
+    @property
+    def alive(self) -> BoolArray:
+        """False for dropped rows."""
+        return self._cols["alive"][: self.used]
+
+    @property
+    def group(self) -> IntArray:
+        """Block (robot pair) of each row."""
+        return self._cols["group"][: self.used]
+
+    @property
+    def gstart(self) -> IntArray:
+        """First row of every block."""
+        return self._bstart[: self.n_blocks]
+
+    @property
+    def gsize(self) -> IntArray:
+        return self._bsize[: self.n_blocks]
+
+    def set_latched(self, hit: BoolArray) -> None:
+        self._cols["latched"][: self.used] = hit
+
+    # -- changes -------------------------------------------------------------------------
+    def drop_slot(self, slot: int) -> None:
+        """Kill every block of ``slot`` (as robot a or b)."""
+        blocks = self._of_slot.pop(slot, None)
+        if not blocks:
+            return
+        alive = self._cols["alive"]
+        for g in blocks:
+            lo, m = int(self._bstart[g]), int(self._bsize[g])
+            alive[lo : lo + m] = False
+            self.live -= m
+            pa, pb = int(self._bpair[g, 0]), int(self._bpair[g, 1])
+            other = pb if pa == slot else pa
+            peers = self._of_slot.get(other)
+            if peers is not None:
+                peers.discard(g)
+                if not peers:
+                    del self._of_slot[other]
+
+    def _reserve(self, rows: int, blocks: int) -> None:
+        need = self.used + rows
+        cap = len(self._cols["alive"])
+        if need > cap:
+            cap = max(need, 2 * cap, 1024)
+            for name, old in self._cols.items():
+                new = np.zeros((cap, *old.shape[1:]), dtype=old.dtype)
+                new[: self.used] = old[: self.used]
+                self._cols[name] = new
+        need = self.n_blocks + blocks
+        if need > len(self._bstart):
+            cap = max(need, 2 * len(self._bstart), 256)
+            for name in ("_bstart", "_bsize", "_bpair"):
+                old = getattr(self, name)
+                new = np.zeros((cap, *old.shape[1:]), dtype=np.int64)
+                new[: self.n_blocks] = old[: self.n_blocks]
+                setattr(self, name, new)
+
+    def append(
+        self,
+        a: IntArray,
+        b: IntArray,
+        ia: IntArray,
+        floats: dict[str, FloatArray],
+        boxes: FloatArray,
+    ) -> None:
+        """Append new entries, sorted by pair (then by a's segment): each run of one pair
+        becomes a block. ``floats``: the columns ``sa, sb, end_a, end_b, start_a, start_b``."""
+        m = len(a)
+        if m == 0:
+            return
+        first = np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])]
+        starts = np.flatnonzero(first)
+        k = len(starts)
+        self._reserve(m, k)
+        lo, hi = self.used, self.used + m
+        g0 = self.n_blocks
+        cols = self._cols
+        cols["a"][lo:hi] = a
+        cols["b"][lo:hi] = b
+        cols["ia"][lo:hi] = ia
+        for name in _FLOATS:
+            cols[name][lo:hi] = floats[name]
+        cols["boxes"][lo:hi] = boxes
+        cols["latched"][lo:hi] = False
+        cols["alive"][lo:hi] = True
+        cols["group"][lo:hi] = g0 + np.cumsum(first) - 1
+        self._bstart[g0 : g0 + k] = lo + starts
+        self._bsize[g0 : g0 + k] = np.diff(np.r_[starts, m])
+        self._bpair[g0 : g0 + k, 0] = a[starts]
+        self._bpair[g0 : g0 + k, 1] = b[starts]
+        for g, pa, pb in zip(
+            range(g0, g0 + k), a[starts].tolist(), b[starts].tolist(), strict=True
+        ):
+            self._of_slot.setdefault(pa, set()).add(g)
+            self._of_slot.setdefault(pb, set()).add(g)
+        self.used = hi
+        self.live += m
+        self.n_blocks += k
+
+    def compact(self) -> None:
+        """Squeeze out dead rows and blocks once they outnumber the live ones."""
+        dead = self.used - self.live
+        if dead <= max(self.live, _MIN_DEAD):
+            return
+        keep = self.alive.copy()
+        m = self.live
+        for arr in self._cols.values():
+            arr[:m] = arr[: self.used][keep]
+        self.used = m
+        nb = self.n_blocks
+        bkeep = np.zeros(nb, dtype=bool)
+        group = self._cols["group"][:m]
+        bkeep[group] = True
+        new_id = np.cumsum(bkeep) - 1
+        group[:] = new_id[group]
+        sizes = self._bsize[:nb][bkeep]
+        pairs = self._bpair[:nb][bkeep]
+        k = len(sizes)
+        self._bsize[:k] = sizes
+        self._bstart[:k] = np.r_[0, np.cumsum(sizes)[:-1]]
+        self._bpair[:k] = pairs
+        self.n_blocks = k
+        self._of_slot = {s: {int(new_id[g]) for g in gs} for s, gs in self._of_slot.items()}
+
+
+__all__ = ["EntryTable"]

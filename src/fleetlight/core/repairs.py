@@ -1,0 +1,239 @@
+"""Deadlock repairs of the ``precedence`` policy, one function per kind, in the order
+``precedence.resolve_precedence`` runs them (coordination_oru's re-evaluation and
+replanning, Pecora et al. 2018; action dependency graphs, Hoenig et al. 2019).
+
+Each takes this update's :class:`~fleetlight.core.precedence.PairTable` (read only) and
+the :class:`~fleetlight.core.precedence.Resolution` so far, and records what it changed
+there: orders reversed (pinned, never reversed back), replan requests and the deadlocks
+they repair.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import networkx as nx
+import numpy as np
+
+from fleetlight.core._typing import Box, FloatArray
+from fleetlight.core.passing import History, Motion, PairTable, Resolution
+from fleetlight.core.types import Deadlock, ReplanRequest
+
+
+def repair_jams(t: PairTable, r: Resolution, history: History) -> None:
+    """A head-on jam (two robots in each other's way): both stay held, and one goes
+    around the other: the one asked longest ago, so that a detour that did not free the
+    way is tried by the other robot next time."""
+    names = t.names
+    for k in r.jammed:
+        sa, sb = t.a[k], t.b[k]
+        r.held.add(r.leader_of[k])
+        f = _pick((sa, sb), names, history.asked, history.recent)
+        rid = str(names[f])
+        box = _footprint(t.motion, sb if f == sa else sa, f)
+        r.replans.setdefault(rid, ReplanRequest(robot_id=rid, avoid=(box,), reason="head-on"))
+        r.deadlocks.append(
+            Deadlock(
+                robots=tuple(sorted((str(names[sa]), str(names[sb])))),
+                kind="head-on",
+                repair=f"replan {rid}",
+            )
+        )
+
+
+def go_around_occupants(t: PairTable, r: Resolution) -> None:
+    """A robot waiting for one that will never move (parked, stale, failed) is asked to
+    go around it."""
+    names, occ = t.names, t.motion.occupant
+    jam_set = set(r.jammed)
+    for f, ks in sorted(r.waits.items()):
+        for k in ks:
+            lead = r.leader_of[k]
+            if occ[lead] and k not in jam_set:
+                rid = str(names[f])
+                box = _footprint(t.motion, lead, f)
+                if rid not in r.replans:
+                    r.replans[rid] = ReplanRequest(robot_id=rid, avoid=(box,), reason="occupant")
+                    r.deadlocks.append(
+                        Deadlock(
+                            robots=(rid, str(names[lead])), kind="occupant", repair=f"replan {rid}"
+                        )
+                    )
+
+
+def yield_to_the_closer(t: PairTable, r: Resolution) -> None:
+    """A leader that is itself held no longer arrives when its order assumed: like
+    coordination_oru's re-evaluation, the closer of two waiting robots goes first, if the
+    held leader can still stop before their region (a robot waiting for a waiting robot
+    is how chains and gridlocks at pillar gaps start). Moving leaders keep their order,
+    so signals do not flicker."""
+    occ, hold = t.motion.occupant, t.motion.hold_distance
+    jam_set = set(r.jammed)
+    yielded = False
+    for f, ks in sorted(r.waits.items()):
+        for k in ks:
+            lead = r.leader_of[k]
+            if lead not in r.held or occ[lead] or k in jam_set:
+                continue
+            ld, fd = t.dist(k, lead), t.dist(k, f)
+            if t.key(k) not in r.pins and t.can_stop(lead, ld) and fd + float(hold[f]) < ld:
+                r.lead(t, k, f)
+                yielded = True
+    if yielded:
+        r.rehold(t)
+
+
+def pass_the_stalled(t: PairTable, r: Resolution, history: History) -> None:
+    """A leader told GO that stands still (stuck behind something the coordinator does
+    not know, or a local-planner freeze): the robot waiting for it goes first, if the
+    stalled one can still stop before their region; else it goes around it."""
+    names, occ = t.names, t.motion.occupant
+    for f, ks in sorted(r.waits.items()):
+        for k in ks:
+            lead = r.leader_of[k]
+            key = t.key(k)
+            if str(names[lead]) not in history.stalled or lead in r.held or occ[lead]:
+                continue
+            if key in r.pins or not t.can_stop(lead, t.dist(k, lead)):
+                # it stands where it cannot yield: the waiting robot goes around it
+                rid = str(names[f])
+                if rid not in r.replans:
+                    r.replans[rid] = ReplanRequest(
+                        robot_id=rid, avoid=(_footprint(t.motion, lead, f),), reason="stalled"
+                    )
+                    r.deadlocks.append(
+                        Deadlock(
+                            robots=(rid, str(names[lead])), kind="stalled", repair=f"replan {rid}"
+                        )
+                    )
+            else:
+                r.lead(t, k, f)
+                r.pins.add(key)
+                r.deadlocks.append(
+                    Deadlock(
+                        robots=(str(names[f]), str(names[lead])),
+                        kind="stalled",
+                        repair=f"{names[f]} before {names[lead]}",
+                    )
+                )
+
+
+def ask_detours(t: PairTable, r: Resolution, detour_after: float) -> None:
+    """A long wait behind a moving leader (the two share a lane in opposite directions,
+    or for a long stretch): the waiting robot is asked to plan a detour around the region
+    the leader still has to cross, if waiting would take longer than ``detour_after``."""
+    names, m = t.names, t.motion
+    ends = t.conflicts.region_ends
+    jam_followers = {r.follower(t, j) for j in r.jammed}
+    for f, ks in sorted(r.waits.items()):
+        rid = str(names[f])
+        if rid in r.replans or f in jam_followers:
+            continue
+        for k in ks:
+            lead = r.leader_of[k]
+            if lead in r.held or m.occupant[lead]:
+                continue
+            left = float(ends[k, t.side(k, lead)] - m.progress[lead]) / float(m.max_speed[lead])
+            if left > detour_after:
+                r.replans[rid] = ReplanRequest(
+                    robot_id=rid, avoid=(_box(t.conflicts.boxes[k]),), reason="detour"
+                )
+                break
+
+
+def break_cycles(t: PairTable, r: Resolution, history: History, max_repairs: int) -> None:
+    """Cycles of held robots, each waiting for the next: reverse the order whose new
+    follower (the current leader) can still stop before its region, preferring the
+    waiting robot closest to its region; if none can, one robot goes around the others
+    (coordination_oru's repair), the one asked longest ago so that attempts take turns."""
+    names = t.names
+    for _ in range(max_repairs):
+        cycle = _find_cycle(r.held, r.waits, r.leader_of)
+        if cycle is None:
+            break
+        robots = tuple(str(names[f]) for f, _ in cycle)
+        options = []
+        for f, k in cycle:
+            lead = r.leader_of[k]
+            if t.can_stop(lead, t.dist(k, lead)) and t.key(k) not in r.pins:
+                options.append((t.dist(k, r.follower(t, k)), str(names[f]), k, f))
+        if options:
+            _, fname, k, f = min(options)
+            lead = r.leader_of[k]
+            r.lead(t, k, f)
+            r.pins.add(t.key(k))
+            r.deadlocks.append(
+                Deadlock(robots=robots, kind="cycle", repair=f"{fname} before {names[lead]}")
+            )
+            r.rehold(t)
+            continue
+        f = _pick([g for g, _ in cycle], names, history.asked, history.recent)
+        rid = str(names[f])
+        others = [g for g, _ in cycle if g != f]
+        r.replans.setdefault(
+            rid,
+            ReplanRequest(
+                robot_id=rid,
+                avoid=tuple(_footprint(t.motion, g, f) for g in others),
+                reason="cycle",
+            ),
+        )
+        r.deadlocks.append(Deadlock(robots=robots, kind="cycle", repair=f"replan {rid}"))
+        break
+
+
+def _find_cycle(
+    held: set[int], waits: Mapping[int, list[int]], leader_of: Mapping[int, int]
+) -> list[tuple[int, int]] | None:
+    """A cycle of held robots each waiting for the next, as (follower, pair) edges; the
+    one through the smallest slots first, so that repairs are deterministic."""
+    graph = nx.DiGraph()
+    for f, ks in waits.items():
+        for k in ks:
+            lead = leader_of[k]
+            if lead in held and f != lead:
+                graph.add_edge(f, lead, pair=k)
+    if graph.number_of_edges() == 0:
+        return None
+    for comp in sorted(nx.strongly_connected_components(graph), key=min):
+        if len(comp) < 2:
+            continue
+        sub = graph.subgraph(comp)
+        edges = nx.find_cycle(sub, source=min(comp))
+        return [(int(u), int(sub.edges[u, v]["pair"])) for u, v in edges]
+    return None
+
+
+def _pick(
+    slots: Sequence[int],
+    names: tuple[str | None, ...],
+    asked: Mapping[str, float],
+    recent: frozenset[str],
+) -> int:
+    """The robot of ``slots`` to ask for a replan: one asked so recently that its replan
+    may still be under way (asked again), else the one asked longest ago (or never)."""
+    busy = [x for x in slots if str(names[x]) in recent]
+    if busy:
+        return min(busy, key=lambda x: str(names[x]))
+    return min(slots, key=lambda x: (asked.get(str(names[x]), -np.inf), str(names[x])))
+
+
+def _box(b: FloatArray) -> Box:
+    return (float(b[0]), float(b[1]), float(b[2]), float(b[3]))
+
+
+def _footprint(motion: Motion, obstacle: int, mover: int) -> Box:
+    """The box ``mover``'s centre must keep out of to pass ``obstacle``."""
+    x, y = motion.position[obstacle]
+    r = float(motion.radius[obstacle] + motion.radius[mover])
+    return (float(x - r), float(y - r), float(x + r), float(y + r))
+
+
+__all__ = [
+    "ask_detours",
+    "break_cycles",
+    "go_around_occupants",
+    "pass_the_stalled",
+    "repair_jams",
+    "yield_to_the_closer",
+]

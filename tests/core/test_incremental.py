@@ -1,0 +1,325 @@
+"""The incremental conflict index: persistent segments, a spatial hash and an entry
+table of blocks give exactly what a table rebuilt from scratch gives, and every compiled
+kernel equals the numpy (or Python) version it replaces."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import fleetlight as fl
+from fleetlight.core import _kernels, entries, segments
+from fleetlight.core.arrival import NominalSpeedArrival
+from fleetlight.core.conflicts import ConflictIndex, near_segment_pairs
+from fleetlight.core.entries import EntryTable
+from fleetlight.core.geometry import point_segment
+from fleetlight.core.passing import PairTable, holds, holds_reference
+from fleetlight.core.paths import PathGeometry
+from fleetlight.core.segments import SegmentTable
+from fleetlight.core.spatial_hash import SpatialHash
+
+
+def _geom(rng: np.random.Generator, side: float = 40.0, occupants: bool = True) -> PathGeometry:
+    pts = rng.uniform(0, side, (int(rng.integers(2, 7)), 2))
+    if occupants and rng.uniform() < 0.15:
+        return PathGeometry.of_occupant((float(pts[0, 0]), float(pts[0, 1])), 1.0)
+    return PathGeometry.of_path(pts, float(rng.choice([0.8, 1.0, 1.5])), 1.0)
+
+
+def _conflicts(index: ConflictIndex, rng: np.random.Generator) -> list[tuple[object, ...]]:
+    n = index.n_slots
+    progress = np.zeros(n)
+    for k, g in enumerate(index.geoms):
+        if g is not None:
+            progress[k] = rng.uniform(0, float(g.cum[-1]))
+    found = index.evaluate(
+        progress,
+        np.ones(n),
+        np.full(n, 1.0),
+        threshold=3.0,
+        estimator=NominalSpeedArrival(),
+        latch=False,
+    )
+    names = index.names
+    out = []
+    for c in found.as_conflicts(names):
+        out.append((c.robot_ids, c.box, c.arrival_times, c.distances))
+    regions = sorted(
+        (
+            tuple(sorted((str(names[int(found.a[p])]), str(names[int(found.b[p])])))),
+            tuple(found.run_boxes[i].tolist()),
+        )
+        for i, p in enumerate(found.run_pair.tolist())
+    )
+    return [*out, *regions]
+
+
+@pytest.fixture
+def tiny_thresholds(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Squeeze holes and dead rows out at once, so every change exercises compaction."""
+    monkeypatch.setattr(segments, "_MIN_HOLES", 0)
+    monkeypatch.setattr(entries, "_MIN_DEAD", 0)
+
+
+@pytest.mark.parametrize("compact_often", [False, True])
+def test_the_index_after_many_changes_equals_one_built_from_scratch(
+    compact_often: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    if compact_often:
+        monkeypatch.setattr(segments, "_MIN_HOLES", 0)
+        monkeypatch.setattr(entries, "_MIN_DEAD", 0)
+    rng = np.random.default_rng(11)
+    index = ConflictIndex()
+    geoms: dict[str, PathGeometry] = {}
+    checked = 0
+    for step in range(120):
+        # robots come, change their paths and leave
+        for _ in range(int(rng.integers(1, 5))):
+            rid = f"r{int(rng.integers(0, 25)):02d}"
+            if rid in geoms and rng.uniform() < 0.2:
+                del geoms[rid]
+            else:
+                # no occupants here: ``segment_segment`` measures a point-like second
+                # segment from the first one's start, so a pair with an occupant
+                # depends on which robot changed (as it always has; not this index's)
+                geoms[rid] = _geom(rng, occupants=False)
+        index.set_paths(dict(geoms))
+        fresh = ConflictIndex()
+        fresh.set_paths(dict(geoms))
+        seed = int(rng.integers(0, 2**31))
+        got = _conflicts(index, np.random.default_rng(seed))
+        # the same progress per robot id on both: draw it by id, not by slot
+        ref = _conflicts_by_id(fresh, index, seed)
+        assert got == ref, f"step {step}"
+        checked += len(got)
+    assert checked > 200
+
+
+def _conflicts_by_id(fresh: ConflictIndex, index: ConflictIndex, seed: int) -> list[object]:
+    """``fresh``'s conflicts with the progress ``index`` drew for the same robots."""
+    rng = np.random.default_rng(seed)
+    progress = np.zeros(index.n_slots)
+    for k, g in enumerate(index.geoms):
+        if g is not None:
+            progress[k] = rng.uniform(0, float(g.cum[-1]))
+    by_id = {index.names[k]: progress[k] for k in range(index.n_slots) if index.names[k]}
+    n = fresh.n_slots
+    p2 = np.array([by_id.get(fresh.names[k], 0.0) for k in range(n)])
+    found = fresh.evaluate(
+        p2,
+        np.ones(n),
+        np.full(n, 1.0),
+        threshold=3.0,
+        estimator=NominalSpeedArrival(),
+        latch=False,
+    )
+    names = fresh.names
+    out: list[object] = [
+        (c.robot_ids, c.box, c.arrival_times, c.distances) for c in found.as_conflicts(names)
+    ]
+    regions = sorted(
+        (
+            tuple(sorted((str(names[int(found.a[p])]), str(names[int(found.b[p])])))),
+            tuple(found.run_boxes[i].tolist()),
+        )
+        for i, p in enumerate(found.run_pair.tolist())
+    )
+    return [*out, *regions]
+
+
+def test_the_spatial_hash_finds_what_the_sorted_grid_finds(tiny_thresholds: None) -> None:
+    rng = np.random.default_rng(3)
+    seg = SegmentTable()
+    grid = SpatialHash()
+    owned: dict[int, np.ndarray] = {}
+    for _ in range(200):
+        k = int(rng.integers(0, 12))
+        seg.ensure_slots(k + 1)
+        if k in owned:
+            grid.remove(seg.drop(k))
+        if seg.compact():
+            grid.rebuild(seg, grid.cell)
+        rows = seg.put(k, _geom(rng))
+        grid.insert(seg, rows)
+        owned[k] = rows
+        query = np.flatnonzero(seg.owner == k)
+        qi, di = grid.probe(seg, query)
+        from fleetlight.core.conflicts import within_reach
+
+        got = set(zip(*(x.tolist() for x in within_reach(seg, qi, di)[:2]), strict=True))
+        compact = SegmentTable([g for g in _as_geoms(seg)])
+        ref_q = np.flatnonzero(compact.owner == k)
+        rq, rd, *_ = near_segment_pairs(compact, ref_q)
+        # compare by (owner, arc length at segment start) of both rows
+        key = lambda t, r: (int(t.owner[r]), float(t.c0[r]))  # noqa: E731
+        assert {(key(seg, q), key(seg, d)) for q, d in got} == {
+            (key(compact, q), key(compact, d))
+            for q, d in zip(rq.tolist(), rd.tolist(), strict=True)
+        }
+
+
+def _as_geoms(seg: SegmentTable) -> list[PathGeometry | None]:
+    out: list[PathGeometry | None] = []
+    for k in range(seg.n):
+        m = int(seg.counts[k])
+        if m == 0:
+            out.append(None)
+            continue
+        lo = int(seg.starts[k])
+        pts = np.vstack([seg.a[lo : lo + m], seg.b[lo + m - 1 : lo + m]])
+        cum = np.r_[seg.c0[lo : lo + m], seg.c1[lo + m - 1]]
+        out.append(PathGeometry(pts, cum, float(seg.radius[k]), bool(seg.occupant[k])))
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 7), st.booleans()), min_size=1, max_size=40))
+def test_the_entry_table_keeps_the_live_rows_in_rebuilt_order(ops: list[tuple[int, bool]]) -> None:
+    entries_mod_min = entries._MIN_DEAD
+    entries._MIN_DEAD = 0
+    try:
+        table = EntryTable()
+        model: list[tuple[int, int, list[float]]] = []  # blocks: (a, b, sa values)
+        value = 0.0
+        for slot, add in ops:
+            if add:
+                partner = (slot + 1) % 8
+                a, b = min(slot, partner), max(slot, partner)
+                table.drop_slot(a)
+                table.drop_slot(b)
+                model = [m for m in model if a not in m[:2] and b not in m[:2]]
+                size = 1 + int(value) % 3
+                sa = [value + i for i in range(size)]
+                value += size
+                arr = np.array(sa)
+                z = np.zeros(size)
+                table.append(
+                    np.full(size, a),
+                    np.full(size, b),
+                    np.arange(size),
+                    {"sa": arr, "sb": z, "end_a": z, "end_b": z, "start_a": z, "start_b": z},
+                    np.zeros((size, 4)),
+                )
+                model.append((a, b, sa))
+            else:
+                table.drop_slot(slot)
+                model = [m for m in model if slot not in m[:2]]
+            table.compact()
+            alive = table.alive
+            assert table.sa[alive].tolist() == [v for m in model for v in m[2]]
+            assert table.live == int(alive.sum())
+            # blocks are the pairs' rows, in order
+            groups = table.group[alive]
+            assert (np.diff(groups) >= 0).all()
+            for g in np.unique(groups).tolist():
+                lo, m = int(table.gstart[g]), int(table.gsize[g])
+                assert table.alive[lo : lo + m].all()
+    finally:
+        entries._MIN_DEAD = entries_mod_min
+
+
+# -- kernels against their references -------------------------------------------------
+
+
+def test_the_progress_kernel_equals_numpy_bit_for_bit() -> None:
+    rng = np.random.default_rng(7)
+    seg = SegmentTable([None if rng.uniform() < 0.1 else _geom(rng) for _ in range(300)])
+    pos = rng.uniform(-5, 45, (seg.n, 2))
+    # exact ties: positions on vertices shared by two segments
+    for k in range(0, seg.n, 7):
+        if seg.counts[k] > 1:
+            pos[k] = seg.a[int(seg.starts[k]) + 1]
+    assert np.array_equal(seg.progress(pos), seg.progress_reference(pos))
+
+
+def test_the_entry_pass_kernel_equals_numpy() -> None:
+    rng = np.random.default_rng(2)
+    index = ConflictIndex()
+    index.set_paths({f"r{i}": _geom(rng, 25.0) for i in range(60)})
+    n = index.n_slots
+    for latch in (False, True):
+        progress = rng.uniform(0, 10, n)
+        vmax = rng.uniform(0.5, 3, n)
+        args = (progress, np.ones(n), vmax, 3.0, NominalSpeedArrival(), latch, None)
+        ref = index._entry_pass(*args)
+        e = index._entries
+        m = e.used
+        got = [np.empty(m, dtype=bool), np.empty(m, dtype=bool), np.empty(m), np.empty(m)]
+        _kernels.entry_pass(
+            e.a, e.b, e.sa, e.sb, e.end_a, e.end_b, e.alive, e.latched,
+            index.segments.occupant, progress, vmax, 3.0, latch, *got,
+        )  # fmt: skip
+        for x, y in zip(got, ref, strict=True):
+            assert np.array_equal(x, y)
+        e.set_latched(ref[1])
+
+
+def test_the_point_kernels_equal_point_segment() -> None:
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        m = int(rng.integers(1, 12))
+        a, b = rng.uniform(0, 10, (m, 2)), rng.uniform(0, 10, (m, 2))
+        c0 = np.cumsum(rng.uniform(0, 2, m))
+        c1 = c0 + rng.uniform(0, 2, m)
+        x, y = rng.uniform(0, 10, 2)
+        d, t = point_segment(np.array([x, y]), a, b)
+        assert _kernels.min_distance(x, y, a, b) == d.min()
+        after = float(rng.uniform(0, c1.max()))
+        arc = c0 + t * (c1 - c0)
+        ahead = arc > after
+        got = _kernels.nearest_ahead(x, y, a, b, c0, c1, after)
+        if not ahead.any():
+            assert got[0] == np.inf
+        else:
+            k = int(np.argmin(np.where(ahead, d, np.inf)))
+            assert got == (d[k], arc[k])
+
+
+def test_the_holds_kernel_equals_the_python_reference() -> None:
+    rng = np.random.default_rng(9)
+    coord = fl.Coordinator(fl.CoordinatorConfig(policy="precedence"))
+    checked = 0
+    for step in range(40):
+        reports = [
+            fl.RobotReport(
+                robot_id=f"r{i}",
+                position=(float(x), float(y)),
+                heading=0.0,
+                speed=float(rng.uniform(0, 3)),
+                max_speed=3.0,
+                radius=1.5,
+                path=[(float(x), float(y)), *rng.uniform(0, 60, (3, 2)).tolist()],
+                stamp=step * 0.1,
+            )
+            for i, (x, y) in enumerate(rng.uniform(0, 60, (30, 2)))
+        ]
+        coord.update(reports, now=step * 0.1)
+        found = coord._last.found
+        if not len(found):
+            continue
+        n = coord._index.n_slots
+        from fleetlight.core.passing import Motion
+
+        motion = Motion(
+            names=tuple(coord._index.names),
+            progress=rng.uniform(0, 20, n),
+            speed=np.ones(n),
+            max_speed=np.full(n, 3.0),
+            stop_distance=np.full(n, 1.0),
+            hold_distance=rng.uniform(1, 8, n),
+            occupant=rng.uniform(size=n) < 0.1,
+            position=np.zeros((n, 2)),
+            radius=np.full(n, 1.5),
+        )
+        t = PairTable.of(found, motion)
+        leader_of = {k: (t.a[k] if rng.uniform() < 0.5 else t.b[k]) for k in range(len(t.a))}
+        leader_of = {k: v for k, v in leader_of.items() if rng.uniform() < 0.9}
+        jammed = [k for k in leader_of if rng.uniform() < 0.05]
+        got, ref = holds(t, leader_of, jammed), holds_reference(t, leader_of, jammed)
+        assert got[0] == ref[0]
+        assert list(got[1].items()) == list(ref[1].items())
+        assert list(got[2].items()) == list(ref[2].items())
+        checked += len(ref[2])
+    assert checked > 50
