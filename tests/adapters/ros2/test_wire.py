@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import struct
+
 import pytest
+import xxhash
 import zenoh.ext as zext
 from hypothesis import given
 from hypothesis import strategies as st
 
+from fleetlight.adapters.ros2.qos import AMCL_POSE_QOS, ZONES_QOS, Qos
 from fleetlight.adapters.ros2.wire import (
     HUMBLE_HASH,
     Attachment,
@@ -15,6 +19,7 @@ from fleetlight.adapters.ros2.wire import (
     Entity,
     KeyExprError,
     dds_type_name,
+    gid,
     liveliness_token,
     parse_topic_keyexpr,
     ros_type_name,
@@ -107,21 +112,65 @@ def test_attachment_is_zenoh_ext_serialisation(seq, ts, gid):
     assert Attachment.decode(want) == a
 
 
-@given(
-    seq=st.integers(0, 2**63 - 1),
-    ts=st.integers(0, 2**63 - 1),
-    gid=st.binary(min_size=16, max_size=16),
-)
-def test_2024_key_value_attachments_decode(seq, ts, gid):
-    a = Attachment(seq, ts, gid)
-    old = zext.z_serialize(
+def zenoh_ext_pairs(seq: int, ts: int, gid: bytes) -> bytes:
+    """What rmw_zenoh Jazzy 0.2.0-0.2.3 wrote (attachment_helpers.cpp then): zenoh-ext's
+    serializer fed a string, an int64, a string, an int64, a string and a 16-byte buffer."""
+    return zext.z_serialize(
         ("sequence_number", zext.Int64(seq), "source_timestamp", zext.Int64(ts), "source_gid", gid)
     ).to_bytes()
+
+
+@given(
+    seq=st.integers(-(2**63), 2**63 - 1),
+    ts=st.integers(-(2**63), 2**63 - 1),
+    gid=st.binary(min_size=16, max_size=16),
+)
+def test_early_zenoh_1_key_value_attachments_decode(seq, ts, gid):
+    a = Attachment(seq, ts, gid)
+    old = zenoh_ext_pairs(seq, ts, gid)
+    assert len(old) == 77
     assert Attachment.encode_pairs(a) == old
     assert Attachment.decode(old) == a
 
 
-@pytest.mark.parametrize("raw", [b"", b"\x01\x02", b"\x05hello" + b"\x00" * 8])
+def test_key_value_layout_byte_for_byte():
+    """Spelled out: LEB128 length and name, then the value; int64 little-endian; the GID
+    a length-prefixed sequence."""
+    gid = bytes(range(16))
+    want = (
+        b"\x0fsequence_number" + struct.pack("<q", 5)
+        + b"\x10source_timestamp" + struct.pack("<q", 6)
+        + b"\x0asource_gid" + b"\x10" + gid
+    )  # fmt: skip
+    assert Attachment.decode(want) == Attachment(5, 6, gid)
+
+
+def test_zenoh_0_11_decimal_attachments_are_refused_not_misread():
+    """rmw_zenoh on Zenoh 0.11 (2024) put decimal strings beside each name in a Zenoh
+    attachment map (both length-prefixed); that stack cannot reach Zenoh 1.x, and its
+    bytes must not come out as numbers."""
+    zero_eleven = (
+        b"\x0fsequence_number\x0212"
+        b"\x10source_timestamp\x131700000000123456789"
+        b"\x0asource_gid\x10" + bytes(range(16))
+    )
+    with pytest.raises(AttachmentError):
+        Attachment.decode(zero_eleven)
+
+
+@pytest.mark.parametrize(
+    "raw",
+    [
+        b"",
+        b"\x01\x02",
+        b"\x05hello" + b"\x00" * 8,
+        zenoh_ext_pairs(1, 2, bytes(16))[:-1],  # cut short
+        zenoh_ext_pairs(1, 2, bytes(16)) + b"\x00",  # trailing bytes
+        zext.z_serialize(
+            ("source_timestamp", zext.Int64(2), "sequence_number", zext.Int64(1))
+        ).to_bytes(),  # out of order
+    ],
+)
 def test_garbage_attachments_are_refused(raw):
     with pytest.raises(AttachmentError):
         Attachment.decode(raw)
@@ -133,19 +182,80 @@ def test_a_gid_has_sixteen_bytes():
 
 
 def test_liveliness_tokens():
+    # a node's token carries its own id as node id and entity id (rmw_node_data.cpp)
     node = liveliness_token(
-        domain_id=0, zid="ab", node_id=0, entity_id=1, kind=Entity.NODE, namespace="/", node="fl"
+        domain_id=0, zid="ab", node_id=0, entity_id=0, kind=Entity.NODE, namespace="/", node="fl"
     )
-    assert node == "@ros2_lv/0/ab/0/1/NN/%/%/fl"
+    assert node == "@ros2_lv/0/ab/0/0/NN/%/%/fl"
     pub = liveliness_token(
         domain_id=0, zid="ab", node_id=0, entity_id=2, kind=Entity.PUBLISHER, namespace="/",
         node="fl", topic="/robot1/pause_navigation", typename="std_msgs/msg/Bool",
     )  # fmt: skip
+    # rclcpp::QoS(10): only the depth differs from rmw_zenoh's defaults
     assert pub == (
         "@ros2_lv/0/ab/0/2/MP/%/%/fl/%robot1%pause_navigation/std_msgs::msg::dds_::Bool_/"
         + BOOL_HASH
-        + "/1:2:1,10:,:,:,,"
+        + "/::,10:,:,:,,"
     )
+
+
+def test_a_latched_subscription_token_in_a_namespace():
+    sub = liveliness_token(
+        domain_id=3, zid="1f", node_id=0, entity_id=7, kind=Entity.SUBSCRIPTION,
+        namespace="/fleet", node="fl", topic="/robot1/amcl_pose",
+        typename="geometry_msgs/msg/PoseWithCovarianceStamped", qos=AMCL_POSE_QOS,
+    )  # fmt: skip
+    pose_hash = type_hash("geometry_msgs/msg/PoseWithCovarianceStamped")
+    assert sub == (
+        "@ros2_lv/3/1f/0/7/MS/%/%fleet/fl/%robot1%amcl_pose/"
+        f"geometry_msgs::msg::dds_::PoseWithCovarianceStamped_/{pose_hash}/:1:,1:,:,:,,"
+    )
+
+
+def rmw_zenoh_gid(token: str) -> bytes:
+    """As Entity::Entity does it: XXH3-128 of the token, then memcpy of low64 and high64
+    (little-endian host). xxhash's canonical digest is big-endian high64 then low64."""
+    digest = xxhash.xxh3_128(token.encode()).digest()
+    high, low = struct.unpack(">QQ", digest)
+    return struct.pack("<QQ", low, high)
+
+
+def test_xxhash_is_xxh3_128():
+    # the reference value of XXH3_128bits over no bytes (xxHash's own test vectors)
+    assert xxhash.xxh3_128(b"").hexdigest() == "99aa06d3014798d86001c324468d497f"
+
+
+@pytest.mark.parametrize(
+    "token",
+    [
+        "",
+        "@ros2_lv/0/ab/0/0/NN/%/%/fl",
+        "@ros2_lv/0/d3f1a2/0/3/MP/%/%/fleetlight/%fleetlight%zones/"
+        "visualization_msgs::msg::dds_::MarkerArray_/RIHS01_x/:1:,1:,:,:,,",
+        "x" * 300,  # past XXH3's 240-byte mid-size path
+    ],
+)
+def test_gid_is_xxh3_128_of_the_token_as_rmw_zenoh_lays_it_out(token):
+    assert gid(token) == rmw_zenoh_gid(token)
+    assert len(gid(token)) == 16
+
+
+def test_distinct_tokens_get_distinct_gids():
+    base = dict(
+        domain_id=0,
+        zid="ab",
+        node_id=0,
+        kind=Entity.PUBLISHER,
+        namespace="/",
+        node="fl",
+        topic="/fleetlight/zones",
+        typename="visualization_msgs/msg/MarkerArray",
+    )
+    a = liveliness_token(entity_id=1, **base)
+    b = liveliness_token(entity_id=2, **base)
+    c = liveliness_token(entity_id=1, qos=ZONES_QOS, **base)
+    assert len({gid(a), gid(b), gid(c)}) == 3
+    assert Qos() != ZONES_QOS
 
 
 def test_distro_names():

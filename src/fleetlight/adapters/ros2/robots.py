@@ -1,9 +1,12 @@
 """The simulator's robots as ROS 2 / Nav2 robots on a Zenoh network (``fleetlight sim
 --ros2``).
 
-Each simulated robot, under namespace ``<robot id>``, publishes what a Nav2 robot does:
-its pose on ``/<ns>/amcl_pose`` (or ``/<ns>/odom``) every step, its plan on
-``/<ns>/plan`` when it changes and once a second besides (Nav2's replanning rate), and
+Each simulated robot, under namespace ``<robot id>``, publishes what a Nav2 robot does,
+with the QoS Nav2 gives it: its pose on ``/<ns>/amcl_pose`` every step, as AMCL does
+(keep-last 1, reliable, transient-local: latched, so a coordinator started later gets it
+at once), or on ``/<ns>/odom`` (an ordinary stream); its plan on ``/<ns>/plan`` (keep-last
+1, volatile, as Nav2's planner server) when it changes and once a second besides (Nav2's
+replanning rate); and it
 obeys ``/<ns>/pause_navigation`` as a twist_mux lock with a timeout: the robot moves
 only while the newest lock message says false and is younger than ``lock_timeout``
 (0.5 s); a robot that has heard nothing is held. The trial runs in real time (one step
@@ -38,6 +41,7 @@ from fleetlight.adapters.ros2.messages import (
     path_to_ros,
     pose_to_ros,
 )
+from fleetlight.adapters.ros2.qos import AMCL_POSE_QOS, DEFAULT_QOS, NAV2_PLAN_QOS
 from fleetlight.adapters.ros2.session import RosSession
 from fleetlight.adapters.ros2.wire import Distro, KeyExprError, parse_topic_keyexpr
 from fleetlight.core.types import Signal
@@ -231,10 +235,12 @@ class SimulatedRos2Robots:
     def _publish(self) -> None:
         t = self.sim.t
         now = self.clock()
-        pose_type = ODOMETRY if self.pose == "odom" else AMCL_POSE
+        pose_type, pose_qos = (
+            (ODOMETRY, DEFAULT_QOS) if self.pose == "odom" else (AMCL_POSE, AMCL_POSE_QOS)
+        )
         for r in self.sim.robots:
             ns = r.robot_id
-            pub = self._session.publisher(f"/{ns}/{self.pose}", pose_type)
+            pub = self._session.publisher(f"/{ns}/{self.pose}", pose_type, pose_qos)
             if pub is None:
                 return
             sample = PoseSample(frame=self.frame, x=r.x, y=r.y, yaw=r.theta, stamp=t, speed=r.v)
@@ -243,7 +249,7 @@ class SimulatedRos2Robots:
                 # Done: an empty plan once, so the coordinator keeps it as a parked occupant
                 # (as the in-process coordinator does); Nav2 itself just stops planning.
                 if self._sent_plan.get(ns, (None, 0.0))[0] is not _DONE:
-                    plan = self._session.publisher(f"/{ns}/plan", PATH)
+                    plan = self._session.publisher(f"/{ns}/plan", PATH, NAV2_PLAN_QOS)
                     if plan is not None:
                         msg = path_to_ros(_DONE, frame=self.frame, stamp=t, distro=self.distro)
                         plan.put(encode(msg, PATH, self.distro))
@@ -251,7 +257,7 @@ class SimulatedRos2Robots:
                 continue
             sent = self._sent_plan.get(ns)
             if sent is None or sent[0] is not r.path or now - sent[1] >= self.plan_period:
-                plan = self._session.publisher(f"/{ns}/plan", PATH)
+                plan = self._session.publisher(f"/{ns}/plan", PATH, NAV2_PLAN_QOS)
                 if plan is None:
                     return
                 msg = path_to_ros(r.path, frame=self.frame, stamp=t, distro=self.distro)

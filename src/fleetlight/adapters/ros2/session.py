@@ -5,13 +5,28 @@ transport and the simulated robots.
 background while none answers), publishes typed samples with the attachment rmw_zenoh
 subscribers require, and announces its node, publishers and subscriptions with
 liveliness tokens so that ``ros2 node list`` / ``ros2 topic list`` see them.
+
+Publishers and subscriptions are declared as rmw_zenoh declares them
+(``rmw_publisher_data.cpp``, ``rmw_subscription_data.cpp``):
+
+- a transient-local publisher is a Zenoh advanced publisher with a cache of ``depth``
+  samples and publisher detection (a liveliness token under ``<key>/@adv/pub/...``), and,
+  when reliable, sample-miss detection with a sporadic heartbeat every 0.5 s, so that a
+  late transient-local subscriber (RViz, Foxglove, ``ros2 topic echo``) gets the cached
+  samples at once and a reliable one can recover a sample it missed. Volatile publishers
+  have none of these, so a plain Zenoh publisher is the same on the wire;
+- a transient-local subscription is an advanced subscriber that queries the history of
+  every publisher it detects, late joiners included (up to ``depth`` samples each), with
+  subscriber detection, and, when reliable, recovers missed samples on the publishers'
+  heartbeats;
+- reliability sets the Zenoh publisher's reliability; congestion control is "drop",
+  "block" only for a reliable keep-all publisher.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import os
 import threading
 import time
 from collections.abc import Callable
@@ -20,15 +35,25 @@ from typing import Any
 import zenoh
 import zenoh.ext
 
+from fleetlight.adapters.ros2.qos import DEFAULT_QOS, History, Qos
 from fleetlight.adapters.ros2.wire import (
     Attachment,
     Distro,
     Entity,
+    gid,
     liveliness_token,
     topic_keyexpr,
 )
 
-__all__ = ["RosPublisher", "RosSession", "router_config", "session_config"]
+__all__ = [
+    "SAMPLE_MISS_HEARTBEAT",
+    "RosPublisher",
+    "RosSession",
+    "declare_ros_publisher",
+    "declare_ros_subscriber",
+    "router_config",
+    "session_config",
+]
 
 log = logging.getLogger("fleetlight.ros2")
 
@@ -52,13 +77,66 @@ def router_config(listen: str) -> zenoh.Config:
     return c
 
 
-class RosPublisher:
-    """One typed publisher: sequence numbers, a GID and the attachment per sample."""
+SAMPLE_MISS_HEARTBEAT = 0.5
+"""Seconds between the sporadic heartbeats of a reliable transient-local publisher
+(rmw_zenoh's ``SAMPLE_MISS_DETECTION_HEARTBEAT_PERIOD``, 500 ms)."""
 
-    def __init__(self, pub: Any, token: Any, gid: bytes) -> None:
+
+def declare_ros_publisher(session: zenoh.Session, key: str, qos: Qos) -> Any:
+    """A Zenoh publisher for ``key`` configured as rmw_zenoh configures one for ``qos``."""
+    reliability = zenoh.Reliability.RELIABLE if qos.reliable else zenoh.Reliability.BEST_EFFORT
+    block = qos.reliable and qos.history is History.KEEP_ALL
+    congestion = zenoh.CongestionControl.BLOCK if block else zenoh.CongestionControl.DROP
+    if not qos.transient_local:
+        return session.declare_publisher(
+            key, reliability=reliability, congestion_control=congestion
+        )
+    miss = (
+        zenoh.ext.MissDetectionConfig(heartbeat=None, sporadic_heartbeat=SAMPLE_MISS_HEARTBEAT)
+        if qos.reliable
+        else None
+    )
+    return zenoh.ext.declare_advanced_publisher(
+        session,
+        key,
+        reliability=reliability,
+        congestion_control=congestion,
+        cache=zenoh.ext.CacheConfig(max_samples=max(qos.depth, 1)),
+        sample_miss_detection=miss,
+        publisher_detection=True,
+    )
+
+
+def declare_ros_subscriber(
+    session: zenoh.Session, key: str, handler: Callable[[zenoh.Sample], None], qos: Qos
+) -> Any:
+    """A Zenoh subscriber for ``key`` configured as rmw_zenoh configures one for ``qos``."""
+    if not qos.transient_local:
+        return session.declare_subscriber(key, handler)
+    recovery = (
+        zenoh.ext.RecoveryConfig(periodic_queries=None, heartbeat=True) if qos.reliable else None
+    )
+    return zenoh.ext.declare_advanced_subscriber(
+        session,
+        key,
+        handler,
+        history=zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=max(qos.depth, 1)),
+        recovery=recovery,
+        subscriber_detection=True,
+    )
+
+
+class RosPublisher:
+    """One typed publisher: sequence numbers, the GID of its token and the attachment per
+    sample."""
+
+    def __init__(self, pub: Any, token: Any, keyexpr: str, qos: Qos) -> None:
         self._pub = pub
         self._token = token
-        self.gid = gid
+        self.keyexpr = keyexpr
+        """The liveliness token's key expression (what ``ros2 topic info -v`` decodes)."""
+        self.qos = qos
+        self.gid = gid(keyexpr)
         self.sequence = 0
 
     def put(self, payload: bytes) -> None:
@@ -108,6 +186,8 @@ class RosSession:
         self._subs: list[Any] = []
         self._pubs: dict[str, RosPublisher] = {}
         self._entity = 0
+        """The last entity id given out; the node has 0 (rmw_zenoh counts from 0 per
+        context, and a node's token has its own id in both the node and entity slots)."""
         self._closed = threading.Event()
         self._on_ready: Callable[[RosSession], None] | None = None
         self._thread: threading.Thread | None = None
@@ -164,13 +244,14 @@ class RosSession:
                 return False
             self._session = session
             self._zid = str(session.zid())
+            self._entity = 0
             self._tokens.append(
                 session.liveliness().declare_token(
                     liveliness_token(
                         domain_id=self.domain_id,
                         zid=self._zid,
                         node_id=0,
-                        entity_id=self._next_entity(),
+                        entity_id=0,
                         kind=Entity.NODE,
                         namespace=self.namespace,
                         node=self.node,
@@ -186,39 +267,40 @@ class RosSession:
         return self._entity
 
     # -- entities ---------------------------------------------------------------------------
-    def _token(self, kind: Entity, topic: str, typename: str, transient: bool = False) -> Any:
-        assert self._session is not None
-        return self._session.liveliness().declare_token(
-            liveliness_token(
-                domain_id=self.domain_id,
-                zid=self._zid,
-                node_id=0,
-                entity_id=self._next_entity(),
-                kind=kind,
-                namespace=self.namespace,
-                node=self.node,
-                topic=topic,
-                typename=typename,
-                distro=self.distro,
-                transient_local=transient,
-            )
+    def _token_key(self, kind: Entity, topic: str, typename: str, qos: Qos) -> str:
+        return liveliness_token(
+            domain_id=self.domain_id,
+            zid=self._zid,
+            node_id=0,
+            entity_id=self._next_entity(),
+            kind=kind,
+            namespace=self.namespace,
+            node=self.node,
+            topic=topic,
+            typename=typename,
+            distro=self.distro,
+            qos=qos,
         )
 
-    def publisher(self, topic: str, typename: str) -> RosPublisher | None:
-        """The publisher of ``topic`` (declared on first use); None while disconnected."""
+    def publisher(self, topic: str, typename: str, qos: Qos = DEFAULT_QOS) -> RosPublisher | None:
+        """The publisher of ``topic`` (declared with ``qos`` on first use; a topic has one
+        publisher, so later calls get it whatever their ``qos``); None while disconnected."""
         with self._lock:
             pub = self._pubs.get(topic)
             if pub is not None or self._session is None:
                 return pub
             key = topic_keyexpr(self.domain_id, topic, typename, self.distro)
-            z = self._session.declare_publisher(key)
-            token = self._token(Entity.PUBLISHER, topic, typename)
-            pub = self._pubs[topic] = RosPublisher(z, token, os.urandom(16))
+            z = declare_ros_publisher(self._session, key, qos)
+            token_key = self._token_key(Entity.PUBLISHER, topic, typename, qos)
+            token = self._session.liveliness().declare_token(token_key)
+            pub = self._pubs[topic] = RosPublisher(z, token, token_key, qos)
             return pub
 
-    def subscribe(self, keyexpr: str, callback: Callback, *, history: bool = False) -> None:
-        """Subscribe to a key expression (wildcards allowed). ``history``: also fetch the
-        last sample of late-joined transient-local publishers (AMCL's latched pose)."""
+    def subscribe(self, keyexpr: str, callback: Callback, *, qos: Qos = DEFAULT_QOS) -> None:
+        """Subscribe to a key expression (wildcards allowed) as a subscription with ``qos``:
+        transient-local also fetches what publishers that declare a cache hold, late
+        joiners included (AMCL's latched pose), and reliable transient-local recovers
+        samples missed since."""
 
         def handler(sample: zenoh.Sample) -> None:
             att = sample.attachment
@@ -231,23 +313,14 @@ class RosSession:
             except Exception:  # a bad message must never kill Zenoh's callback thread
                 log.exception("handling a sample on %s failed", sample.key_expr)
 
-        sub: Any
         with self._lock:
             if self._session is None:
                 raise RuntimeError("not connected")
-            if history:
-                sub = zenoh.ext.declare_advanced_subscriber(
-                    self._session,
-                    keyexpr,
-                    handler,
-                    history=zenoh.ext.HistoryConfig(detect_late_publishers=True, max_samples=1),
-                )
-            else:
-                sub = self._session.declare_subscriber(keyexpr, handler)
-            self._subs.append(sub)
+            self._subs.append(declare_ros_subscriber(self._session, keyexpr, handler, qos))
 
-    def announce_subscription(self, topic: str, typename: str, transient: bool = False) -> None:
+    def announce_subscription(self, topic: str, typename: str, qos: Qos = DEFAULT_QOS) -> None:
         """A liveliness token for a subscription to one concrete topic (graph tools)."""
         with self._lock:
             if self._session is not None:
-                self._tokens.append(self._token(Entity.SUBSCRIPTION, topic, typename, transient))
+                key = self._token_key(Entity.SUBSCRIPTION, topic, typename, qos)
+                self._tokens.append(self._session.liveliness().declare_token(key))

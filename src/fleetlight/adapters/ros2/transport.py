@@ -7,12 +7,18 @@ config plus, with ``discover`` on, every namespace seen publishing either topic.
 Out: ``/<ns>/pause_navigation`` (std_msgs/Bool, true = STOP) for a twist_mux lock,
 republished on every periodic tick of the service loop (10 Hz by default; twist_mux
 needs >= 5 Hz with a lock timeout) and at once when a robot's report arrives or its
-signal changes; ``/fleetlight/zones`` (visualization_msgs/MarkerArray) on periodic ticks;
+signal changes; ``/fleetlight/zones`` (visualization_msgs/MarkerArray) on periodic ticks,
+latched (transient-local, keep-last 1: a viewer that subscribes transient-local later
+gets the current zones at once);
 the coordinator's replan requests on ``/<ns>/fleetlight/replan``, one
 geometry_msgs/PolygonStamped per region to keep out of (an empty polygon: replan without
 a region). Nav2 has no standard way to take these: a small node on the robot adds the
 region to its costmap (a keepout filter mask or an obstacle layer) and Nav2's next
 replan (1 Hz in its default behaviour tree) goes around it.
+
+The pose subscription takes AMCL's QoS (keep-last 1, reliable, transient-local): it
+fetches the latched pose of a robot whose AMCL published before the coordinator started
+and recovers a pose it missed. QoS of every endpoint: :mod:`fleetlight.adapters.ros2.qos`.
 
 A message that does not decode, is of another type than the topic's, or is in another
 frame is refused with a logged reason naming robot and field; the loop holds that robot
@@ -42,6 +48,7 @@ from fleetlight.adapters.ros2.messages import (
     pose_from_ros,
     zones_to_markers,
 )
+from fleetlight.adapters.ros2.qos import AMCL_POSE_QOS, DEFAULT_QOS, LOCK_QOS, ZONES_QOS, Qos
 from fleetlight.adapters.ros2.session import RosSession
 from fleetlight.adapters.ros2.wire import (
     HUMBLE_HASH,
@@ -115,7 +122,7 @@ class Ros2Transport:
         fleet = self.config.fleet
         mine = self.robots()
         for rid in sorted(tick.due() & mine):
-            pub = self._session.publisher(f"/{rid}/{fleet.lock}", BOOL)
+            pub = self._session.publisher(f"/{rid}/{fleet.lock}", BOOL, LOCK_QOS)
             if pub is None:
                 return  # not connected: nothing can be sent (robots' locks time out: STOP)
             pub.put(self._payload[tick.signals[rid]])
@@ -133,7 +140,7 @@ class Ros2Transport:
                 msg = avoid_to_ros(box, frame=fleet.frame, stamp=tick.now, distro=self.distro)
                 pub.put(encode(msg, POLYGON_STAMPED, self.distro))
         if tick.full or tick.final:
-            pub = self._session.publisher(self.config.zones_topic, MARKER_ARRAY)
+            pub = self._session.publisher(self.config.zones_topic, MARKER_ARRAY, ZONES_QOS)
             if pub is not None:
                 markers = zones_to_markers(
                     tick.zones, frame=fleet.frame, stamp=tick.now, signals=tick.signals,
@@ -148,7 +155,11 @@ class Ros2Transport:
     def _subscribe(self, session: RosSession) -> None:
         d, fleet = self.config.domain_id, self.config.fleet
         session.subscribe(f"{d}/**/{fleet.plan}/**", self._on_plan)
-        session.subscribe(f"{d}/**/{fleet.pose}/**", self._on_pose, history=True)
+        session.subscribe(f"{d}/**/{fleet.pose}/**", self._on_pose, qos=self._pose_qos())
+
+    def _pose_qos(self) -> Qos:
+        """AMCL's latched pose; odometry is an ordinary stream."""
+        return AMCL_POSE_QOS if self.config.fleet.pose == "amcl_pose" else DEFAULT_QOS
 
     def _on_plan(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         self._on_sample(key, payload, self.config.fleet.plan, PATH)
@@ -223,6 +234,4 @@ class Ros2Transport:
         fleet = self.config.fleet
         pose_type = ODOMETRY if fleet.pose == "odom" else AMCL_POSE
         self._session.announce_subscription(f"/{rid}/{fleet.plan}", PATH)
-        self._session.announce_subscription(
-            f"/{rid}/{fleet.pose}", pose_type, transient=fleet.pose == "amcl_pose"
-        )
+        self._session.announce_subscription(f"/{rid}/{fleet.pose}", pose_type, self._pose_qos())

@@ -9,10 +9,17 @@ hashes, the attachment every publication carries, and liveliness tokens.
   ``TypeHashNotSupported`` there.
 - Every sample carries an attachment, or rmw_zenoh subscribers drop it: the publisher's
   sequence number (int64), the source timestamp (int64 ns) and its 16-byte GID as a
-  sequence (a LEB128 length byte, 16, then the bytes), little-endian: 33 bytes. Releases
-  from 2024 wrote the same three values as key-value pairs instead; both are decoded.
+  sequence (a LEB128 length byte, 16, then the bytes), little-endian: 33 bytes (rmw_zenoh
+  PR #601: Jazzy 0.2.4, Humble 0.1.2, Rolling 0.6.0 and later). The first Zenoh 1.x
+  releases (Jazzy 0.2.0-0.2.3, Humble 0.1.0-0.1.1) wrote the same values with the same
+  serializer as key-value pairs, each value after its name; both are decoded, the current
+  one is written. (The Zenoh 0.11 releases of 2024 wrote decimal strings in a Zenoh
+  attachment map; they cannot reach a Zenoh 1.x session, so nothing here reads them.)
 - Liveliness tokens under ``@ros2_lv/<domain>/...`` announce nodes, publishers and
   subscriptions to ``ros2 node list`` and ``ros2 topic list``; data flows without them.
+  Their QoS chunk is :func:`~fleetlight.adapters.ros2.qos.qos_to_keyexpr`'s.
+- An entity's GID is the XXH3-128 hash of its liveliness token (:func:`gid`), so the GID
+  in a sample's attachment is the one ``ros2 topic info -v`` shows for its publisher.
 """
 
 from __future__ import annotations
@@ -22,8 +29,11 @@ import struct
 from dataclasses import dataclass
 from enum import Enum
 
+import xxhash
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
+
+from fleetlight.adapters.ros2.qos import DEFAULT_QOS, Qos, qos_to_keyexpr
 
 __all__ = [
     "HUMBLE_HASH",
@@ -33,6 +43,7 @@ __all__ = [
     "KeyExprError",
     "TopicKey",
     "dds_type_name",
+    "gid",
     "liveliness_token",
     "mangle",
     "parse_topic_keyexpr",
@@ -210,47 +221,60 @@ class Attachment:
 
     @classmethod
     def decode(cls, raw: bytes) -> Attachment:
-        """Either format: the current positional one, or 2024's key-value pairs."""
-        if len(raw) == 33 and raw[16] == GID_SIZE:
+        """Either format: the current positional one, or the key-value one of the first
+        Zenoh 1.x releases (see the module docstring)."""
+        if len(raw) == _POSITIONAL_SIZE and raw[16] == GID_SIZE:
             seq, ts = struct.unpack_from("<qq", raw)
             return cls(seq, ts, bytes(raw[17:33]))
         return cls._decode_pairs(raw)
 
-    @classmethod
-    def encode_pairs(cls, a: Attachment) -> bytes:
-        """2024's key-value format (for tests of old peers; never sent)."""
-        out = bytearray()
-        for key, value in (
-            ("sequence_number", struct.pack("<q", a.sequence_number)),
-            ("source_timestamp", struct.pack("<q", a.source_timestamp)),
-            ("source_gid", _leb128(GID_SIZE) + a.source_gid),
-        ):
-            out += _leb128(len(key)) + key.encode() + value
-        return bytes(out)
+    def encode_pairs(self) -> bytes:
+        """The key-value format of Jazzy 0.2.0-0.2.3 (to test against old peers; never sent)."""
+        return b"".join(
+            _zstring(key) + value
+            for key, value in (
+                ("sequence_number", struct.pack("<q", self.sequence_number)),
+                ("source_timestamp", struct.pack("<q", self.source_timestamp)),
+                ("source_gid", _leb128(GID_SIZE) + self.source_gid),
+            )
+        )
 
     @classmethod
     def _decode_pairs(cls, raw: bytes) -> Attachment:
-        values: dict[str, bytes] = {}
+        # As those releases read it: the three names in this order, each followed by its
+        # value (zenoh-ext: int64 little-endian; the GID a length-prefixed sequence of 16).
         pos = 0
+        values: list[bytes] = []
         try:
-            while pos < len(raw):
+            for key, size in (("sequence_number", 8), ("source_timestamp", 8), ("source_gid", 0)):
                 n, pos = _read_leb128(raw, pos)
-                key = raw[pos : pos + n].decode()
+                got = raw[pos : pos + n]
                 pos += n
-                if key == "source_gid":
-                    m, pos = _read_leb128(raw, pos)
-                    values[key] = raw[pos : pos + m]
-                    pos += m
-                elif key in ("sequence_number", "source_timestamp"):
-                    values[key] = raw[pos : pos + 8]
-                    pos += 8
-                else:
-                    raise AttachmentError(f"unknown attachment key {key!r}")
-            seq = struct.unpack("<q", values["sequence_number"])[0]
-            ts = struct.unpack("<q", values["source_timestamp"])[0]
-            return cls(seq, ts, bytes(values["source_gid"]))
-        except (KeyError, struct.error, UnicodeDecodeError, IndexError) as e:
+                if got != key.encode():
+                    raise AttachmentError(f"expected the key {key!r}, found {got[:24]!r}")
+                if not size:
+                    size, pos = _read_leb128(raw, pos)
+                if pos + size > len(raw):
+                    raise AttachmentError(f"{key} is cut short")
+                values.append(raw[pos : pos + size])
+                pos += size
+        except (AttachmentError, IndexError) as e:
             raise AttachmentError(f"not an rmw_zenoh attachment ({len(raw)} bytes): {e}") from None
+        if pos != len(raw):
+            raise AttachmentError(
+                f"not an rmw_zenoh attachment: {len(raw) - pos} bytes after the GID"
+            )
+        seq, ts = (struct.unpack("<q", v)[0] for v in values[:2])
+        return cls(seq, ts, bytes(values[2]))
+
+
+_POSITIONAL_SIZE = 8 + 8 + 1 + GID_SIZE
+
+
+def _zstring(text: str) -> bytes:
+    """A string as zenoh-ext serialises it: LEB128 byte length, then UTF-8."""
+    data = text.encode()
+    return _leb128(len(data)) + data
 
 
 def _leb128(n: int) -> bytes:
@@ -301,24 +325,38 @@ def liveliness_token(
     topic: str | None = None,
     typename: str | None = None,
     distro: Distro = Distro.JAZZY,
-    depth: int = 10,
-    transient_local: bool = False,
+    qos: Qos = DEFAULT_QOS,
+    enclave: str = "/",
 ) -> str:
-    """The liveliness key expression announcing a node, publisher or subscription.
-
-    QoS is reliable, keep-last ``depth``, volatile (or transient-local); deadline,
-    lifespan and liveliness left at their defaults.
+    """The liveliness key expression announcing a node, publisher or subscription, as
+    rmw_zenoh builds it (``liveliness_utils.cpp``, ``Entity::Entity``): admin space, domain,
+    session id, node id, entity id (a node's own id for a node), kind, enclave, namespace,
+    node name, then for a topic entity its name, type, hash and QoS.
 
     >>> liveliness_token(domain_id=0, zid="ab12", node_id=0, entity_id=0,
     ...                  kind=Entity.NODE, namespace="/", node="fleetlight")
     '@ros2_lv/0/ab12/0/0/NN/%/%/fleetlight'
     """
-    ns = "%" if namespace in ("", "/") else mangle(namespace)
-    key = f"@ros2_lv/{domain_id}/{zid}/{node_id}/{entity_id}/{kind.value}/%/{ns}/{mangle(node)}"
+    key = (
+        f"@ros2_lv/{domain_id}/{zid}/{node_id}/{entity_id}/{kind.value}/"
+        f"{mangle(enclave)}/{mangle(namespace or '/')}/{mangle(node)}"
+    )
     if kind is Entity.NODE:
         return key
     if topic is None or typename is None:
         raise ValueError("publishers and subscriptions need a topic and a type")
-    durability = 1 if transient_local else 2  # rmw_qos_durability_policy_e
-    qos = f"1:{durability}:1,{depth}:,:,:,,"
-    return f"{key}/{mangle(topic)}/{dds_type_name(typename)}/{type_hash(typename, distro)}/{qos}"
+    return (
+        f"{key}/{mangle(topic)}/{dds_type_name(typename)}/{type_hash(typename, distro)}/"
+        f"{qos_to_keyexpr(qos)}"
+    )
+
+
+def gid(token: str) -> bytes:
+    """The 16-byte GID rmw_zenoh gives the entity announced by ``token``: XXH3-128 of the
+    token's bytes, the low 64 bits then the high 64 bits, each little-endian (a memcpy of
+    ``XXH128_hash_t`` on a little-endian machine).
+
+    >>> gid("").hex()  # XXH3-128 of no bytes is 99aa06d3014798d86001c324468d497f
+    '7f498d4624c30160d8984701d306aa99'
+    """
+    return xxhash.xxh3_128_intdigest(token.encode()).to_bytes(GID_SIZE, "little")
