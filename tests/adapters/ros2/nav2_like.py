@@ -1,6 +1,11 @@
 """A Nav2-like robot written straight against Zenoh and rosbags, as an independent peer
 would (none of fleetlight's ROS 2 code): it publishes its plan and AMCL pose the way
-rmw_zenoh does and listens to its pause_navigation lock."""
+rmw_zenoh does and listens to its pause_navigation lock.
+
+``amcl_pose`` goes out as AMCL offers it (keep-last 1, reliable, transient-local), which
+rmw_zenoh (rmw_publisher_data.cpp) makes a Zenoh advanced publisher with a cache of 1,
+publisher detection and a sporadic 500 ms heartbeat; ``latched=False`` gives a plain
+(volatile) publisher instead."""
 
 from __future__ import annotations
 
@@ -39,13 +44,21 @@ class Lock:
 class Nav2LikeRobot:
     """One robot namespace on its own Zenoh client session."""
 
-    def __init__(self, endpoint: str, ns: str, *, humble: bool = False, domain: int = 0) -> None:
+    def __init__(
+        self,
+        endpoint: str,
+        ns: str,
+        *,
+        humble: bool = False,
+        domain: int = 0,
+        latched: bool = True,
+    ) -> None:
         c = zenoh.Config()
         c.insert_json5("mode", '"client"')
         c.insert_json5("connect/endpoints", json.dumps([endpoint]))
         c.insert_json5("scouting/multicast/enabled", "false")
         self.session = zenoh.open(c)
-        self.ns, self.humble, self.domain = ns, humble, domain
+        self.ns, self.humble, self.domain, self.latched = ns, humble, domain, latched
         self.gid = os.urandom(16)
         self.seq = 0
         self.locks: list[Lock] = []
@@ -54,7 +67,7 @@ class Nav2LikeRobot:
         self.T = T
         lock_key = f"{domain}/{ns}/pause_navigation/std_msgs::msg::dds_::Bool_/*"
         self._sub = self.session.declare_subscriber(lock_key, self._on_lock)
-        self._pubs: dict[str, zenoh.Publisher] = {}
+        self._pubs: dict[str, zenoh.Publisher | zext.AdvancedPublisher] = {}
 
     def _on_lock(self, sample: zenoh.Sample) -> None:
         msg = JAZZY.deserialize_cdr(sample.payload.to_bytes(), "std_msgs/msg/Bool")
@@ -73,7 +86,17 @@ class Nav2LikeRobot:
     def _put(self, topic: str, typename: str, payload: bytes) -> None:
         k = key(self.ns, topic, typename, self.humble, self.domain)
         pub = self._pubs.get(k)
-        if pub is None:
+        if pub is None and topic == "amcl_pose" and self.latched:
+            pub = self._pubs[k] = zext.declare_advanced_publisher(
+                self.session,
+                k,
+                cache=zext.CacheConfig(max_samples=1),
+                sample_miss_detection=zext.MissDetectionConfig(
+                    heartbeat=None, sporadic_heartbeat=0.5
+                ),
+                publisher_detection=True,
+            )
+        elif pub is None:
             pub = self._pubs[k] = self.session.declare_publisher(k)
         self.seq += 1
         att = zext.z_serialize((zext.Int64(self.seq), zext.Int64(time.time_ns()), self.gid))
