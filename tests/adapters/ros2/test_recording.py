@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import re
+import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 
 pytest.importorskip("mcap")
 pytest.importorskip("mcap_ros2")
@@ -27,7 +29,6 @@ from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 from rosbags.rosbag2.storage_mcap import McapReader
 
 from fleetlight.adapters.ros2.recording import (
-    OFFERED_QOS_PROFILES,
     ZONES_TOPIC,
     McapRecorder,
     ros_name,
@@ -142,7 +143,8 @@ def test_a_trial_has_the_robots_topics_and_the_zones(hybrid: Recorded) -> None:
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert summary is not None
     assert header.profile == "ros2"
-    assert metadata == {"rosbag2": {"ROS_DISTRO": "jazzy"}}
+    assert list(metadata) == ["rosbag2"]
+    assert list(metadata["rosbag2"]) == ["serialized_metadata"]  # as Jazzy's rosbag2 writes
     types = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
     expected = {ZONES_TOPIC: "visualization_msgs/msg/MarkerArray"}
     for rid in ("r000", "r001"):
@@ -154,16 +156,26 @@ def test_a_trial_has_the_robots_topics_and_the_zones(hybrid: Recorded) -> None:
     assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
 
 
-def test_channels_carry_the_metadata_rosbag2_reads(hybrid: Recorded) -> None:
+# (depth, durability) each recorded topic has on the wire
+WIRE_QOS = {
+    "pose": (10, QosDurability.VOLATILE),
+    "plan": (1, QosDurability.VOLATILE),  # Nav2's planner server
+    "pause_navigation": (10, QosDurability.VOLATILE),  # fleetlight's lock publisher
+    "zones": (1, QosDurability.TRANSIENT_LOCAL),  # latched
+}
+
+
+def test_channels_carry_each_topics_real_qos_as_rosbag2_reads_it(hybrid: Recorded) -> None:
     with hybrid.path.open("rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None
     for c in summary.channels.values():
         name = summary.schemas[c.schema_id].name
-        assert c.metadata == {
-            "offered_qos_profiles": OFFERED_QOS_PROFILES,
-            "topic_type_hash": type_hash(name),
-        }
+        assert set(c.metadata) == {"offered_qos_profiles", "topic_type_hash"}
+        assert c.metadata["topic_type_hash"] == type_hash(name)
+        (qos,) = yaml.safe_load(c.metadata["offered_qos_profiles"])
+        assert qos["history"] == "keep_last"  # metadata version 9: policies by name
+        assert qos["deadline"] == {"sec": 9223372036, "nsec": 854775807}  # rmw_zenoh's infinite
     # rosbags' rosbag2 MCAP storage: the profile, the QoS and the messages as rosbag2 sees them
     bag = McapReader(hybrid.path)
     bag.open()
@@ -172,9 +184,8 @@ def test_channels_carry_the_metadata_rosbag2_reads(hybrid: Recorded) -> None:
         for conn in bag.connections:
             (qos,) = conn.ext.offered_qos_profiles
             assert qos.history is QosHistory.KEEP_LAST
-            assert qos.depth == 10
             assert qos.reliability is QosReliability.RELIABLE
-            assert qos.durability is QosDurability.VOLATILE
+            assert (qos.depth, qos.durability) == WIRE_QOS[conn.topic.rsplit("/", 1)[1]]
         n = 0
         for conn, _, data in bag.messages(bag.connections):
             typestore().deserialize_cdr(data, conn.msgtype)
@@ -182,6 +193,49 @@ def test_channels_carry_the_metadata_rosbag2_reads(hybrid: Recorded) -> None:
         assert n == sum(conn.msgcount for conn in bag.connections) > 0
     finally:
         bag.close()
+
+
+def test_serialized_metadata_describes_the_file_as_rosbag2_would(hybrid: Recorded) -> None:
+    with hybrid.path.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        (record,) = [m for m in reader.iter_metadata() if m.name == "rosbag2"]
+    assert summary is not None
+    assert summary.statistics is not None
+    stats = summary.statistics
+    doc = yaml.safe_load(record.metadata["serialized_metadata"])
+    assert (doc["version"], doc["storage_identifier"], doc["ros_distro"]) == (9, "mcap", "jazzy")
+    assert doc["message_count"] == stats.message_count
+    assert doc["starting_time"] == {"nanoseconds_since_epoch": stats.message_start_time}
+    assert doc["duration"] == {"nanoseconds": stats.message_end_time - stats.message_start_time}
+    assert doc["relative_file_paths"] == [hybrid.path.name]
+    assert doc["files"][0]["message_count"] == stats.message_count
+    counts = Counter(m.topic for m in read(hybrid.path))
+    topics = {
+        t["topic_metadata"]["name"]: (t["message_count"], t["topic_metadata"])
+        for t in doc["topics_with_message_count"]
+    }
+    assert {name: n for name, (n, _) in topics.items()} == dict(counts)
+    types = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+    for name, (_, meta) in topics.items():
+        assert meta["type"] == types[name]
+        assert meta["type_description_hash"] == type_hash(types[name])
+        (qos,) = meta["offered_qos_profiles"]
+        assert (qos["depth"], qos["durability"]) == (
+            WIRE_QOS[name.rsplit("/", 1)[1]][0],
+            WIRE_QOS[name.rsplit("/", 1)[1]][1].name.lower(),
+        )
+
+
+def test_a_recording_is_dated_by_the_wall_clock_unless_told(tmp_path: Path) -> None:
+    before = time.time()
+    sim = Simulation(Scenario.paper(2, seed=3), "hybrid")
+    with McapRecorder(tmp_path / "now.mcap") as rec:
+        rec.observe(sim)
+    after = time.time()
+    times = {m.log_time for m in read(tmp_path / "now.mcap")}
+    assert len(times) == 1
+    assert before * 1e9 <= times.pop() <= after * 1e9
 
 
 def test_poses_and_zones_every_step_signals_every_decision(hybrid: Recorded) -> None:
@@ -371,6 +425,10 @@ def test_a_humble_recording_uses_humble_definitions(tmp_path: Path) -> None:
         assert [m.metadata for m in reader.iter_metadata()] == [{"ROS_DISTRO": "humble"}]
     assert summary is not None
     assert all("topic_type_hash" not in c.metadata for c in summary.channels.values())
+    for c in summary.channels.values():  # Humble's rosbag2 reads rmw's integers
+        (qos,) = yaml.safe_load(c.metadata["offered_qos_profiles"])
+        assert isinstance(qos["history"], int)
+        assert qos["durability"] == (1 if c.topic == ZONES_TOPIC else 2)
 
 
 def test_the_service_loop_records_through_its_recorder_seam(tmp_path: Path) -> None:

@@ -18,12 +18,18 @@ The file follows MCAP's ``ros2`` profile the way rosbag2's MCAP storage plugin
   ``.msg`` text of the type followed, for every type it uses, by a line of 80 ``=``, a
   line ``MSG: pkg/Name`` and that type's text (rosbags' ``generate_msgdef``);
 - messages are ``cdr`` (little-endian CDR with its encapsulation header);
-- each channel's metadata holds ``offered_qos_profiles`` (reliable, volatile, keep-last
-  10, in the integer form every rosbag2 release reads) and, for Jazzy and later,
-  ``topic_type_hash`` (the type's RIHS01 hash);
-- a metadata record ``rosbag2`` with ``ROS_DISTRO``: rosbag2 reads the distro from it, and
-  Jazzy's plugin takes its presence without ``serialized_metadata`` to mean integer QoS;
-- log times are nanoseconds; the summary has the statistics record rosbag2 needs.
+- each channel's metadata holds ``offered_qos_profiles``, the QoS its topic has on the
+  wire (:data:`CHANNEL_QOS`: the lock and pose as ``rclcpp::QoS(10)``, the plan as Nav2's
+  planner offers it, the zones latched), with infinite durations where rmw_zenoh reports
+  them, in the form of the distro's rosbag2 (policy names for Jazzy and later, rmw's
+  integers for Humble), and, for Jazzy and later, ``topic_type_hash`` (RIHS01);
+- a metadata record ``rosbag2``: for Jazzy and later, written on :meth:`close`, with
+  ``serialized_metadata``, the bag's metadata (version 9) as rosbag2 serialises it
+  (:func:`~fleetlight.adapters.ros2.rosbag2.serialized_metadata`; ``ros_distro`` inside),
+  without which Jazzy's reader warns on every open; for Humble, whose plugin writes only
+  that, ``ROS_DISTRO``;
+- log times are nanoseconds since the Unix epoch; the summary has the statistics record
+  rosbag2 needs.
 
 mcap's own writer is used rather than mcap_ros2's, which cannot set channel metadata;
 messages are encoded by rosbags (:func:`~fleetlight.adapters.ros2.messages.encode`), so a
@@ -64,6 +70,8 @@ from fleetlight.adapters.ros2.messages import (
     pose_to_ros,
     zones_to_markers,
 )
+from fleetlight.adapters.ros2.qos import DEFAULT_QOS, LOCK_QOS, NAV2_PLAN_QOS, ZONES_QOS, Qos
+from fleetlight.adapters.ros2.rosbag2 import BagTopic, offered_qos_profiles, serialized_metadata
 from fleetlight.adapters.ros2.wire import Distro, type_hash, typestore
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.types import Signal, Zone
@@ -73,8 +81,8 @@ if TYPE_CHECKING:
     from fleetlight.sim.simulation import Simulation
 
 __all__ = [
+    "CHANNEL_QOS",
     "MESSAGE_ENCODING",
-    "OFFERED_QOS_PROFILES",
     "PROFILE",
     "SCHEMA_ENCODING",
     "ZONES_TOPIC",
@@ -88,26 +96,15 @@ SCHEMA_ENCODING = "ros2msg"
 MESSAGE_ENCODING = "cdr"
 ZONES_TOPIC = "/fleetlight/zones"
 
-OFFERED_QOS_PROFILES = """\
-- history: 1
-  depth: 10
-  reliability: 1
-  durability: 2
-  deadline:
-    sec: 0
-    nsec: 0
-  lifespan:
-    sec: 0
-    nsec: 0
-  liveliness: 1
-  liveliness_lease_duration:
-    sec: 0
-    nsec: 0
-  avoid_ros_namespace_conventions: false"""
-"""Every channel's offer, as rosbag2 serialises QoS in metadata versions up to 8: keep-last
-(1) 10, reliable (1), volatile (2), automatic liveliness (1), durations unspecified (0 s:
-the middleware's defaults). Humble reads only this form; Jazzy and later read it because
-the ``rosbag2`` metadata record carries no ``serialized_metadata``."""
+CHANNEL_QOS: Mapping[str, Qos] = {
+    "pose": DEFAULT_QOS,
+    "plan": NAV2_PLAN_QOS,
+    "pause_navigation": LOCK_QOS,
+    ZONES_TOPIC: ZONES_QOS,
+}
+"""Each recorded topic's QoS, by a robot topic's last name or the zones' full name: what
+fleetlight and Nav2 publish with (the pose is the coordinator's view of the robot, an
+ordinary stream); ``ros2 bag play`` offers these, so the zones come back latched."""
 
 _NOT_NAME = re.compile(r"[^A-Za-z0-9_]+")
 _UNDERSCORES = re.compile(r"__+")
@@ -163,8 +160,9 @@ class McapRecorder:
     ``path``: the file to write (replaced if it exists). ``distro``: whose message
     definitions and type hashes to use. ``frame``: the frame of every header (lengths are
     the caller's unit: metres on robots, cells in the simulator, angles in radians).
-    ``epoch``: Unix seconds that simulated time 0 maps to (:meth:`record_sim`); the default
-    0 makes Foxglove's clock show the trial's seconds. ``clock_offset``: seconds added to
+    ``epoch``: Unix seconds that simulated time 0 maps to (:meth:`record_sim`); default: the
+    wall clock when the recorder is made, so a recording is dated when it was made (0 makes
+    Foxglove's clock show the trial's seconds, dated 1970). ``clock_offset``: seconds added to
     a tick's ``now`` (the loop's monotonic clock) and to report stamps to make Unix time
     (:meth:`record`); default: ``time.time() - time.monotonic()`` at construction, right
     for :class:`~fleetlight.service.loop.ServiceLoop`'s default clock.
@@ -180,10 +178,11 @@ class McapRecorder:
         *,
         distro: Distro = Distro.JAZZY,
         frame: str = "map",
-        epoch: float = 0.0,
+        epoch: float | None = None,
         clock_offset: float | None = None,
         chunk_size: int = 1 << 20,
     ) -> None:
+        epoch = time.time() if epoch is None else epoch
         if not (math.isfinite(epoch) and epoch >= 0):
             raise ValueError(f"epoch must be finite and >= 0 (Unix seconds), got {epoch}")
         if clock_offset is not None and not math.isfinite(clock_offset):
@@ -203,14 +202,16 @@ class McapRecorder:
                 self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD
             )
             self._writer.start(profile=PROFILE, library=f"fleetlight {__version__} (mcap)")
-            # rosbag2 reads the distro here; Jazzy's plugin also decides from this record
-            # (no serialized_metadata in it) that the QoS profiles are in integer form.
-            self._writer.add_metadata("rosbag2", {"ROS_DISTRO": distro.value})
+            if distro is Distro.HUMBLE:  # Humble's plugin writes this, and nothing else
+                self._writer.add_metadata("rosbag2", {"ROS_DISTRO": distro.value})
         except BaseException:
             self._file.close()
             raise
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
+        self._topics: dict[str, tuple[str, Qos]] = {}
+        self._span: tuple[int, int] | None = None
+        """First and last log time written (ns)."""
         self._counts: dict[str, int] = {}
         self._names: dict[str, str] = {}
         self._plans: dict[str, FloatArray] = {}
@@ -273,10 +274,35 @@ class McapRecorder:
             return
         self._closed = True
         try:
+            if self.distro is not Distro.HUMBLE:
+                self._writer.add_metadata(
+                    "rosbag2", {"serialized_metadata": self.serialized_metadata()}
+                )
             # mcap's Writer.finish carries no annotations (the rest of its API does)
             self._writer.finish()  # type: ignore[no-untyped-call]
         finally:
             self._file.close()
+
+    def serialized_metadata(self) -> str:
+        """The bag's metadata so far, as rosbag2 writes it in the ``rosbag2`` record."""
+        first, last = self._span or (None, None)
+        return serialized_metadata(
+            topics=[
+                BagTopic(
+                    name=topic,
+                    type=typename,
+                    offered_qos=(qos,),
+                    type_hash=type_hash(typename, self.distro),
+                    message_count=self._counts[topic],
+                )
+                for topic, (typename, qos) in sorted(self._topics.items())
+            ],
+            file_name=self.path.name,
+            starting_time_ns=first,
+            duration_ns=0 if first is None or last is None else last - first,
+            message_count=sum(self._counts.values()),
+            ros_distro=self.distro.value,
+        )
 
     def __enter__(self) -> McapRecorder:
         return self
@@ -341,7 +367,12 @@ class McapRecorder:
     def _write(self, topic: str, typename: str, msg: Any, ns: int) -> None:
         channel = self._channels.get(topic)
         if channel is None:
-            channel = self._channels[topic] = self._channel(topic, typename)
+            qos = CHANNEL_QOS[topic if topic in CHANNEL_QOS else topic.rsplit("/", 1)[1]]
+            channel = self._channels[topic] = self._channel(topic, typename, qos)
+            self._topics[topic] = (typename, qos)
+        self._span = (
+            (ns, ns) if self._span is None else (min(self._span[0], ns), max(self._span[1], ns))
+        )
         seq = self._counts.get(topic, 0)
         self._writer.add_message(
             channel_id=channel,
@@ -352,7 +383,7 @@ class McapRecorder:
         )
         self._counts[topic] = seq + 1
 
-    def _channel(self, topic: str, typename: str) -> int:
+    def _channel(self, topic: str, typename: str, qos: Qos) -> int:
         schema = self._schemas.get(typename)
         if schema is None:
             schema = self._schemas[typename] = int(
@@ -362,8 +393,9 @@ class McapRecorder:
                     data=message_definition(typename, self.distro).encode(),
                 )
             )
-        metadata = {"offered_qos_profiles": OFFERED_QOS_PROFILES}
-        if self.distro is not Distro.HUMBLE:  # Humble's rosbag2 has no type hashes
+        humble = self.distro is Distro.HUMBLE  # rosbag2 metadata version 5: integers
+        metadata = {"offered_qos_profiles": offered_qos_profiles([qos], version=5 if humble else 9)}
+        if not humble:  # Humble's rosbag2 has no type hashes
             metadata["topic_type_hash"] = type_hash(typename, self.distro)
         return int(
             self._writer.register_channel(
