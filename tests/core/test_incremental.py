@@ -247,12 +247,15 @@ def test_the_entry_pass_kernel_equals_numpy() -> None:
         e = index._entries
         m = e.used
         got = [np.empty(m, dtype=bool), np.empty(m, dtype=bool), np.empty(m), np.empty(m)]
-        _kernels.entry_pass(
-            e.a, e.b, e.sa, e.sb, e.end_a, e.end_b, e.alive, e.latched,
-            index.segments.occupant, progress, vmax, 3.0, latch, *got,
+        groups = np.empty(e.n_blocks, dtype=np.int64)
+        n_hit = _kernels.entry_pass(
+            e.a, e.b, e.sa, e.sb, e.end_a, e.end_b, e.alive, e.latched.copy(),
+            index.segments.occupant, progress, vmax, 3.0, latch, *got, e.group, groups,
         )  # fmt: skip
         for x, y in zip(got, ref, strict=True):
             assert np.array_equal(x, y)
+        assert np.array_equal(groups[:n_hit], np.unique(e.group[ref[1]]))
+        assert n_hit > 0
         e.set_latched(ref[1])
 
 
@@ -323,3 +326,18 @@ def test_the_holds_kernel_equals_the_python_reference() -> None:
         assert list(got[2].items()) == list(ref[2].items())
         checked += len(ref[2])
     assert checked > 50
+
+
+def test_the_resample_kernel_equals_numpy_bit_for_bit() -> None:
+    from fleetlight.core.geometry import cumulative_length, resample
+
+    rng = np.random.default_rng(8)
+    for _ in range(300):
+        path = rng.uniform(0, 20, (int(rng.integers(2, 12)), 2))
+        if rng.uniform() < 0.2:
+            path[1] = path[0]  # a repeated point
+        step = float(rng.choice([0.3, 1.0, 1.5, 50.0]))
+        pts, cum = _kernels.resample_with_length(path, step)
+        ref = resample(path, step)
+        assert np.array_equal(pts, ref)
+        assert np.array_equal(cum, cumulative_length(ref))

@@ -125,10 +125,15 @@ def entry_pass(
     hit: BoolArray,
     ta: FloatArray,
     tb: FloatArray,
+    group: IntArray,
+    hit_groups: IntArray,
 ) -> int:
     """``ConflictIndex.evaluate``'s per-entry test with the nominal-speed estimate, into
-    ``active``, ``hit``, ``ta`` and ``tb``; returns the number of hits."""
+    ``active``, ``hit``, ``ta`` and ``tb``; the blocks (``group``, non-decreasing over
+    the rows) with a hit go into ``hit_groups`` in order; returns how many there are.
+    With ``latch``, ``latched`` becomes ``hit`` in place."""
     hits = 0
+    last = -1
     for e in range(len(a)):
         i, j = a[e], b[e]
         pa, pb = progress[i], progress[j]
@@ -140,9 +145,13 @@ def entry_pass(
         h = act and (timely or latched[e]) if latch else act and timely
         active[e] = act
         hit[e] = h
+        if latch:
+            latched[e] = h  # the row was read above: latched until passed
         ta[e] = t1
         tb[e] = t2
-        if h:
+        if h and group[e] != last:
+            last = group[e]
+            hit_groups[hits] = last
             hits += 1
     return hits
 
@@ -410,3 +419,39 @@ def holds(
                     w += 1
     woff[nf] = w
     return order[:nf], stop_at, held, waits[:w], woff
+
+
+@njit
+def resample_with_length(path: FloatArray, max_segment: float) -> tuple[FloatArray, FloatArray]:
+    """``geometry.resample`` followed by ``geometry.cumulative_length``, in one pass and
+    the same arithmetic: every segment longer than ``max_segment`` cut into equal parts
+    (vertex j of k at ``a + (b - a) * (j / k)``), and the arc length at every vertex."""
+    m = len(path) - 1
+    parts = np.empty(m, dtype=np.int64)
+    total = 0
+    for i in range(m):
+        dx, dy = path[i + 1, 0] - path[i, 0], path[i + 1, 1] - path[i, 1]
+        k = math.ceil(math.hypot(dx, dy) / max_segment - 1e-9)
+        parts[i] = max(1, k)
+        total += parts[i]
+    if total == m:
+        pts = path.copy()
+    else:
+        pts = np.empty((total + 1, 2))
+        r = 0
+        for i in range(m):
+            dx, dy = path[i + 1, 0] - path[i, 0], path[i + 1, 1] - path[i, 1]
+            k = parts[i]
+            for j in range(k):
+                f = j / k
+                pts[r, 0] = path[i, 0] + dx * f
+                pts[r, 1] = path[i, 1] + dy * f
+                r += 1
+        pts[total, 0] = path[m, 0]
+        pts[total, 1] = path[m, 1]
+    cum = np.zeros(len(pts))
+    acc = 0.0
+    for i in range(1, len(pts)):
+        acc += math.hypot(pts[i, 0] - pts[i - 1, 0], pts[i, 1] - pts[i - 1, 1])
+        cum[i] = acc
+    return pts, cum

@@ -363,7 +363,8 @@ class ConflictIndex:
             m = entries.used
             active, hit = np.empty(m, dtype=bool), np.empty(m, dtype=bool)
             ta, tb = np.empty(m), np.empty(m)
-            _kernels.entry_pass(
+            hit_groups = np.empty(entries.n_blocks, dtype=np.int64)
+            n_hit = _kernels.entry_pass(
                 a,
                 b,
                 entries.sa,
@@ -381,20 +382,23 @@ class ConflictIndex:
                 hit,
                 ta,
                 tb,
+                entries.group,
+                hit_groups,
             )
+            groups = hit_groups[:n_hit]
         else:
             active, hit, ta, tb = self._entry_pass(
                 progress, speed, max_speed, threshold, estimator, latch, timed
             )
-        if latch:
-            entries.set_latched(hit)
-        if not hit.any():
+            groups = np.unique(entries.group[hit])
+            if latch:
+                entries.set_latched(hit)
+        if not len(groups):
             return ConflictSet.empty()
         # The conflict's box covers the whole overlap the timely entries belong to: the
         # run of consecutive segments of a (ahead of both robots) around them. Boxes of
         # only the timely entries would breathe with the estimates from step to step.
         # Only the pairs with a hit matter: their entries, still ahead of both robots.
-        groups = np.unique(entries.group[hit])
         size = entries.gsize[groups]
         sel = np.repeat(entries.gstart[groups] - (np.cumsum(size) - size), size) + np.arange(
             int(size.sum())

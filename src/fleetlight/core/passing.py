@@ -162,32 +162,42 @@ def decide_orders(
     """The leader of every conflict pair (see the module): kept from ``previous`` unless
     the follower can no longer honour it; else whoever cannot stop, else the earlier
     arrival. Returns (pair -> leader slot, the orders by id, the jammed pairs)."""
-    names, occ, m = t.names, t.motion.occupant, t.motion
+    m = t.motion
+    names = [str(x) for x in t.names]
+    occ_l: list[bool] = m.occupant.tolist()
+    a_arr, b_arr = t.conflicts.a, t.conflicts.b
+    da_l: list[float] = t.d[:, 0].tolist()
+    db_l: list[float] = t.d[:, 1].tolist()
+    # can_stop, for both robots of every pair at once
+    stop_a_l: list[bool] = (~m.occupant[a_arr] & (t.d[:, 0] > m.stop_distance[a_arr])).tolist()
+    stop_b_l: list[bool] = (~m.occupant[b_arr] & (t.d[:, 1] > m.stop_distance[b_arr])).tolist()
+    vmax: list[float] = m.max_speed.tolist()
     orders: dict[Pair, str] = {}
     leader_of: dict[int, int] = {}
     jammed: list[int] = []
     for k, (sa, sb) in enumerate(zip(t.a, t.b, strict=True)):
-        if occ[sa] and occ[sb]:
+        oa, ob = occ_l[sa], occ_l[sb]
+        if oa and ob:
             continue  # neither will move: nothing to order
-        na, nb = str(names[sa]), str(names[sb])
+        na, nb = names[sa], names[sb]
         key = (na, nb) if na < nb else (nb, na)
-        da, db = float(t.d[k, 0]), float(t.d[k, 1])
-        stop_a, stop_b = t.can_stop(sa, da), t.can_stop(sb, db)
-        if occ[sa] or occ[sb]:
-            lead = sa if occ[sa] else sb
-            mover, md = (sb, db) if lead == sa else (sa, da)
-            if not t.can_stop(mover, md) and not blocks(lead, mover):
+        da, db = da_l[k], db_l[k]
+        stop_a, stop_b = stop_a_l[k], stop_b_l[k]
+        if oa or ob:
+            lead = sa if oa else sb
+            mover_stops = stop_b if lead == sa else stop_a
+            if not mover_stops and not blocks(lead, sb if lead == sa else sa):
                 continue  # beside the occupant and driving away from it: no conflict
         elif (prev := previous.get(key)) is not None:
             lead = sa if prev == na else sb
-            follow, fd = (sb, db) if lead == sa else (sa, da)
-            lead_stops = stop_a if lead == sa else stop_b
+            follow = sb if lead == sa else sa
+            follow_stops, lead_stops = (stop_b, stop_a) if lead == sa else (stop_a, stop_b)
             # The follower can no longer stop before the region (its path changed, the
             # conflict was latched late, or it waits there for another robot). If it
             # stands in the leader's way, the order cannot be honoured as it is: the
             # follower goes first if the leader can still stop, and if neither can
             # move without the other moving first, it is a jam.
-            if not t.can_stop(follow, fd) and blocks(follow, lead):
+            if not follow_stops and blocks(follow, lead):
                 if lead_stops and not blocks(lead, follow):
                     lead = follow
                 else:
@@ -195,8 +205,8 @@ def decide_orders(
         elif stop_a != stop_b:
             lead = sb if stop_a else sa
         elif stop_a:  # both can stop: the earlier arrival goes first
-            ta = max(da, 0.0) / m.max_speed[sa]
-            tb = max(db, 0.0) / m.max_speed[sb]
+            ta = max(da, 0.0) / vmax[sa]
+            tb = max(db, 0.0) / vmax[sb]
             lead = sa if (ta, na) < (tb, nb) else sb
         else:
             # Neither can stop before the region: whoever is not blocked by the other
@@ -211,7 +221,7 @@ def decide_orders(
             else:
                 lead = sa if (da, na) < (db, nb) else sb
         leader_of[k] = lead
-        orders[key] = str(names[lead])
+        orders[key] = names[lead]
     return leader_of, orders, jammed
 
 

@@ -21,10 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from fleetlight.core import _kernels
 from fleetlight.core._typing import FloatArray, IntArray
 from fleetlight.core.accept import PathChange, Tracked
 from fleetlight.core.config import CoordinatorConfig
-from fleetlight.core.geometry import cumulative_length, point_segment, resample
+from fleetlight.core.geometry import cumulative_length, point_segment
 from fleetlight.core.types import RobotReport
 
 
@@ -57,8 +58,10 @@ class PathGeometry:
             simple = shapely.get_coordinates(line)
             if len(simple) >= 2:
                 pts = simple
-        pts = resample(pts, max_segment)
-        return cls(pts, cumulative_length(pts), radius, False)
+        if max_segment <= 0:
+            raise ValueError("max_segment must be > 0")
+        pts, cum = _kernels.resample_with_length(np.ascontiguousarray(pts), max_segment)
+        return cls(pts, cum, radius, False)
 
     @classmethod
     def of_occupant(cls, position: tuple[float, float], radius: float) -> PathGeometry:
