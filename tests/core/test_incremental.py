@@ -341,3 +341,35 @@ def test_the_resample_kernel_equals_numpy_bit_for_bit() -> None:
         ref = resample(path, step)
         assert np.array_equal(pts, ref)
         assert np.array_equal(cum, cumulative_length(ref))
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.frozensets(st.integers(0, 15), min_size=1, max_size=5), max_size=8),
+    st.dictionaries(
+        st.integers(1, 30), st.frozensets(st.integers(0, 15), min_size=1, max_size=5), max_size=8
+    ),
+)
+def test_zone_ids_by_serial_equal_zone_ids_by_name(
+    clusters: list[frozenset[int]], previous: dict[int, frozenset[int]]
+) -> None:
+    from fleetlight.core.clustering import assign_zone_ids, assign_zone_ids_by_serial
+
+    name = lambda r: f"r{r:02d}"  # noqa: E731
+    ref, ref_next = assign_zone_ids(
+        [frozenset(map(name, c)) for c in clusters],
+        {z: frozenset(map(name, m)) for z, m in previous.items()},
+        31,
+    )
+    members = [sorted(c) for c in clusters]
+    prev = sorted(previous.items())
+    got, got_next = assign_zone_ids_by_serial(
+        np.repeat(np.arange(len(members)), [len(m) for m in members]).astype(np.int64),
+        np.array([r for m in members for r in m], dtype=np.int64),
+        len(members),
+        np.array([z for z, m in prev for _ in m], dtype=np.int64),
+        np.array([r for _, m in prev for r in sorted(m)], dtype=np.int64),
+        31,
+    )
+    assert got.tolist() == ref
+    assert got_next == ref_next

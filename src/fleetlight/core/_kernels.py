@@ -455,3 +455,19 @@ def resample_with_length(path: FloatArray, max_segment: float) -> tuple[FloatArr
         acc += math.hypot(pts[i, 0] - pts[i - 1, 0], pts[i, 1] - pts[i - 1, 1])
         cum[i] = acc
     return pts, cum
+
+
+@njit
+def take_zone_ids(
+    cand_zone: IntArray, cand_prev: IntArray, n_zones: int, n_prev_ids: int
+) -> IntArray:
+    """Greedy over candidates (zone, previous id) in preference order: each zone takes
+    the first previous id not yet taken (-1: none)."""
+    ids = np.full(n_zones, -1, dtype=np.int64)
+    taken = np.zeros(n_prev_ids, dtype=np.bool_)
+    for m in range(len(cand_zone)):
+        z, p = cand_zone[m], cand_prev[m]
+        if ids[z] < 0 and not taken[p]:
+            ids[z] = p
+            taken[p] = True
+    return ids

@@ -16,6 +16,7 @@ import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from fleetlight.core import _kernels
 from fleetlight.core._typing import FloatArray, IntArray
 
 
@@ -127,6 +128,47 @@ def assign_zone_ids(
     return out, next_id
 
 
+def assign_zone_ids_by_serial(
+    zone_of: IntArray,
+    serial: IntArray,
+    n_zones: int,
+    prev_zone: IntArray,
+    prev_serial: IntArray,
+    next_id: int,
+) -> tuple[IntArray, int]:
+    """:func:`assign_zone_ids` over arrays: this update's zone of every member and its
+    robot's serial (unique for the robot's lifetime in the index), and the same for the
+    previous zones (their ids). The same ids as :func:`assign_zone_ids`, without a
+    Python loop over members.
+
+    >>> ids, nxt = assign_zone_ids_by_serial(np.array([0, 0, 1, 1]), np.array([1, 2, 8, 9]), 2,
+    ...     np.array([7, 7]), np.array([2, 3]), 8)
+    >>> ids.tolist(), nxt
+    ([7, 8], 9)
+    """
+    ids = np.full(n_zones, -1, dtype=np.int64)
+    if len(prev_zone) and len(zone_of):
+        order = np.argsort(prev_serial, kind="stable")
+        ps, pz = prev_serial[order], prev_zone[order]
+        lo = np.searchsorted(ps, serial, side="left")
+        cnt = np.searchsorted(ps, serial, side="right") - lo
+        total = int(cnt.sum())
+        if total:
+            zi = np.repeat(zone_of, cnt)
+            pos = np.repeat(lo - (np.cumsum(cnt) - cnt), cnt) + np.arange(total)
+            pi = pz[pos]
+            width = int(pz.max()) + 1
+            code, overlap = np.unique(zi * width + pi, return_counts=True)
+            cz, cp = code // width, code % width
+            # preference: most shared robots, then the lower previous id, then zone order
+            pref = np.lexsort((cz, cp, -overlap))
+            ids = _kernels.take_zone_ids(cz[pref], cp[pref], n_zones, width)
+    fresh = ids < 0
+    k = int(fresh.sum())
+    ids[fresh] = np.arange(next_id, next_id + k)
+    return ids, next_id + k
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class LocalZones:
     """Conflict regions merged where they overlap in space (the ``precedence`` zones)."""
@@ -202,12 +244,14 @@ def local_zones(
     b: IntArray,
     names: Sequence[str | None],
     max_extent: float = np.inf,
+    rank: IntArray | None = None,
 ) -> LocalZones:
     """One zone per conflict region; regions whose boxes overlap are one zone, merged
     within square tiles of side ``max_extent`` (so a zone's box stays within about
     ``max_extent`` plus one region). Never merged through a chain of robots, and never
     map-wide: a long shared stretch or a dense crossing is a few neighbouring zones.
-    Zones are ordered by their smallest robot id, then their box.
+    Zones are ordered by their smallest robot id, then their box. ``rank``: each slot's
+    place in id order, if the caller keeps it (else it is worked out from ``names``).
 
     >>> import numpy as np
     >>> z = local_zones(np.array([[0, 0, 2, 2], [1, 1, 3, 3], [9, 9, 10, 10]], float),
@@ -259,9 +303,10 @@ def local_zones(
     code = np.unique(np.r_[zone_of * n + a[pr], zone_of * n + b[pr]])
     mzone, mslot = code // n, code % n
     offsets = np.searchsorted(mzone, np.arange(nz))
-    rank = np.zeros(n, dtype=np.int64)
-    live = sorted((str(nm), s) for s, nm in enumerate(names) if nm is not None)
-    rank[[s for _, s in live]] = np.arange(len(live))
+    if rank is None:
+        rank = np.zeros(n, dtype=np.int64)
+        live = sorted((str(nm), s) for s, nm in enumerate(names) if nm is not None)
+        rank[[s for _, s in live]] = np.arange(len(live))
     first = np.minimum.reduceat(rank[mslot], offsets)
     zorder = np.lexsort((zhi[:, 1], zhi[:, 0], zlo[:, 1], zlo[:, 0], first))
     boxes = np.hstack([zlo, zhi])[zorder]

@@ -171,6 +171,8 @@ class ConflictSet:
 
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
+_QUERY_CHUNK = 16384
+"""Query rows probed at once when entries are added."""
 _RUN_SEGMENTS = 4
 """Longest conflict region, in path segments (each at most a radius long)."""
 
@@ -198,10 +200,26 @@ class ConflictIndex:
         # a < b by robot id; the entries of one pair are one block, ordered by a's
         # segment index (evaluate's runs rely on it)
         self._entries = EntryTable()
+        self._rank: IntArray | None = None
+        self.serial = np.zeros(0, dtype=np.int64)
+        """Per slot: a number unique to the robot in it for as long as it is known (a
+        slot reused by another robot gets a new one), to follow robots across updates."""
+        self._next_serial = 0
 
     @property
     def n_slots(self) -> int:
         return len(self.names)
+
+    @property
+    def rank(self) -> IntArray:
+        """Each slot's place in robot-id order (-1 for a free slot); kept until the set
+        of robots changes."""
+        if self._rank is None or len(self._rank) != self.n_slots:
+            rank = np.full(self.n_slots, -1, dtype=np.int64)
+            live = sorted((str(nm), k) for k, nm in enumerate(self.names) if nm is not None)
+            rank[[k for _, k in live]] = np.arange(len(live))
+            self._rank = rank
+        return self._rank
 
     def set_paths(self, geoms: Mapping[str, PathGeometry]) -> None:
         """Replace the fleet's path geometry; recompute only pairs touching changes."""
@@ -218,6 +236,8 @@ class ConflictIndex:
         for k in stale:
             entries.drop_slot(k)
             grid.remove(seg.drop(k))
+        if removed or any(rid not in self.slot for rid in changed):
+            self._rank = None  # robots came or went
         for rid in removed:
             k = self.slot.pop(rid)
             self.names[k] = None
@@ -234,6 +254,10 @@ class ConflictIndex:
                     self.geoms.append(None)
                 self.slot[rid] = k
                 self.names[k] = rid
+                if k >= len(self.serial):
+                    self.serial = np.r_[self.serial, np.zeros(k + 1 - len(self.serial), np.int64)]
+                self.serial[k] = self._next_serial
+                self._next_serial += 1
             self.geoms[self.slot[rid]] = geoms[rid]
         seg.ensure_slots(self.n_slots)
         if seg.compact():
@@ -253,12 +277,14 @@ class ConflictIndex:
         n = self.n_slots
         is_changed = np.zeros(n, dtype=bool)
         is_changed[[self.slot[r] for r in changed]] = True
-        # id order of the slots: a < b by robot id in the table
-        rank = np.full(n, -1, dtype=np.int64)
-        live = sorted((str(nm), k) for k, nm in enumerate(self.names) if nm is not None)
-        rank[[k for _, k in live]] = np.arange(len(live))
-        qi, di = self._hash.probe(seg, query)
-        qi, di, _, sq, sd = within_reach(seg, qi, di)
+        rank = self.rank  # id order of the slots: a < b by robot id in the table
+        # in chunks of query rows, so that a fleet's first update (every path new) never
+        # holds every candidate pair of the fleet at once
+        found = [
+            within_reach(seg, *self._hash.probe(seg, query[i : i + _QUERY_CHUNK]))
+            for i in range(0, len(query), _QUERY_CHUNK)
+        ]
+        qi, di, _, sq, sd = (np.concatenate(x) for x in zip(*found, strict=True))
         oq, od = seg.owner[qi], seg.owner[di]
         # a pair of two changed robots is found from both sides: keep it once
         keep = (oq != od) & ~(is_changed[od] & (rank[od] < rank[oq]))
@@ -431,20 +457,26 @@ class ConflictIndex:
         rhi = np.maximum.reduceat(rbx[:, 2:], rstart, axis=0)
         rpad = np.maximum(rad[a[idx[rstart]]], rad[b[idx[rstart]]])[:, None]
         rkey = key[rstart]
-        order = np.lexsort((tmin, key))
-        idx, key = idx[order], key[order]
-        first = np.ones(len(key), dtype=bool)
-        first[1:] = key[1:] != key[:-1]
-        start = np.flatnonzero(first)
+        # Per pair (its entries are one block, so contiguous in idx), in table order,
+        # then the pairs sorted by key: no sort over the entries.
+        start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        size = np.diff(np.r_[start, len(idx)])
+        # the earliest entry of each pair: the smallest tmin, the first of equals
+        t_first = np.minimum.reduceat(tmin, start)
+        pos = np.where(tmin == np.repeat(t_first, size), np.arange(len(idx)), len(idx))
+        j = idx[np.minimum.reduceat(pos, start)]
+        by_key = np.argsort(key[start], kind="stable")
         bx = ent_boxes[idx]
-        lo = np.minimum.reduceat(bx[:, :2], start, axis=0)
-        hi = np.maximum.reduceat(bx[:, 2:], start, axis=0)
-        pa_, pb_ = a[idx[start]], b[idx[start]]
+        lo = np.minimum.reduceat(bx[:, :2], start, axis=0)[by_key]
+        hi = np.maximum.reduceat(bx[:, 2:], start, axis=0)[by_key]
+        j = j[by_key]
+        pa_, pb_ = a[j], b[j]
         pad = np.maximum(rad[pa_], rad[pb_])[:, None]
-        j = idx[start]  # the earliest entry of each pair (sorted by tmin within a pair)
         # where the region begins on each path: the first near segment still ahead
-        ra = np.minimum.reduceat(entries.start_a[idx], start)
-        rb = np.minimum.reduceat(entries.start_b[idx], start)
+        ra = np.minimum.reduceat(entries.start_a[idx], start)[by_key]
+        rb = np.minimum.reduceat(entries.start_b[idx], start)[by_key]
+        ea = np.maximum.reduceat(entries.end_a[idx], start)[by_key]
+        eb = np.maximum.reduceat(entries.end_b[idx], start)[by_key]
         return ConflictSet(
             a=pa_,
             b=pb_,
@@ -452,14 +484,9 @@ class ConflictIndex:
             times=np.column_stack([ta[j], tb[j]]),
             regions=np.column_stack([ra, rb]),
             distances=np.column_stack([ra - progress[pa_], rb - progress[pb_]]),
-            region_ends=np.column_stack(
-                [
-                    np.maximum.reduceat(entries.end_a[idx], start),
-                    np.maximum.reduceat(entries.end_b[idx], start),
-                ]
-            ),
+            region_ends=np.column_stack([ea, eb]),
             run_boxes=np.hstack([rlo - rpad, rhi + rpad]),
-            run_pair=np.searchsorted(key[start], rkey).astype(np.int64),
+            run_pair=np.searchsorted(key[start][by_key], rkey).astype(np.int64),
         )
 
 

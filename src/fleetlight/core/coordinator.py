@@ -23,10 +23,15 @@ from typing import Any
 import numpy as np
 
 from fleetlight.core import _kernels
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import FloatArray, IntArray
 from fleetlight.core.accept import Tracked, accept
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
-from fleetlight.core.clustering import LocalZones, assign_zone_ids, cluster_pairs, local_zones
+from fleetlight.core.clustering import (
+    LocalZones,
+    assign_zone_ids_by_serial,
+    cluster_pairs,
+    local_zones,
+)
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict, ConflictIndex, ConflictSet
 from fleetlight.core.obedience import StopWatch, hold_partners, watch_stops
@@ -111,6 +116,10 @@ class Coordinator:
         self._progress: dict[str, float] = {}
         self._index = ConflictIndex()
         self._zone_members: dict[int, frozenset[str]] = {}
+        self._zone_serials: tuple[IntArray, IntArray] = (
+            np.zeros(0, dtype=np.int64),
+            np.zeros(0, dtype=np.int64),
+        )
         self._cleared: dict[int, frozenset[str]] = {}
         self._held: dict[int, frozenset[str]] = {}
         self._orders: dict[Pair, str] = {}
@@ -339,11 +348,15 @@ class Coordinator:
         radius = fleet.segments.radius
         extent = cfg.zone_extent_diameters * 2 * float(radius.max() if len(radius) else 0.0)
         local = local_zones(
-            found.run_boxes, found.run_pair, found.a, found.b, names, max_extent=extent
+            found.run_boxes,
+            found.run_pair,
+            found.a,
+            found.b,
+            names,
+            max_extent=extent,
+            rank=index.rank,
         )
-        zone_ids, self._next_zone_id = assign_zone_ids(
-            local.members, self._zone_members, self._next_zone_id
-        )
+        zone_ids = self._zone_ids(local.slots, np.diff(np.r_[local.offsets, len(local.slots)]))
         self._zone_members = dict(zip(zone_ids, local.members, strict=True))
         zones = self._zones_of(local, zone_ids, fleet)
         t4 = self._lap("zones", clock, t3)
@@ -399,8 +412,9 @@ class Coordinator:
         names = self._index.names
         clusters = cluster_pairs(found.a, found.b, found.boxes, len(names), names)
         member_ids = [frozenset(str(names[k]) for k in m) for m in clusters.members]
-        zone_ids, self._next_zone_id = assign_zone_ids(
-            member_ids, self._zone_members, self._next_zone_id
+        zone_ids = self._zone_ids(
+            np.array([k for m in clusters.members for k in m], dtype=np.int64),
+            np.array([len(m) for m in clusters.members], dtype=np.int64),
         )
         zones, queues = zone_queues(
             clusters,
@@ -445,6 +459,19 @@ class Coordinator:
         )
 
     # -- helpers -----------------------------------------------------------------------
+    def _zone_ids(self, slots: IntArray, sizes: IntArray) -> list[int]:
+        """Stable ids for this update's zones (members ``slots``, zone after zone, with
+        ``sizes``): a zone keeps the id of the previous zone it shares most robots with
+        (``clustering.assign_zone_ids``, here over robot serials)."""
+        serial = self._index.serial[slots]
+        zone_of = np.repeat(np.arange(len(sizes)), sizes)
+        prev_zone, prev_serial = self._zone_serials
+        ids, self._next_zone_id = assign_zone_ids_by_serial(
+            zone_of, serial, len(sizes), prev_zone, prev_serial, self._next_zone_id
+        )
+        self._zone_serials = (np.repeat(ids, sizes), serial)
+        return [int(x) for x in ids.tolist()]
+
     def _time_tables(
         self, now: float, occupants: frozenset[str], max_speed: FloatArray
     ) -> TimeTables | None:
@@ -481,13 +508,15 @@ class Coordinator:
         decel = np.ones(n)
         buffer = np.zeros(n)
         robots = self._robots
-        for rid, k in index.slot.items():
-            r = robots[rid].report
-            pos[k] = r.position
-            speed[k] = r.speed
-            vmax[k] = r.max_speed
-            decel[k] = _decel(r, cfg)
-            buffer[k] = cfg.stop_buffer_diameters * 2 * r.radius
+        reports = [robots[rid].report for rid in index.slot]
+        if reports:
+            ks = np.fromiter(index.slot.values(), dtype=np.int64, count=len(reports))
+            pos[ks] = [r.position for r in reports]
+            speed[ks] = [r.speed for r in reports]
+            vmax[ks] = [r.max_speed for r in reports]
+            bt = cfg.brake_time
+            decel[ks] = [r.max_speed / bt if r.max_decel is None else r.max_decel for r in reports]
+            buffer[ks] = [cfg.stop_buffer_diameters * 2 * r.radius for r in reports]
         seg = index.segments
         return Fleet(
             names=index.names,

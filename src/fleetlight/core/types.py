@@ -336,6 +336,10 @@ class SignalMap(Mapping[str, Signal]):
     def __getitem__(self, key: str) -> Signal:
         return self._signals[key]
 
+    def get(self, key: str, default: Any = None) -> Any:
+        # the dict's own get: Mapping.get goes through a KeyError for every missing key
+        return self._signals.get(key, default)
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._signals)
 
