@@ -64,8 +64,8 @@ def trace_hash(bc: ModuleType, workload: str, policy: str, n: int = 60, updates:
         h.update(repr(found).encode())
         h.update(repr(sorted(coord.orders.items())).encode())
         h.update(repr(sorted(sig.critical_points.items())).encode())
-        h.update(repr(sorted((r, q.avoid, q.reason) for r, q in sig.replans.items())).encode())
-        h.update(repr([(d.robots, d.kind, d.repair) for d in sig.deadlocks]).encode())
+        h.update(repr(sorted((r, q.avoid, str(q.reason)) for r, q in sig.replans.items())).encode())
+        h.update(repr([(d.robots, str(d.kind), d.repair) for d in sig.deadlocks]).encode())
     return h.hexdigest()[:16]
 
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from fleetlight.core._typing import Box, FloatArray
 from fleetlight.core.passing import History, Motion, PairTable, Resolution
-from fleetlight.core.types import Deadlock, ReplanRequest
+from fleetlight.core.types import Deadlock, DeadlockKind, ReplanReason, ReplanRequest
 
 
 def repair_jams(t: PairTable, r: Resolution, history: History) -> None:
@@ -31,11 +31,13 @@ def repair_jams(t: PairTable, r: Resolution, history: History) -> None:
         f = _pick((sa, sb), names, history.asked, history.recent)
         rid = str(names[f])
         box = _footprint(t.motion, sb if f == sa else sa, f)
-        r.replans.setdefault(rid, ReplanRequest(robot_id=rid, avoid=(box,), reason="head-on"))
+        r.replans.setdefault(
+            rid, ReplanRequest(robot_id=rid, avoid=(box,), reason=ReplanReason.HEAD_ON)
+        )
         r.deadlocks.append(
             Deadlock(
                 robots=tuple(sorted((str(names[sa]), str(names[sb])))),
-                kind="head-on",
+                kind=DeadlockKind.HEAD_ON,
                 repair=f"replan {rid}",
             )
         )
@@ -53,10 +55,14 @@ def go_around_occupants(t: PairTable, r: Resolution) -> None:
                 rid = str(names[f])
                 box = _footprint(t.motion, lead, f)
                 if rid not in r.replans:
-                    r.replans[rid] = ReplanRequest(robot_id=rid, avoid=(box,), reason="occupant")
+                    r.replans[rid] = ReplanRequest(
+                        robot_id=rid, avoid=(box,), reason=ReplanReason.OCCUPANT
+                    )
                     r.deadlocks.append(
                         Deadlock(
-                            robots=(rid, str(names[lead])), kind="occupant", repair=f"replan {rid}"
+                            robots=(rid, str(names[lead])),
+                            kind=DeadlockKind.OCCUPANT,
+                            repair=f"replan {rid}",
                         )
                     )
 
@@ -99,11 +105,15 @@ def pass_the_stalled(t: PairTable, r: Resolution, history: History) -> None:
                 rid = str(names[f])
                 if rid not in r.replans:
                     r.replans[rid] = ReplanRequest(
-                        robot_id=rid, avoid=(_footprint(t.motion, lead, f),), reason="stalled"
+                        robot_id=rid,
+                        avoid=(_footprint(t.motion, lead, f),),
+                        reason=ReplanReason.STALLED,
                     )
                     r.deadlocks.append(
                         Deadlock(
-                            robots=(rid, str(names[lead])), kind="stalled", repair=f"replan {rid}"
+                            robots=(rid, str(names[lead])),
+                            kind=DeadlockKind.STALLED,
+                            repair=f"replan {rid}",
                         )
                     )
             else:
@@ -112,7 +122,7 @@ def pass_the_stalled(t: PairTable, r: Resolution, history: History) -> None:
                 r.deadlocks.append(
                     Deadlock(
                         robots=(str(names[f]), str(names[lead])),
-                        kind="stalled",
+                        kind=DeadlockKind.STALLED,
                         repair=f"{names[f]} before {names[lead]}",
                     )
                 )
@@ -136,7 +146,7 @@ def ask_detours(t: PairTable, r: Resolution, detour_after: float) -> None:
             left = float(ends[k, t.side(k, lead)] - m.progress[lead]) / float(m.max_speed[lead])
             if left > detour_after:
                 r.replans[rid] = ReplanRequest(
-                    robot_id=rid, avoid=(_box(t.conflicts.boxes[k]),), reason="detour"
+                    robot_id=rid, avoid=(_box(t.conflicts.boxes[k]),), reason=ReplanReason.DETOUR
                 )
                 break
 
@@ -163,7 +173,9 @@ def break_cycles(t: PairTable, r: Resolution, history: History, max_repairs: int
             r.lead(t, k, f)
             r.pins.add(t.key(k))
             r.deadlocks.append(
-                Deadlock(robots=robots, kind="cycle", repair=f"{fname} before {names[lead]}")
+                Deadlock(
+                    robots=robots, kind=DeadlockKind.CYCLE, repair=f"{fname} before {names[lead]}"
+                )
             )
             r.rehold(t)
             continue
@@ -175,10 +187,10 @@ def break_cycles(t: PairTable, r: Resolution, history: History, max_repairs: int
             ReplanRequest(
                 robot_id=rid,
                 avoid=tuple(_footprint(t.motion, g, f) for g in others),
-                reason="cycle",
+                reason=ReplanReason.CYCLE,
             ),
         )
-        r.deadlocks.append(Deadlock(robots=robots, kind="cycle", repair=f"replan {rid}"))
+        r.deadlocks.append(Deadlock(robots=robots, kind=DeadlockKind.CYCLE, repair=f"replan {rid}"))
         break
 
 

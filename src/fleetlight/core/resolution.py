@@ -21,7 +21,7 @@ from fleetlight.core import _kernels
 from fleetlight.core._typing import Box, FloatArray, IntArray
 from fleetlight.core.geometry import segment_segment
 from fleetlight.core.precedence import PrecedencePolicy
-from fleetlight.core.types import Deadlock, ReplanRequest, Signal, Zone
+from fleetlight.core.types import Deadlock, DeadlockKind, ReplanReason, ReplanRequest, Signal, Zone
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -162,12 +162,12 @@ class PaperPolicy:
                 rid = cands[j].robot_id
                 if rid not in replans:
                     replans[rid] = ReplanRequest(
-                        robot_id=rid, avoid=(_disc_box(c, cands[j]),), reason="blocked"
+                        robot_id=rid, avoid=(_disc_box(c, cands[j]),), reason=ReplanReason.BLOCKED
                     )
                     deadlocks.append(
                         Deadlock(
                             robots=tuple(sorted((c.robot_id, rid))),
-                            kind="blocked",
+                            kind=DeadlockKind.BLOCKED,
                             repair=f"replan {rid}",
                         )
                     )
@@ -178,13 +178,13 @@ class PaperPolicy:
                     ReplanRequest(
                         robot_id=c.robot_id,
                         avoid=tuple(_disc_box(cands[j], c) for j in occ),
-                        reason="occupant",
+                        reason=ReplanReason.OCCUPANT,
                     ),
                 )
                 deadlocks.append(
                     Deadlock(
                         robots=(c.robot_id, *(cands[j].robot_id for j in occ)),
-                        kind="occupant",
+                        kind=DeadlockKind.OCCUPANT,
                         repair=f"replan {c.robot_id}",
                     )
                 )

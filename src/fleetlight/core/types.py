@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import MISSING, dataclass, field
-from enum import Enum
+from enum import Enum, StrEnum
 from typing import Any
 
 import numpy as np
@@ -19,7 +19,9 @@ from fleetlight.core._typing import Box, FloatArray
 __all__ = [
     "Box",
     "Deadlock",
+    "DeadlockKind",
     "InvalidReport",
+    "ReplanReason",
     "ReplanRequest",
     "RobotReport",
     "Signal",
@@ -43,6 +45,35 @@ class Signal(Enum):
 
     GO = "GO"
     STOP = "STOP"
+
+
+class DeadlockKind(StrEnum):
+    """What kind of deadlock the coordinator found (``Deadlock.kind``); each compares
+    equal to its value, so ``kind == "cycle"`` holds."""
+
+    CYCLE = "cycle"
+    """Held robots, each waiting for the next (``precedence``)."""
+    HEAD_ON = "head-on"
+    """Two robots in each other's way, neither able to go first."""
+    OCCUPANT = "occupant"
+    """A robot waiting for one that will not move (parked, stale, failed)."""
+    STALLED = "stalled"
+    """A robot waiting for one told GO that stands still (``precedence``)."""
+    BLOCKED = "blocked"
+    """``paper``: a held robot stands in the way of the robot it waits for."""
+
+
+class ReplanReason(StrEnum):
+    """Why the coordinator asks a robot to replan (``ReplanRequest.reason``): the
+    deadlock kinds, and ``detour`` (a long wait behind a moving robot)."""
+
+    CYCLE = "cycle"
+    HEAD_ON = "head-on"
+    OCCUPANT = "occupant"
+    STALLED = "stalled"
+    BLOCKED = "blocked"
+    DETOUR = "detour"
+    """``precedence``: waiting would take longer than ``detour_after``."""
 
 
 def _finite(robot_id: str, name: str, value: Any) -> float:
@@ -269,9 +300,11 @@ class ReplanRequest:
     robot_id: str
     avoid: tuple[Box, ...]
     """Boxes ``(xmin, ymin, xmax, ymax)`` the new path should keep out of."""
-    reason: str
-    """``"head-on"``, ``"cycle"`` or ``"occupant"`` (waiting for a robot that will not move),
-    or ``"blocked"`` (the paper policy: held robots block the robot it waits for)."""
+    reason: ReplanReason
+    """Why (a :class:`ReplanReason`; a string with its value is taken too)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", ReplanReason(self.reason))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -280,10 +313,13 @@ class Deadlock:
 
     robots: tuple[str, ...]
     """The robots involved (a waits-for cycle in order, or a pair)."""
-    kind: str
-    """``"cycle"``, ``"head-on"``, ``"occupant"`` or ``"blocked"``."""
+    kind: DeadlockKind
+    """What kind (a :class:`DeadlockKind`; a string with its value is taken too)."""
     repair: str
     """What was done: ``"b before a"`` (an order reversed) or ``"replan a"``."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", DeadlockKind(self.kind))
 
 
 class SignalMap(Mapping[str, Signal]):
