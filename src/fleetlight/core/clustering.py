@@ -169,6 +169,36 @@ def assign_zone_ids_by_serial(
     return ids, next_id + k
 
 
+def stop_areas(
+    boxes: FloatArray,
+    slots: IntArray,
+    offsets: IntArray,
+    radius: FloatArray,
+    *,
+    stop_margin: float | None,
+    stop_margin_diameters: float,
+    reach: FloatArray | None = None,
+) -> FloatArray:
+    """Each zone's stop area: its box padded by ``stop_margin``, else by
+    ``stop_margin_diameters`` diameters of its largest robot (members ``slots``, zone
+    after zone from ``offsets``); with ``reach`` (per slot), never by less than the
+    largest of its members' (a robot outside the stop area can then stop before the box).
+
+    >>> stop_areas(np.array([[0.0, 0, 2, 2]]), np.array([0, 1]), np.array([0]),
+    ...     np.array([0.5, 1.0]), stop_margin=None, stop_margin_diameters=1.0).tolist()
+    [[-2.0, -2.0, 4.0, 4.0]]
+    """
+    if not len(boxes):
+        return np.zeros((0, 4))
+    if stop_margin is not None:
+        margin = np.full(len(boxes), stop_margin)
+    else:
+        margin = stop_margin_diameters * 2 * np.maximum.reduceat(radius[slots], offsets)
+    if reach is not None:
+        margin = np.maximum(margin, np.maximum.reduceat(reach[slots], offsets))
+    return np.asarray(boxes + np.column_stack([-margin, -margin, margin, margin]))
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class LocalZones:
     """Conflict regions merged where they overlap in space (the ``precedence`` zones)."""

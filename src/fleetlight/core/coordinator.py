@@ -31,6 +31,7 @@ from fleetlight.core.clustering import (
     assign_zone_ids_by_serial,
     cluster_pairs,
     local_zones,
+    stop_areas,
 )
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict, ConflictIndex, ConflictSet
@@ -539,13 +540,15 @@ class Coordinator:
             return []
         boxes, slots, offsets = local.boxes, local.slots, local.offsets
         zone_of = np.repeat(np.arange(len(boxes)), np.diff(np.r_[offsets, len(slots)]))
-        if cfg.stop_margin is not None:
-            margin = np.full(len(boxes), cfg.stop_margin)
-        else:
-            biggest = np.maximum.reduceat(fleet.segments.radius[slots], offsets)
-            margin = cfg.stop_margin_diameters * 2 * biggest
+        areas = stop_areas(
+            boxes,
+            slots,
+            offsets,
+            fleet.segments.radius,
+            stop_margin=cfg.stop_margin,
+            stop_margin_diameters=cfg.stop_margin_diameters,
+        )
         occupied = np.logical_or.reduceat(inside(fleet.position[slots], boxes[zone_of]), offsets)
-        pad = np.column_stack([-margin, -margin, margin, margin])
         out = [
             Zone(
                 zone_id=zid,
@@ -556,7 +559,7 @@ class Coordinator:
             )
             for box, area, robots, zid, occ in zip(
                 boxes.tolist(),
-                (boxes + pad).tolist(),
+                areas.tolist(),
                 local.members,
                 zone_ids,
                 occupied.tolist(),

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fleetlight.core._typing import BoolArray, FloatArray, IntArray
-from fleetlight.core.clustering import Clusters
+from fleetlight.core.clustering import Clusters, stop_areas
 from fleetlight.core.conflicts import ConflictSet
 from fleetlight.core.resolution import Candidate, ZoneQueue, future_conflicts
 from fleetlight.core.segments import SegmentTable
@@ -64,18 +64,18 @@ def zone_queues(
     if nc == 0:
         return [], []
     boxes = clusters.boxes
-    if stop_margin is not None:
-        margin = np.full(nc, stop_margin)
-    else:
-        margin = np.array(
-            [stop_margin_diameters * 2 * seg.radius[list(m)].max() for m in clusters.members]
-        )
     # A robot outside the stop area must be able to stop before the box: the margin is
     # at least the stopping distance of the cluster's fastest-braking-limited robot.
-    margin = np.maximum(
-        margin, np.array([fleet.brake_reach[list(m)].max() for m in clusters.members])
+    sizes = np.array([len(m) for m in clusters.members], dtype=np.int64)
+    stops = stop_areas(
+        boxes,
+        np.array([k for m in clusters.members for k in m], dtype=np.int64),
+        np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64),
+        seg.radius,
+        stop_margin=stop_margin,
+        stop_margin_diameters=stop_margin_diameters,
+        reach=fleet.brake_reach,
     )
-    stops = boxes + np.column_stack([-margin, -margin, margin, margin])
     mem = np.flatnonzero(clusters.label >= 0)
     lab = clusters.label[mem]
     p = pos[mem]
