@@ -299,14 +299,14 @@ def test_the_holds_kernel_equals_the_python_reference() -> None:
             for i, (x, y) in enumerate(rng.uniform(0, 60, (30, 2)))
         ]
         coord.update(reports, now=step * 0.1)
-        found = coord._last.found
+        found = coord.state.last.found
         if not len(found):
             continue
-        n = coord._index.n_slots
+        n = coord.state.index.n_slots
         from fleetlight.core.passing import Motion
 
         motion = Motion(
-            names=tuple(coord._index.names),
+            names=tuple(coord.state.index.names),
             progress=rng.uniform(0, 20, n),
             speed=np.ones(n),
             max_speed=np.full(n, 3.0),

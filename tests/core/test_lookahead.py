@@ -87,7 +87,7 @@ def test_window_always_covers_the_lookahead_while_the_robot_drives() -> None:
         # the robot re-sends its remaining path, trimmed to where it is, every update
         r = report("a", [(x, 0.0), LONG[1]], stamp=t, position=(x, 0.0))
         coord.update([r], now=t)
-        g = coord._geoms["a"]
+        g = coord.state.geoms["a"]
         assert g.cum[0] <= x + 1e-9
         assert g.cum[-1] >= min(x + ahead, float(path[-1, 0])) - 1e-9
 

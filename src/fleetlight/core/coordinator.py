@@ -17,36 +17,28 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from fleetlight.core import _kernels
-from fleetlight.core._typing import FloatArray, IntArray
+from fleetlight.core._typing import FloatArray
 from fleetlight.core.accept import Tracked, accept
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
-from fleetlight.core.clustering import (
-    LocalZones,
-    assign_zone_ids_by_serial,
-    cluster_pairs,
-    local_zones,
-    stop_areas,
-)
 from fleetlight.core.config import CoordinatorConfig
-from fleetlight.core.conflicts import Conflict, ConflictIndex, ConflictSet
-from fleetlight.core.obedience import StopWatch, hold_partners, watch_stops
+from fleetlight.core.conflicts import Conflict
+from fleetlight.core.obedience import hold_partners, watch_stops
 from fleetlight.core.paths import (
-    PathGeometry,
     TimedPath,
     TimeTables,
     point_at,
     refresh_geometry,
     timed_path,
 )
-from fleetlight.core.precedence import History, Motion, Pair, PrecedencePolicy
-from fleetlight.core.queues import Fleet, inside, zone_queues
-from fleetlight.core.resolution import ResolutionPolicy, ZoneDecision, ZoneQueue, policy_from_name
+from fleetlight.core.policies import as_policy, stop_distance
+from fleetlight.core.precedence import Pair, PrecedencePolicy
+from fleetlight.core.queues import Fleet
+from fleetlight.core.resolution import ResolutionPolicy, ZoneQueue, policy_from_name
+from fleetlight.core.state import CoordinatorState, Snapshot
 from fleetlight.core.static_zones import StaticZone, StaticZoneState, Visitor, resolve_static
 from fleetlight.core.types import (
     Deadlock,
@@ -63,15 +55,6 @@ STAGES = ("accept", "geometry", "conflicts", "zones", "resolution", "signals")
 
 _TRIM_TOLERANCE = 0.25
 """A trimmed path's first point may lie this fraction of the radius off the old path."""
-
-
-@dataclass(slots=True, eq=False, kw_only=True)
-class _Snapshot:
-    zones: tuple[Zone, ...] = ()
-    found: ConflictSet = field(default_factory=ConflictSet.empty)
-    signals: SignalMap = field(default_factory=lambda: SignalMap({}))
-    queues: list[ZoneQueue] = field(default_factory=list)
-    waits: tuple[tuple[str, str], ...] = ()
 
 
 class Coordinator:
@@ -111,27 +94,9 @@ class Coordinator:
         if len(set(ids)) != len(ids):
             raise ValueError(f"static zone ids must be unique, got {ids}")
         self.static_zones = tuple(static_zones)
-        self._static_state = {z.zone_id: StaticZoneState() for z in static_zones}
-        self._robots: dict[str, Tracked] = {}
-        self._geoms: dict[str, PathGeometry] = {}
-        self._progress: dict[str, float] = {}
-        self._index = ConflictIndex()
-        self._zone_members: dict[int, frozenset[str]] = {}
-        self._zone_serials: tuple[IntArray, IntArray] = (
-            np.zeros(0, dtype=np.int64),
-            np.zeros(0, dtype=np.int64),
-        )
-        self._cleared: dict[int, frozenset[str]] = {}
-        self._held: dict[int, frozenset[str]] = {}
-        self._orders: dict[Pair, str] = {}
-        self._pinned: frozenset[Pair] = frozenset()
-        self._still_since: dict[str, float] = {}
-        self._now = 0.0
-        self._asked: dict[str, float] = {}
-        self._timed: dict[str, tuple[RobotReport, TimedPath]] = {}
-        self._watches: dict[str, StopWatch] = {}
-        self._next_zone_id = 1
-        self._last = _Snapshot()
+        self.state = CoordinatorState(static={z.zone_id: StaticZoneState() for z in static_zones})
+        """Everything kept between updates (:class:`~fleetlight.core.state.CoordinatorState`)."""
+        self._policy = as_policy(self.policy)
         self._timing = timing
         self.stage_times: dict[str, float] = dict.fromkeys(STAGES, 0.0)
         """Wall seconds per stage over all updates so far (only with ``timing=True``)."""
@@ -140,48 +105,50 @@ class Coordinator:
     @property
     def zones(self) -> tuple[Zone, ...]:
         """Zones of the last update: dynamic ones (by id), then static ones."""
-        return self._last.zones
+        return self.state.last.zones
 
     @property
     def conflicts(self) -> tuple[Conflict, ...]:
         """Conflicts of the last update, sorted by robot pair."""
-        return tuple(self._last.found.as_conflicts(self._index.names))
+        return tuple(self.state.last.found.as_conflicts(self.state.index.names))
 
     @property
     def signals(self) -> SignalMap:
-        return self._last.signals
+        return self.state.last.signals
 
     @property
     def queues(self) -> tuple[ZoneQueue, ...]:
         """``paper``: each dynamic zone's queue of the last update (same order as ``zones``)."""
-        return tuple(self._last.queues)
+        return tuple(self.state.last.queues)
 
     @property
     def orders(self) -> dict[Pair, str]:
         """``precedence``: the leader of every conflicting pair (ids ascending)."""
-        return dict(self._orders)
+        return dict(self.state.orders)
 
     @property
     def waits(self) -> tuple[tuple[str, str], ...]:
         """``precedence``: the waits-for graph of the last update, (held robot, leader)."""
-        return self._last.waits
+        return self.state.last.waits
 
     @property
     def future_paths(self) -> dict[str, FloatArray]:
         """Future paths (over the horizon) of the robots queued in a zone last update."""
         return {
-            c.robot_id: q.future(i) for q in self._last.queues for i, c in enumerate(q.candidates)
+            c.robot_id: q.future(i)
+            for q in self.state.last.queues
+            for i, c in enumerate(q.candidates)
         }
 
     @property
     def robot_ids(self) -> list[str]:
-        return sorted(self._robots)
+        return sorted(self.state.robots)
 
     def remove(self, robot_id: str) -> None:
         """Forget a robot that has left the fleet for good (it is no longer an occupant)."""
-        self._robots.pop(robot_id, None)
-        self._geoms.pop(robot_id, None)
-        self._progress.pop(robot_id, None)
+        self.state.robots.pop(robot_id, None)
+        self.state.geoms.pop(robot_id, None)
+        self.state.progress.pop(robot_id, None)
 
     def stopping_distance(self, report: RobotReport, speed: float | None = None) -> float:
         """How far ``report``'s robot travels before it stands, from ``speed`` (default:
@@ -190,7 +157,7 @@ class Coordinator:
         cfg = self.config
         decel = np.array([_decel(report, cfg)])
         buffer = cfg.stop_buffer_diameters * 2 * report.radius
-        return float(_stop_distance(np.array([v]), decel, buffer, cfg.reaction_time)[0])
+        return float(stop_distance(np.array([v]), decel, buffer, cfg.reaction_time)[0])
 
     # -- the update ----------------------------------------------------------------
     def update(
@@ -207,13 +174,13 @@ class Coordinator:
         stale occupants told STOP. Robots without a path (at their goal) stay in the
         picture as occupants: others keep clear of them.
         """
-        cfg = self.config
+        cfg, st = self.config, self.state
         clock = time.perf_counter if self._timing else None
         t0 = clock() if clock else 0.0
 
         # 1. accept
-        robots, problems = accept(self._robots, reports, trim_tolerance=_TRIM_TOLERANCE)
-        self._robots = robots
+        robots, problems = accept(self.state.robots, reports, trim_tolerance=_TRIM_TOLERANCE)
+        self.state.robots = robots
         self._track_still(now)
         stale = frozenset(
             rid for rid, t in robots.items() if now - t.report.stamp > cfg.stale_after
@@ -223,12 +190,14 @@ class Coordinator:
         t1 = self._lap("accept", clock, t0)
 
         # 2. path geometry
-        self._geoms = refresh_geometry(self._geoms, robots, occupants, cfg, self._progress)
-        index = self._index
-        index.set_paths(self._geoms)
+        self.state.geoms = refresh_geometry(
+            self.state.geoms, robots, occupants, cfg, self.state.progress
+        )
+        index = self.state.index
+        index.set_paths(self.state.geoms)
         fleet = self._fleet()
         slots = list(index.slot.values())
-        self._progress = dict(zip(index.slot, fleet.progress[slots].tolist(), strict=True))
+        self.state.progress = dict(zip(index.slot, fleet.progress[slots].tolist(), strict=True))
         t2 = self._lap("geometry", clock, t1)
 
         # 3. conflict detection
@@ -244,29 +213,24 @@ class Coordinator:
         t3 = self._lap("conflicts", clock, t2)
 
         # 4. + 5. zones and resolution
-        stop: set[str] = set(occupants)
-        queues: list[ZoneQueue] = []
-        if isinstance(self.policy, PrecedencePolicy):
-            zones, decided, replans, deadlocks, critical, waits, t4 = self._precedence(
-                found, fleet, clock, t3
-            )
-        else:
-            zones, queues, decided, replans, deadlocks, t4 = self._zone_queues(
-                found, fleet, clock, t3
-            )
-            critical, waits = {}, ()
-        stop |= decided
+        laps = [t3]
+        outcome = self._policy.run(
+            found, fleet, st, cfg, lambda: laps.append(self._lap("zones", clock, t3))
+        )
+        stop: set[str] = set(occupants) | outcome.stop
         held_for = hold_partners(stop, disobeying, found.a, found.b, index.names)
-        t5 = self._lap("resolution", clock, t4)
+        t5 = self._lap("resolution", clock, laps[-1])
 
         # 6. signals
         signals = {rid: Signal.STOP if rid in stop else Signal.GO for rid in sorted(robots)}
+        zones = list(outcome.zones)
         zones.extend(self._resolve_static(robots, signals))
-        asked, deadlocks = self._asked_now(replans, deadlocks, now)
+        asked, deadlocks = self._asked_now(outcome.replans, outcome.deadlocks, now)
+        geoms = self.state.geoms
         points = {
-            rid: point_at(self._geoms[rid], arc)
-            for rid, arc in critical.items()
-            if signals.get(rid) is Signal.GO and rid in self._geoms
+            rid: point_at(geoms[rid], arc)
+            for rid, arc in outcome.critical.items()
+            if signals.get(rid) is Signal.GO and rid in geoms
         }
         result = SignalMap(
             signals,
@@ -278,8 +242,12 @@ class Coordinator:
             disobeying=disobeying,
             held_for=held_for,
         )
-        self._last = _Snapshot(
-            zones=tuple(zones), found=found, signals=result, queues=queues, waits=waits
+        self.state.last = Snapshot(
+            zones=tuple(zones),
+            found=found,
+            signals=result,
+            queues=outcome.queues,
+            waits=outcome.waits,
         )
         self._lap("signals", clock, t5)
         return result
@@ -326,162 +294,16 @@ class Coordinator:
         ]
         return self.update(reports, now=now)
 
-    # -- stages 4 and 5 ------------------------------------------------------------------
-    def _precedence(
-        self,
-        found: ConflictSet,
-        fleet: Fleet,
-        clock: Any,
-        t3: float,
-    ) -> tuple[
-        list[Zone],
-        set[str],
-        list[ReplanRequest],
-        list[Deadlock],
-        dict[str, float],
-        tuple[tuple[str, str], ...],
-        float,
-    ]:
-        assert isinstance(self.policy, PrecedencePolicy)
-        cfg = self.config
-        index = self._index
-        names = index.names
-        radius = fleet.segments.radius
-        extent = cfg.zone_extent_diameters * 2 * float(radius.max() if len(radius) else 0.0)
-        local = local_zones(
-            found.run_boxes,
-            found.run_pair,
-            found.a,
-            found.b,
-            names,
-            max_extent=extent,
-            rank=index.rank,
-        )
-        zone_ids = self._zone_ids(local.slots, np.diff(np.r_[local.offsets, len(local.slots)]))
-        self._zone_members = dict(zip(zone_ids, local.members, strict=True))
-        zones = self._zones_of(local, zone_ids, fleet)
-        t4 = self._lap("zones", clock, t3)
-
-        motion = Motion(
-            names=tuple(names),
-            progress=fleet.progress,
-            speed=fleet.speed,
-            max_speed=fleet.max_speed,
-            stop_distance=_stop_distance(fleet.speed, fleet.decel, 0.0, cfg.reaction_time),
-            hold_distance=fleet.brake_reach + fleet.stop_buffer,
-            occupant=fleet.segments.occupant,
-            position=fleet.position,
-            radius=fleet.segments.radius,
-        )
-        # only pairs still in conflict keep their order
-        live_pairs = {
-            (a, b) if a < b else (b, a)
-            for a, b in (
-                (str(names[x]), str(names[y])) for x, y in zip(found.a, found.b, strict=False)
-            )
-        }
-        history = History(
-            orders={k: v for k, v in self._orders.items() if k in live_pairs},
-            pinned=frozenset(p for p in self._pinned if p in live_pairs),
-            asked=self._asked,
-            recent=frozenset(r for r, t in self._asked.items() if self._now - t < cfg.replan_retry),
-            stalled=self._stalled(),
-        )
-        decision = self.policy.decide(
-            found,
-            motion,
-            history,
-            lambda x, y: self._blocks(fleet, x, y),
-            detour_after=cfg.detour_after,
-        )
-        self._orders = decision.orders
-        self._pinned = decision.pinned
-        return (
-            zones,
-            set(decision.stop),
-            list(decision.replans),
-            list(decision.deadlocks),
-            decision.critical,
-            decision.waits,
-            t4,
-        )
-
-    def _zone_queues(
-        self, found: ConflictSet, fleet: Fleet, clock: Any, t3: float
-    ) -> tuple[list[Zone], list[ZoneQueue], set[str], list[ReplanRequest], list[Deadlock], float]:
-        cfg = self.config
-        names = self._index.names
-        clusters = cluster_pairs(found.a, found.b, found.boxes, len(names), names)
-        member_ids = [frozenset(str(names[k]) for k in m) for m in clusters.members]
-        zone_ids = self._zone_ids(
-            np.array([k for m in clusters.members for k in m], dtype=np.int64),
-            np.array([len(m) for m in clusters.members], dtype=np.int64),
-        )
-        zones, queues = zone_queues(
-            clusters,
-            found,
-            member_ids,
-            zone_ids,
-            fleet,
-            held_before=self._held,
-            cleared_before=self._cleared,
-            stop_margin=cfg.stop_margin,
-            stop_margin_diameters=cfg.stop_margin_diameters,
-            horizon=cfg.horizon,
-        )
-        t4 = self._lap("zones", clock, t3)
-        stop: set[str] = set()
-        replans: list[ReplanRequest] = []
-        deadlocks: list[Deadlock] = []
-        cleared: dict[int, frozenset[str]] = {}
-        held: dict[int, frozenset[str]] = {}
-        for zone, queue in zip(zones, queues, strict=True):
-            got = self.policy.resolve(zone, queue)  # type: ignore[union-attr]
-            if isinstance(got, ZoneDecision):
-                decided = got.signals
-                replans.extend(got.replans)
-                deadlocks.extend(got.deadlocks)
-            else:
-                decided = got
-            zid = int(zone.zone_id)
-            cleared[zid] = frozenset(r for r, s in decided.items() if s is Signal.GO)
-            held[zid] = frozenset(r for r, s in decided.items() if s is Signal.STOP)
-            stop |= held[zid]
-        self._cleared, self._held = cleared, held
-        self._zone_members = {int(z.zone_id): z.robot_ids for z in zones}
-        order = sorted(range(len(zones)), key=lambda i: int(zones[i].zone_id))
-        return (
-            [zones[i] for i in order],
-            [queues[i] for i in order],
-            stop,
-            replans,
-            deadlocks,
-            t4,
-        )
-
     # -- helpers -----------------------------------------------------------------------
-    def _zone_ids(self, slots: IntArray, sizes: IntArray) -> list[int]:
-        """Stable ids for this update's zones (members ``slots``, zone after zone, with
-        ``sizes``): a zone keeps the id of the previous zone it shares most robots with
-        (``clustering.assign_zone_ids``, here over robot serials)."""
-        serial = self._index.serial[slots]
-        zone_of = np.repeat(np.arange(len(sizes)), sizes)
-        prev_zone, prev_serial = self._zone_serials
-        ids, self._next_zone_id = assign_zone_ids_by_serial(
-            zone_of, serial, len(sizes), prev_zone, prev_serial, self._next_zone_id
-        )
-        self._zone_serials = (np.repeat(ids, sizes), serial)
-        return [int(x) for x in ids.tolist()]
-
     def _time_tables(
         self, now: float, occupants: frozenset[str], max_speed: FloatArray
     ) -> TimeTables | None:
         """Robots that reported their own arrival times (``path_times``), by slot; each
         report's table is built once (reports are immutable)."""
-        cache = self._timed
+        cache = self.state.timed
         paths: dict[int, TimedPath] = {}
-        slot = self._index.slot
-        for rid, t in self._robots.items():
+        slot = self.state.index.slot
+        for rid, t in self.state.robots.items():
             r = t.report
             if r.path_times is None or rid in occupants or rid not in slot:
                 continue
@@ -492,7 +314,7 @@ class Coordinator:
                     continue
                 hit = cache[rid] = (r, p)
             paths[slot[rid]] = hit[1]
-        for rid in [r for r in cache if r not in self._robots]:
+        for rid in [r for r in cache if r not in self.state.robots]:
             del cache[rid]
         if not paths:
             return None
@@ -501,14 +323,14 @@ class Coordinator:
     def _fleet(self) -> Fleet:
         """This update's fleet as arrays indexed by the conflict index's slots."""
         cfg = self.config
-        index = self._index
+        index = self.state.index
         n = index.n_slots
         pos = np.zeros((n, 2))
         speed = np.zeros(n)
         vmax = np.ones(n)
         decel = np.ones(n)
         buffer = np.zeros(n)
-        robots = self._robots
+        robots = self.state.robots
         reports = [robots[rid].report for rid in index.slot]
         if reports:
             ks = np.fromiter(index.slot.values(), dtype=np.int64, count=len(reports))
@@ -528,64 +350,8 @@ class Coordinator:
             segments=seg,
             decel=decel,
             stop_buffer=buffer,
-            brake_reach=_stop_distance(vmax, decel, 0.0, cfg.reaction_time),
+            brake_reach=stop_distance(vmax, decel, 0.0, cfg.reaction_time),
         )
-
-    def _zones_of(self, local: LocalZones, zone_ids: Sequence[int], fleet: Fleet) -> list[Zone]:
-        """The ``precedence`` zones as :class:`Zone` values, by id: stop areas padded by
-        the margin (or a diameter of the zone's largest robot), occupied if a member's
-        centre is inside the box."""
-        cfg = self.config
-        if not len(local.boxes):
-            return []
-        boxes, slots, offsets = local.boxes, local.slots, local.offsets
-        zone_of = np.repeat(np.arange(len(boxes)), np.diff(np.r_[offsets, len(slots)]))
-        areas = stop_areas(
-            boxes,
-            slots,
-            offsets,
-            fleet.segments.radius,
-            stop_margin=cfg.stop_margin,
-            stop_margin_diameters=cfg.stop_margin_diameters,
-        )
-        occupied = np.logical_or.reduceat(inside(fleet.position[slots], boxes[zone_of]), offsets)
-        out = [
-            Zone(
-                zone_id=zid,
-                box=(box[0], box[1], box[2], box[3]),
-                stop_area=(area[0], area[1], area[2], area[3]),
-                robot_ids=robots,
-                occupied=occ,
-            )
-            for box, area, robots, zid, occ in zip(
-                boxes.tolist(),
-                areas.tolist(),
-                local.members,
-                zone_ids,
-                occupied.tolist(),
-                strict=True,
-            )
-        ]
-        out.sort(key=lambda z: int(z.zone_id))
-        return out
-
-    def _blocks(self, fleet: Fleet, x: int, y: int) -> bool:
-        """Robot ``x`` stands in front of robot ``y`` on ``y``'s remaining path: the point
-        of that path closest to ``x`` lies ahead of ``y`` and within reach of ``x``."""
-        seg = fleet.segments
-        if seg.occupant[y] or seg.counts[y] == 0:
-            return False
-        lo = int(seg.starts[y])
-        hi = lo + int(seg.counts[y])
-        px, py = fleet.position[x]
-        after = float(fleet.progress[y])
-        dist, arc = _kernels.nearest_ahead(
-            float(px), float(py), seg.a[lo:hi], seg.b[lo:hi], seg.c0[lo:hi], seg.c1[lo:hi], after
-        )
-        if not np.isfinite(dist):
-            return False
-        reach = float(seg.radius[x] + seg.radius[y])
-        return bool(dist < reach and arc > after + 0.5 * seg.radius[y])
 
     def _asked_now(
         self, replans: Sequence[ReplanRequest], deadlocks: Sequence[Deadlock], now: float
@@ -593,8 +359,8 @@ class Coordinator:
         """The replan requests to send now: new ones, and those still needed after
         ``replan_retry`` seconds; deadlocks are reported when their repair is sent (an
         order reversal, or a replan request going out)."""
-        asked = self._asked
-        for rid in [r for r in asked if r not in self._robots]:
+        asked = self.state.asked
+        for rid in [r for r in asked if r not in self.state.robots]:
             del asked[rid]
         out: dict[str, ReplanRequest] = {}
         for req in replans:
@@ -612,17 +378,17 @@ class Coordinator:
     def _track_still(self, now: float) -> None:
         """Since when each robot told GO at the last update has stood still."""
         cfg = self.config
-        last = self._last.signals
-        still = self._still_since
-        for rid, t in self._robots.items():
+        last = self.state.last.signals
+        still = self.state.still_since
+        for rid, t in self.state.robots.items():
             r = t.report
             if last.get(rid) is Signal.GO and r.speed < cfg.stall_speed * r.max_speed:
                 still.setdefault(rid, r.stamp)
             else:
                 still.pop(rid, None)
-        for rid in [r for r in still if r not in self._robots]:
+        for rid in [r for r in still if r not in self.state.robots]:
             del still[rid]
-        self._now = now
+        self.state.now = now
 
     def _watch_stops(self, occupants: frozenset[str]) -> dict[str, str]:
         """Watch every robot told STOP at the last update (``fleetlight.core.obedience``);
@@ -630,27 +396,23 @@ class Coordinator:
         cfg = self.config
         if cfg.stop_grace is None:
             return {}
-        told = self._last.signals
-        robots = self._robots
+        told = self.state.last.signals
+        robots = self.state.robots
         reports = {
             rid: robots[rid].report
             for rid, s in told.items()
             if s is Signal.STOP and rid in robots and rid not in occupants
         }
         decel = {rid: _decel(r, cfg) for rid, r in reports.items()}
-        self._watches = watch_stops(
-            self._watches,
+        self.state.watches = watch_stops(
+            self.state.watches,
             reports,
             told,
             decel,
             grace=cfg.reaction_time + cfg.stop_grace,
             stand_speed=cfg.stall_speed,
         )
-        return {rid: w.disobeying for rid, w in self._watches.items() if w.disobeying}
-
-    def _stalled(self) -> frozenset[str]:
-        after = self.config.stall_after
-        return frozenset(r for r, t in self._still_since.items() if self._now - t >= after)
+        return {rid: w.disobeying for rid, w in self.state.watches.items() if w.disobeying}
 
     def _lap(self, stage: str, clock: Any, since: float) -> float:
         if clock is None:
@@ -679,8 +441,8 @@ class Coordinator:
                 )
                 for i in np.flatnonzero(near).tolist()
             ]
-            sig, self._static_state[z.zone_id], view = resolve_static(
-                z, self._static_state[z.zone_id], visitors
+            sig, self.state.static[z.zone_id], view = resolve_static(
+                z, self.state.static[z.zone_id], visitors
             )
             for rid, s in sig.items():
                 if s is Signal.STOP:
@@ -694,13 +456,6 @@ def _decel(report: RobotReport, config: CoordinatorConfig) -> float:
     if report.max_decel is not None:
         return report.max_decel
     return report.max_speed / config.brake_time
-
-
-def _stop_distance(
-    speed: FloatArray, decel: FloatArray, buffer: FloatArray | float, reaction: float = 0.0
-) -> FloatArray:
-    """v^2 / (2 a) + v * reaction + buffer, per robot (length units)."""
-    return np.asarray(speed**2 / (2 * decel) + speed * reaction + buffer)
 
 
 __all__ = ["STAGES", "Coordinator", "InvalidReport"]

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fleetlight.core import _kernels
 from fleetlight.core._typing import BoolArray, FloatArray, IntArray
 from fleetlight.core.clustering import Clusters, stop_areas
 from fleetlight.core.conflicts import ConflictSet
@@ -42,6 +43,24 @@ class Fleet:
     brake_reach: FloatArray
     """(n,) how far each robot travels before it stands, from its nominal speed (with the
     reaction time): a stop area is never narrower than this."""
+
+    def blocks(self, x: int, y: int) -> bool:
+        """Robot ``x`` stands in front of robot ``y`` on ``y``'s remaining path: the point
+        of that path closest to ``x`` lies ahead of ``y`` and within reach of ``x``."""
+        seg = self.segments
+        if seg.occupant[y] or seg.counts[y] == 0:
+            return False
+        lo = int(seg.starts[y])
+        hi = lo + int(seg.counts[y])
+        px, py = self.position[x]
+        after = float(self.progress[y])
+        dist, arc = _kernels.nearest_ahead(
+            float(px), float(py), seg.a[lo:hi], seg.b[lo:hi], seg.c0[lo:hi], seg.c1[lo:hi], after
+        )
+        if not np.isfinite(dist):
+            return False
+        reach = float(seg.radius[x] + seg.radius[y])
+        return bool(dist < reach and arc > after + 0.5 * seg.radius[y])
 
 
 def zone_queues(

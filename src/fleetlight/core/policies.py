@@ -1,0 +1,277 @@
+"""Stages 4 and 5 of an update, zones and resolution, behind one :class:`Policy`.
+
+A policy turns this update's conflicts into zones and signals, keeping its own memory in
+the :class:`~fleetlight.core.state.CoordinatorState`:
+
+* :class:`ZoneQueues` runs a zone-queue policy (``resolution.PaperPolicy``, or your own
+  :class:`~fleetlight.core.resolution.ResolutionPolicy`): transitive clusters, one zone
+  and one queue each (``queues``), the policy per queue;
+* :class:`Precedence` runs ``precedence.PrecedencePolicy``: local zones
+  (``clustering.local_zones``), then passing orders, holds and repairs over all pairwise
+  conflicts at once.
+
+:func:`as_policy` picks the runner for a policy object, once, when the coordinator is made.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from fleetlight.core._typing import FloatArray
+from fleetlight.core.clustering import (
+    LocalZones,
+    cluster_pairs,
+    local_zones,
+    stop_areas,
+)
+from fleetlight.core.config import CoordinatorConfig
+from fleetlight.core.conflicts import ConflictSet
+from fleetlight.core.passing import History, Motion
+from fleetlight.core.precedence import PrecedencePolicy
+from fleetlight.core.queues import Fleet, inside, zone_queues
+from fleetlight.core.resolution import ResolutionPolicy, ZoneDecision, ZoneQueue
+from fleetlight.core.state import CoordinatorState
+from fleetlight.core.types import Deadlock, ReplanRequest, Signal, Zone
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Outcome:
+    """What stages 4 and 5 decided."""
+
+    zones: list[Zone]
+    """Dynamic zones, by id."""
+    stop: set[str]
+    """Robots told STOP."""
+    replans: list[ReplanRequest] = field(default_factory=list)
+    deadlocks: list[Deadlock] = field(default_factory=list)
+    critical: dict[str, float] = field(default_factory=dict)
+    """Followers' critical points (arc length along their paths)."""
+    waits: tuple[tuple[str, str], ...] = ()
+    queues: list[ZoneQueue] = field(default_factory=list)
+
+
+class Policy(Protocol):
+    """Zones and signals for one update (stages 4 and 5)."""
+
+    @property
+    def name(self) -> str: ...
+
+    def run(
+        self,
+        found: ConflictSet,
+        fleet: Fleet,
+        state: CoordinatorState,
+        config: CoordinatorConfig,
+        zoned: Callable[[], None],
+    ) -> Outcome:
+        """Decide; call ``zoned()`` once the zones are made (stage timing)."""
+        ...
+
+
+def stop_distance(
+    speed: FloatArray, decel: FloatArray, buffer: FloatArray | float, reaction: float = 0.0
+) -> FloatArray:
+    """v^2 / (2 a) + v * reaction + buffer, per robot (length units)."""
+    return np.asarray(speed**2 / (2 * decel) + speed * reaction + buffer)
+
+
+class ZoneQueues:
+    """A zone-queue policy run over transitive clusters (the paper's resolution)."""
+
+    def __init__(self, policy: ResolutionPolicy) -> None:
+        self.policy = policy
+
+    @property
+    def name(self) -> str:
+        return self.policy.name
+
+    def run(
+        self,
+        found: ConflictSet,
+        fleet: Fleet,
+        state: CoordinatorState,
+        config: CoordinatorConfig,
+        zoned: Callable[[], None],
+    ) -> Outcome:
+        index = state.index
+        names = index.names
+        clusters = cluster_pairs(found.a, found.b, found.boxes, len(names), names)
+        member_ids = [frozenset(str(names[k]) for k in m) for m in clusters.members]
+        zone_ids = state.zones.ids(
+            index,
+            np.array([k for m in clusters.members for k in m], dtype=np.int64),
+            np.array([len(m) for m in clusters.members], dtype=np.int64),
+        )
+        zones, queues = zone_queues(
+            clusters,
+            found,
+            member_ids,
+            zone_ids,
+            fleet,
+            held_before=state.held,
+            cleared_before=state.cleared,
+            stop_margin=config.stop_margin,
+            stop_margin_diameters=config.stop_margin_diameters,
+            horizon=config.horizon,
+        )
+        zoned()
+        stop: set[str] = set()
+        replans: list[ReplanRequest] = []
+        deadlocks: list[Deadlock] = []
+        cleared: dict[int, frozenset[str]] = {}
+        held: dict[int, frozenset[str]] = {}
+        for zone, queue in zip(zones, queues, strict=True):
+            got = self.policy.resolve(zone, queue)
+            if isinstance(got, ZoneDecision):
+                decided = got.signals
+                replans.extend(got.replans)
+                deadlocks.extend(got.deadlocks)
+            else:
+                decided = got
+            zid = int(zone.zone_id)
+            cleared[zid] = frozenset(r for r, s in decided.items() if s is Signal.GO)
+            held[zid] = frozenset(r for r, s in decided.items() if s is Signal.STOP)
+            stop |= held[zid]
+        state.cleared, state.held = cleared, held
+        order = sorted(range(len(zones)), key=lambda i: int(zones[i].zone_id))
+        return Outcome(
+            zones=[zones[i] for i in order],
+            queues=[queues[i] for i in order],
+            stop=stop,
+            replans=replans,
+            deadlocks=deadlocks,
+        )
+
+
+class Precedence:
+    """The ``precedence`` policy over local zones."""
+
+    def __init__(self, policy: PrecedencePolicy) -> None:
+        self.policy = policy
+
+    @property
+    def name(self) -> str:
+        return self.policy.name
+
+    def run(
+        self,
+        found: ConflictSet,
+        fleet: Fleet,
+        state: CoordinatorState,
+        config: CoordinatorConfig,
+        zoned: Callable[[], None],
+    ) -> Outcome:
+        index = state.index
+        names = index.names
+        radius = fleet.segments.radius
+        extent = config.zone_extent_diameters * 2 * float(radius.max() if len(radius) else 0.0)
+        local = local_zones(
+            found.run_boxes,
+            found.run_pair,
+            found.a,
+            found.b,
+            names,
+            max_extent=extent,
+            rank=index.rank,
+        )
+        zone_ids = state.zones.ids(
+            index, local.slots, np.diff(np.r_[local.offsets, len(local.slots)])
+        )
+        zones = precedence_zones(local, zone_ids, fleet, config)
+        zoned()
+        motion = Motion(
+            names=tuple(names),
+            progress=fleet.progress,
+            speed=fleet.speed,
+            max_speed=fleet.max_speed,
+            stop_distance=stop_distance(fleet.speed, fleet.decel, 0.0, config.reaction_time),
+            hold_distance=fleet.brake_reach + fleet.stop_buffer,
+            occupant=fleet.segments.occupant,
+            position=fleet.position,
+            radius=fleet.segments.radius,
+        )
+        # only pairs still in conflict keep their order
+        live_pairs = {
+            (a, b) if a < b else (b, a)
+            for a, b in (
+                (str(names[x]), str(names[y])) for x, y in zip(found.a, found.b, strict=False)
+            )
+        }
+        now, asked = state.now, state.asked
+        history = History(
+            orders={k: v for k, v in state.orders.items() if k in live_pairs},
+            pinned=frozenset(p for p in state.pinned if p in live_pairs),
+            asked=asked,
+            recent=frozenset(r for r, t in asked.items() if now - t < config.replan_retry),
+            stalled=frozenset(
+                r for r, t in state.still_since.items() if now - t >= config.stall_after
+            ),
+        )
+        decision = self.policy.decide(
+            found, motion, history, fleet.blocks, detour_after=config.detour_after
+        )
+        state.orders = decision.orders
+        state.pinned = decision.pinned
+        return Outcome(
+            zones=zones,
+            stop=set(decision.stop),
+            replans=list(decision.replans),
+            deadlocks=list(decision.deadlocks),
+            critical=decision.critical,
+            waits=decision.waits,
+        )
+
+
+def precedence_zones(
+    local: LocalZones, zone_ids: Sequence[int], fleet: Fleet, config: CoordinatorConfig
+) -> list[Zone]:
+    """The ``precedence`` zones as :class:`Zone` values, by id: stop areas padded by the
+    margin (or a diameter of the zone's largest robot), occupied if a member's centre is
+    inside the box."""
+    if not len(local.boxes):
+        return []
+    boxes, slots, offsets = local.boxes, local.slots, local.offsets
+    zone_of = np.repeat(np.arange(len(boxes)), np.diff(np.r_[offsets, len(slots)]))
+    areas = stop_areas(
+        boxes,
+        slots,
+        offsets,
+        fleet.segments.radius,
+        stop_margin=config.stop_margin,
+        stop_margin_diameters=config.stop_margin_diameters,
+    )
+    occupied = np.logical_or.reduceat(inside(fleet.position[slots], boxes[zone_of]), offsets)
+    out = [
+        Zone(
+            zone_id=zid,
+            box=(box[0], box[1], box[2], box[3]),
+            stop_area=(area[0], area[1], area[2], area[3]),
+            robot_ids=robots,
+            occupied=occ,
+        )
+        for box, area, robots, zid, occ in zip(
+            boxes.tolist(),
+            areas.tolist(),
+            local.members,
+            zone_ids,
+            occupied.tolist(),
+            strict=True,
+        )
+    ]
+    out.sort(key=lambda z: int(z.zone_id))
+    return out
+
+
+def as_policy(policy: ResolutionPolicy | PrecedencePolicy) -> Policy:
+    """The runner for a policy object: ``PrecedencePolicy`` decides over all pairwise
+    conflicts, anything else is a zone-queue policy."""
+    if isinstance(policy, PrecedencePolicy):
+        return Precedence(policy)
+    return ZoneQueues(policy)
+
+
+__all__ = ["Outcome", "Policy", "Precedence", "ZoneQueues", "as_policy", "stop_distance"]
