@@ -110,3 +110,42 @@ def v2_state(**over: Any) -> dict[str, Any]:
     }
     msg.update(copy.deepcopy(over))
     return msg
+
+
+def v2_factsheet(release: str = "2.1.0", **physical: Any) -> dict[str, Any]:
+    """A valid 2.x factsheet of KIT/0001 (2.0.0 and 2.1.0 share these required fields):
+    0.6 m x 0.8 m, 2 m/s, braking at 1 m/s^2, states every 30 s by default."""
+    phys: dict[str, Any] = {
+        "speedMin": 0.0,
+        "speedMax": 2.0,
+        "accelerationMax": 1.0,
+        "decelerationMax": 1.0,
+        "heightMax": 0.5,
+        "width": 0.6,
+        "length": 0.8,
+    }
+    phys.update(physical)
+    return {
+        "headerId": 1,
+        "timestamp": iso(T0),
+        "version": release,
+        "manufacturer": "KIT",
+        "serialNumber": "0001",
+        "typeSpecification": {
+            "seriesName": "test",
+            "agvKinematic": "DIFF",
+            "agvClass": "CARRIER",
+            "maxLoadMass": 0.0,
+            "localizationTypes": ["NATURAL"],
+            "navigationTypes": ["AUTONOMOUS"],
+        },
+        "physicalParameters": phys,
+        "protocolLimits": {
+            "maxStringLens": {},
+            "maxArrayLens": {},
+            "timing": {"minOrderInterval": 1.0, "minStateInterval": 0.1, "defaultStateInterval": 30.0},
+        },
+        "protocolFeatures": {"optionalParameters": [], "agvActions": []},
+        "agvGeometry": {},
+        "loadSpecification": {},
+    }

@@ -17,10 +17,10 @@ from fleetlight.adapters.vda5050.messages import (
 )
 from fleetlight.adapters.vda5050.nurbs import NurbsError, clamped_uniform_knots, nurbs_points
 from fleetlight.adapters.vda5050.robot_messages import factsheet_to_json, state_to_json
-from fleetlight.adapters.vda5050.topics import Version
+from fleetlight.adapters.vda5050.topics import Release, Version
 from fleetlight.core.types import InvalidReport
 
-from .states import T0, iso, state, v2_state
+from .states import T0, iso, state, v2_factsheet, v2_state
 
 KW = {"manufacturer": "KIT", "serial_number": "0001", "received": 100.0}
 
@@ -292,19 +292,17 @@ def test_simulated_agv_state_round_trips() -> None:
     assert info.report.path_times.tolist() == [100.0, 101.0, 103.0]
 
 
-def test_v2_factsheet_names_its_speeds_differently() -> None:
-    msg = {
-        "physicalParameters": {
-            "speedMax": 2.0,
-            "decelerationMax": 1.0,
-            "width": 0.6,
-            "length": 0.8,
-            "speedMin": 0.0,
-        }
-    }
-    fp = footprint_from_factsheet(msg, version=Version.V2)
+@pytest.mark.parametrize("release", [Release.V2_0, Release.V2_1])
+def test_v2_factsheet_names_its_speeds_differently(release: Release) -> None:
+    fp = footprint_from_factsheet(v2_factsheet(release.value), version=release)
     assert (fp.radius, fp.max_speed, fp.max_decel) == (pytest.approx(0.5), 2.0, 1.0)
+    assert fp.state_interval == 30.0
+
+
+def test_v2_factsheet_is_checked_against_its_release() -> None:
+    msg = v2_factsheet()
+    del msg["physicalParameters"]["speedMax"]
     with pytest.raises(ValueError, match=r"physicalParameters\.speedMax"):
-        footprint_from_factsheet(
-            {"physicalParameters": {"width": 1, "length": 1}}, version=Version.V2
-        )
+        footprint_from_factsheet(msg, version=Release.V2_1)
+    with pytest.raises(ValueError, match="factsheet: "):
+        footprint_from_factsheet(v2_factsheet(), version=Release.V3_0)

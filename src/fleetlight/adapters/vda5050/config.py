@@ -3,6 +3,9 @@
 >>> cfg = load_vda5050_config({"manufacturers": ["KIT"], "resend_after": 0.5})
 >>> cfg.interface, cfg.manufacturers, cfg.resend_after
 ('vda5050', ('KIT',), 0.5)
+>>> lib = load_vda5050_config({"version": "2.0.0", "compat": "vda-5050-lib"})
+>>> lib.interface, lib.profile.header_version, lib.profile.actions_key
+('uagv', '2.0.0', 'instantActions')
 >>> load_vda5050_config({"resend_afer": 1})  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
@@ -19,7 +22,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-from fleetlight.adapters.vda5050.topics import Version
+from fleetlight.adapters.vda5050.profiles import Compat, Profile
+from fleetlight.adapters.vda5050.topics import Release, Version
 from fleetlight.adapters.vda5050.zones import ReleaseZone
 from fleetlight.configfile import ConfigError
 
@@ -62,8 +66,15 @@ class Vda5050Config:
     has one, else a disc of ``radius`` at ``max_speed``.
     """
 
-    version: Version = Version.V3
-    """``"v3"`` or ``"v2"`` (2.x fleets: ``agvPosition``, order nodes; no zone requests)."""
+    version: Release = Release.V3_0
+    """The release the fleet speaks: ``"2.0.0"``, ``"2.1.0"`` or ``"3.0.0"`` (``"v2"`` is
+    2.1.0, ``"v3"`` 3.0.0). 2.x fleets: ``agvPosition``, order nodes; no zone requests.
+    Every message in and out is validated against that release's schemas."""
+    header_version: str | None = None
+    """The exact ``version`` string fleetlight writes into its messages (default: the
+    release's, e.g. ``"2.0.0"``)."""
+    compat: Compat = Compat.NONE
+    """A known stack's deviations: ``"vda-5050-lib"`` (see :mod:`.profiles`)."""
     interface_name: str | None = None
     """The topics' first level; default ``vda5050`` (v3) or ``uagv`` (v2)."""
     manufacturers: tuple[str, ...] = ()
@@ -93,10 +104,34 @@ class Vda5050Config:
     """RELEASE zones known from the start (more arrive on ``zoneSet`` topics)."""
     map_spacing: float = 1.0e6
     """Robots on different maps are kept this far apart (m) inside the coordinator."""
+    confirm_within: float = 3.0
+    """A ``startPause`` the robot has not confirmed (``paused`` true, or its action
+    FINISHED) this many seconds after it first went out is a refused STOP."""
+    state_max_age: float = 45.0
+    """How long a robot's last ``state`` (its path, and the position of a robot that
+    stands: ``driving`` false) stays valid (s). VDA 5050 2.0 (section 6.10) sends a state
+    on every event (a change of ``driving``, a node passed, ...) and at least every 30 s;
+    a factsheet's ``timing.defaultStateInterval`` can raise it (x 1.5). A driving
+    robot's position is only as fresh as its last ``state`` or ``visualization``."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "version", Version.parse(self.version))
-        for name in ("resend_after", "radius", "max_speed", "map_spacing"):
+        object.__setattr__(self, "version", Release.parse(self.version))
+        object.__setattr__(self, "compat", Compat.parse(self.compat))
+        if self.compat is Compat.VDA_5050_LIB and self.version is Release.V3_0:
+            raise ConfigError(
+                "'vda5050.compat' = 'vda-5050-lib' needs version '2.0.0' (the library"
+                " speaks 1.1.0 and 2.0.0 only)"
+            )
+        if self.header_version is not None and not self.header_version.strip():
+            raise ConfigError("'vda5050.header_version' must not be empty")
+        for name in (
+            "resend_after",
+            "radius",
+            "max_speed",
+            "map_spacing",
+            "confirm_within",
+            "state_max_age",
+        ):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"'vda5050.{name}' must be > 0, got {v!r}")
@@ -111,11 +146,31 @@ class Vda5050Config:
 
     @property
     def interface(self) -> str:
-        return self.interface_name or self.version.default_interface
+        return self.interface_name or self.version.major.default_interface
+
+    @property
+    def profile(self) -> Profile:
+        """The release as this fleet speaks it (header version, compat)."""
+        return Profile(
+            release=self.version, header_version=self.header_version or "", compat=self.compat
+        )
+
+    @property
+    def major(self) -> Version:
+        return self.version.major
 
 
-_STR = ("interface_name", "username", "password", "ca_file", "cert_file", "key_file", "client_id")
-_NUM = ("resend_after", "radius", "max_speed", "map_spacing")
+_STR = (
+    "interface_name",
+    "username",
+    "password",
+    "ca_file",
+    "cert_file",
+    "key_file",
+    "client_id",
+    "header_version",
+)
+_NUM = ("resend_after", "radius", "max_speed", "map_spacing", "confirm_within", "state_max_age")
 
 
 def _zone_sets(value: Any) -> tuple[ReleaseZone, ...]:
@@ -172,8 +227,9 @@ def _zone_sets(value: Any) -> tuple[ReleaseZone, ...]:
 def load_vda5050_config(mapping: Mapping[str, Any]) -> Vda5050Config:
     """A :class:`Vda5050Config` from the ``[vda5050]`` table of a TOML (or YAML) file.
 
-    Keys are the field names; ``manufacturers`` is a list of strings, ``version`` ``"v3"``
-    or ``"v2"``, ``zone_sets`` a list of tables ``{zone_set_id, map_id, zones = [{zone_id,
+    Keys are the field names; ``manufacturers`` is a list of strings, ``version``
+    ``"2.0.0"``, ``"2.1.0"`` or ``"3.0.0"`` (``"v2"``, ``"v3"``), ``compat`` ``"none"`` or
+    ``"vda-5050-lib"``, ``zone_sets`` a list of tables ``{zone_set_id, map_id, zones = [{zone_id,
     vertices = [[x, y], ...], compatible = [[robot_id, robot_id], ...]}]}``. Unknown keys
     and values of the wrong type raise :class:`~fleetlight.configfile.ConfigError` naming
     the key.
@@ -201,11 +257,13 @@ def load_vda5050_config(mapping: Mapping[str, Any]) -> Vda5050Config:
             if not isinstance(value, bool):
                 raise ConfigError(f"'vda5050.{key}' must be true or false, got {value!r}")
             kw[key] = value
-        elif key == "version":
+        elif key in ("version", "compat"):
+            if not isinstance(value, str):
+                raise ConfigError(f"'vda5050.{key}' must be a string, got {value!r}")
             try:
-                kw[key] = Version.parse(str(value))
+                kw[key] = Release.parse(value) if key == "version" else Compat.parse(value)
             except ValueError as e:
-                raise ConfigError(f"'vda5050.version': {e}") from None
+                raise ConfigError(f"'vda5050.{key}': {e}") from None
         elif key == "manufacturers":
             if not isinstance(value, list) or not all(isinstance(m, str) and m for m in value):
                 raise ConfigError("'vda5050.manufacturers' must be a list of names")

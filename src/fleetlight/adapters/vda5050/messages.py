@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 
 from fleetlight.adapters.vda5050.nurbs import NurbsError, nurbs_points
-from fleetlight.adapters.vda5050.topics import Version
+from fleetlight.adapters.vda5050.profiles import Profile
+from fleetlight.adapters.vda5050.topics import Release, Version
 from fleetlight.adapters.vda5050.v2 import upgrade_state
 from fleetlight.adapters.vda5050.validate import problem_field, validate
 from fleetlight.core.types import InvalidReport, ReplanRequest, RobotReport
@@ -39,11 +40,14 @@ __all__ = [
     "REPLAN",
     "RESUME",
     "Action",
+    "AgvError",
     "ConnectionState",
     "Footprint",
     "StateInfo",
+    "Visualization",
     "ZoneRequest",
     "ZoneResponse",
+    "apply_compat",
     "connection_from_json",
     "connection_to_json",
     "footprint_from_factsheet",
@@ -57,7 +61,12 @@ __all__ = [
     "report_from_state",
     "responses_to_json",
     "state_from_json",
+    "visualization_from_json",
 ]
+
+Spoken = Profile | Release | Version
+"""What the functions here accept as "how the fleet speaks": a :class:`~.profiles.Profile`,
+a release, or a major version (``Version.V2`` is 2.1.0)."""
 
 PAUSE = "startPause"
 RESUME = "stopPause"
@@ -66,7 +75,8 @@ REPLAN = "fleetlight.replan"
 :func:`replan_action`)."""
 
 ConnectionState = str
-"""``ONLINE``, ``OFFLINE``, ``HIBERNATING`` or ``CONNECTION_BROKEN``."""
+"""``ONLINE``, ``OFFLINE``, ``HIBERNATING`` or ``CONNECTION_BROKEN`` (2.x:
+``CONNECTIONBROKEN``, no ``HIBERNATING``)."""
 
 
 def iso_timestamp(t: float) -> str:
@@ -96,6 +106,34 @@ class Footprint:
     radius: float = 0.5
     max_speed: float = 1.0
     max_decel: float | None = None
+    state_interval: float | None = None
+    """The factsheet's ``protocolLimits.timing.defaultStateInterval`` (s), if given."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AgvError:
+    """One entry of ``state.errors``: type, level (``WARNING`` / ``FATAL``, 3.0 also
+    ``URGENT`` / ``CRITICAL``), description and references (key, value)."""
+
+    error_type: str
+    level: str
+    description: str = ""
+    references: tuple[tuple[str, str], ...] = ()
+
+    def refers_to(self, key: str, value: str) -> bool:
+        return (key, value) in self.references
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Visualization:
+    """A ``visualization`` message as fleetlight reads it: where the robot is now."""
+
+    timestamp: float
+    map_id: str
+    position: tuple[float, float]
+    theta: float
+    speed: float | None
+    """|(vx, vy)| (m/s); None when the message has no velocity."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -145,6 +183,7 @@ class StateInfo:
     action_states: Mapping[str, str]
     """actionId -> actionStatus, from ``instantActionStates`` and ``actionStates``."""
     zone_requests: tuple[ZoneRequest, ...]
+    errors: tuple[AgvError, ...] = ()
 
 
 def _refuse(rid: str, problem: str) -> InvalidReport:
@@ -245,13 +284,13 @@ def state_from_json(
     serial_number: str,
     received: float,
     footprint: Footprint = Footprint(),
-    version: Version = Version.V3,
+    version: Spoken = Version.V3,
     offset: tuple[float, float] = (0.0, 0.0),
 ) -> StateInfo:
     """Read a ``state`` message of robot ``manufacturer/serial_number`` (from its topic).
 
-    Validated against the official schema (2.x states after :func:`~.v2.upgrade_state`),
-    then: the header must name the topic's robot, the robot must be localized. The path
+    Validated against the official schema of the fleet's release (``version``: 2.x states
+    against 2.0.0's or 2.1.0's, then read through :func:`~.v2.upgrade_state`), then: the header must name the topic's robot, the robot must be localized. The path
     is, in this order of preference: ``intermediatePath`` (its ETAs become
     ``RobotReport.path_times``), ``plannedPath`` (NURBS), the released order nodes with a
     position on the robot's map, else none. ``received`` (s, the coordinator's clock)
@@ -260,11 +299,13 @@ def state_from_json(
     field for anything it refuses, and nothing else.
     """
     rid = f"{manufacturer}/{serial_number}"
-    if version is Version.V2:
-        msg = upgrade_state(msg)
-    problem = validate("state", msg)
+    profile = Profile.of(version)
+    problem = validate("state", msg, profile.release)
     if problem is not None:
         raise _refuse(rid, problem)
+    if profile.v2:
+        # 3.0's names are not 2.x's: a 2.x state carrying them was not checked for them
+        msg = upgrade_state({k: v for k, v in msg.items() if k not in _V3_ONLY})
     _header_checks(msg, rid, manufacturer, serial_number)
     timestamp = _timestamp(rid, msg["timestamp"], "timestamp")
     pos = msg.get("mobileRobotPosition")
@@ -308,6 +349,18 @@ def state_from_json(
         )
         for z in msg.get("zoneRequests", [])
     )
+    errors = tuple(
+        AgvError(
+            error_type=str(e["errorType"]),
+            level=str(e["errorLevel"]),
+            description=str(e.get("errorDescription", "")),
+            references=tuple(
+                (str(r["referenceKey"]), str(r["referenceValue"]))
+                for r in e.get("errorReferences", [])
+            ),
+        )
+        for e in msg.get("errors", [])
+    )
     return StateInfo(
         report=report,
         timestamp=timestamp,
@@ -316,6 +369,49 @@ def state_from_json(
         driving=bool(msg["driving"]),
         action_states=states,
         zone_requests=requests,
+        errors=errors,
+    )
+
+
+_V3_ONLY = (
+    "mobileRobotPosition",
+    "intermediatePath",
+    "plannedPath",
+    "zoneRequests",
+    "instantActionStates",
+    "powerSupply",
+)
+
+
+def visualization_from_json(
+    msg: Any, *, manufacturer: str, serial_number: str, version: Spoken = Version.V3
+) -> Visualization | None:
+    """Read a ``visualization`` message (validated against the release's schema): the
+    robot's position and speed, or None when it carries no localized position. Raises
+    :class:`InvalidReport` naming robot and field for a message it refuses."""
+    rid = f"{manufacturer}/{serial_number}"
+    profile = Profile.of(version)
+    problem = validate("visualization", msg, profile.release)
+    if problem is not None:
+        raise _refuse(rid, problem)
+    _header_checks(msg, rid, manufacturer, serial_number)
+    timestamp = _timestamp(rid, msg["timestamp"], "timestamp")
+    pos = msg.get("agvPosition" if profile.v2 else "mobileRobotPosition")
+    if pos is None or not pos["positionInitialized" if profile.v2 else "localized"]:
+        return None
+    vel = msg.get("velocity")
+    speed = (
+        None
+        if vel is None
+        else math.hypot(float(vel.get("vx", 0.0)), float(vel.get("vy", 0.0)))
+    )
+    x, y, theta = float(pos["x"]), float(pos["y"]), float(pos["theta"])
+    if not all(math.isfinite(v) for v in (x, y, theta)) or (
+        speed is not None and not math.isfinite(speed)
+    ):
+        raise InvalidReport(rid, "agvPosition" if profile.v2 else "mobileRobotPosition", "not finite")
+    return Visualization(
+        timestamp=timestamp, map_id=str(pos["mapId"]), position=(x, y), theta=theta, speed=speed
     )
 
 
@@ -328,55 +424,62 @@ _V2_PHYSICAL = {"maximumSpeed": "speedMax", "maximumDeceleration": "deceleration
 
 
 def footprint_from_factsheet(
-    msg: Any, default: Footprint = Footprint(), version: Version = Version.V3
+    msg: Any, default: Footprint = Footprint(), version: Spoken = Version.V3
 ) -> Footprint:
     """A robot's footprint from its ``factsheet.physicalParameters``: the disc around its
     ``width`` x ``length`` rectangle (radius = half the diagonal), its ``maximumSpeed``
-    and ``maximumDeceleration`` (2.x: ``speedMax``, ``decelerationMax``); values that are
-    not positive keep ``default``'s. Raises ValueError (naming the field) for a message
-    that is not a valid factsheet (2.x: only the fields read here are checked, the 2.x
-    schema is not shipped)."""
+    and ``maximumDeceleration`` (2.x: ``speedMax``, ``decelerationMax``), and its
+    ``protocolLimits.timing.defaultStateInterval``; values that are not positive keep
+    ``default``'s. Raises ValueError (naming the field) for a message that is not a valid
+    factsheet of the release (checked against its schema)."""
+    profile = Profile.of(version)
     names = {k: k for k in ("width", "length", "maximumSpeed", "maximumDeceleration")}
-    if version is Version.V2:
+    if profile.v2:
         names.update(_V2_PHYSICAL)
-        phys = msg.get("physicalParameters") if isinstance(msg, dict) else None
-        if not isinstance(phys, dict):
-            raise ValueError("factsheet: physicalParameters: missing or not an object")
-        for key in names.values():
-            v = phys.get(key)
-            if isinstance(v, bool) or not isinstance(v, int | float):
-                raise ValueError(f"factsheet: physicalParameters.{key}: must be a number")
-    else:
-        problem = validate("factsheet", msg)
-        if problem is not None:
-            raise ValueError(problem)
-        phys = msg["physicalParameters"]
+    problem = validate("factsheet", msg, profile.release)
+    if problem is not None:
+        raise ValueError(problem)
+    phys = msg["physicalParameters"]
+    for key in names.values():
+        v = phys.get(key)
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ValueError(f"factsheet: physicalParameters.{key}: must be a number")
     diag = math.hypot(float(phys[names["width"]]), float(phys[names["length"]])) / 2
     vmax = float(phys[names["maximumSpeed"]])
     decel = float(phys[names["maximumDeceleration"]])
+    timing = (msg.get("protocolLimits") or {}).get("timing") or {}
+    interval = timing.get("defaultStateInterval")
+    state_interval = (
+        float(interval)
+        if isinstance(interval, int | float) and math.isfinite(interval) and interval > 0
+        else None
+    )
     return Footprint(
         radius=diag if math.isfinite(diag) and diag > 0 else default.radius,
         max_speed=vmax if math.isfinite(vmax) and vmax > 0 else default.max_speed,
         max_decel=decel if math.isfinite(decel) and decel > 0 else default.max_decel,
+        state_interval=state_interval,
     )
 
 
-def connection_from_json(msg: Any) -> ConnectionState:
-    """The ``connectionState`` of a ``connection`` message (ValueError if invalid)."""
-    problem = validate("connection", msg)
+def connection_from_json(msg: Any, version: Spoken = Version.V3) -> ConnectionState:
+    """The ``connectionState`` of a ``connection`` message of the release (ValueError if
+    invalid: 2.x spells the last will ``CONNECTIONBROKEN``, 3.0 ``CONNECTION_BROKEN``)."""
+    problem = validate("connection", msg, Profile.of(version).release)
     if problem is not None:
         raise ValueError(problem)
     return str(msg["connectionState"])
 
 
 def header_to_json(
-    header_id: int, timestamp: float, manufacturer: str, serial_number: str, version: Version
+    header_id: int, timestamp: float, manufacturer: str, serial_number: str, version: Spoken
 ) -> dict[str, Any]:
-    """The header every VDA 5050 message starts with."""
+    """The header every VDA 5050 message starts with (``version``: the profile's exact
+    header string)."""
     return {
         "headerId": int(header_id),
         "timestamp": iso_timestamp(timestamp),
-        "version": version.protocol,
+        "version": Profile.of(version).header_version,
         "manufacturer": manufacturer,
         "serialNumber": serial_number,
     }
@@ -421,10 +524,13 @@ def instant_actions_to_json(
     manufacturer: str,
     serial_number: str,
     actions: Iterable[Action],
-    version: Version = Version.V3,
+    version: Spoken = Version.V3,
 ) -> dict[str, Any]:
-    """An ``instantActions`` message (every action's blockingType is NONE)."""
-    out = header_to_json(header_id, timestamp, manufacturer, serial_number, version)
+    """An ``instantActions`` message as the release writes it (every action's
+    blockingType is NONE; 2.0.0 also writes ``actionName``, which its schema requires).
+    What goes on the wire is :func:`apply_compat` of it."""
+    profile = Profile.of(version)
+    out = header_to_json(header_id, timestamp, manufacturer, serial_number, profile)
     items = []
     for a in actions:
         item: dict[str, Any] = {
@@ -432,11 +538,28 @@ def instant_actions_to_json(
             "actionId": a.action_id,
             "blockingType": "NONE",
         }
+        if profile.writes_action_name:
+            item["actionName"] = a.action_type
         if a.parameters:
             item["actionParameters"] = [{"key": k, "value": v} for k, v in a.parameters]
         items.append(item)
     out["actions"] = items
     return out
+
+
+def apply_compat(topic: str, msg: dict[str, Any], version: Spoken) -> dict[str, Any]:
+    """``msg`` (a valid ``topic`` message of the release) as the fleet's stack reads it:
+    for ``vda-5050-lib``, an ``instantActions`` list is called ``instantActions``. A new
+    mapping; unchanged when the profile has no deviation for ``topic``.
+
+    >>> p = Profile(release=Release.V2_0, compat="vda-5050-lib")
+    >>> sorted(apply_compat("instantActions", {"headerId": 0, "actions": []}, p))
+    ['headerId', 'instantActions']
+    """
+    profile = Profile.of(version)
+    if topic != "instantActions" or profile.actions_key == "actions" or "actions" not in msg:
+        return msg
+    return {(profile.actions_key if k == "actions" else k): v for k, v in msg.items()}
 
 
 def responses_to_json(
@@ -446,7 +569,7 @@ def responses_to_json(
     manufacturer: str,
     serial_number: str,
     responses: Iterable[ZoneResponse],
-    version: Version = Version.V3,
+    version: Spoken = Version.V3,
 ) -> dict[str, Any]:
     """A ``responses`` message answering zone requests."""
     out = header_to_json(header_id, timestamp, manufacturer, serial_number, version)
@@ -467,7 +590,7 @@ def connection_to_json(
     manufacturer: str,
     serial_number: str,
     state: ConnectionState,
-    version: Version = Version.V3,
+    version: Spoken = Version.V3,
 ) -> dict[str, Any]:
     """A ``connection`` message (a robot's, or its last will)."""
     out = header_to_json(header_id, timestamp, manufacturer, serial_number, version)

@@ -17,6 +17,7 @@ from enum import Enum
 
 __all__ = [
     "ROBOT_TOPICS",
+    "Release",
     "Topic",
     "TopicError",
     "Version",
@@ -55,6 +56,42 @@ class Version(Enum):
     @property
     def default_interface(self) -> str:
         return "vda5050" if self is Version.V3 else "uagv"
+
+
+class Release(Enum):
+    """A release of VDA 5050 as fleets speak it: the ``version`` its messages carry by
+    default, its topics' major version and its schemas (``schemas/``, ``schemas/v2.*``).
+
+    >>> Release.parse("v2"), Release.parse("2.0.0").major, Release.parse("v3").value
+    (<Release.V2_1: '2.1.0'>, <Version.V2: 'v2'>, '3.0.0')
+    """
+
+    V2_0 = "2.0.0"
+    V2_1 = "2.1.0"
+    V3_0 = "3.0.0"
+
+    @classmethod
+    def parse(cls, value: Release | Version | str) -> Release:
+        """``"2.0.0"``, ``"2.1.0"``, ``"3.0.0"``, or a major version: ``"v2"`` is 2.1.0,
+        ``"v3"`` 3.0.0 (the newest release of each)."""
+        if isinstance(value, Release):
+            return value
+        if isinstance(value, Version):
+            return Release.V3_0 if value is Version.V3 else Release.V2_1
+        text = str(value).strip().lower()
+        if text in ("v2", "v3"):
+            return cls.parse(Version(text))
+        try:
+            return cls(text)
+        except ValueError:
+            raise ValueError(
+                "VDA 5050 version must be '2.0.0', '2.1.0', '3.0.0' (or 'v2' = 2.1.0,"
+                f" 'v3' = 3.0.0), got {value!r}"
+            ) from None
+
+    @property
+    def major(self) -> Version:
+        return Version.V3 if self is Release.V3_0 else Version.V2
 
 
 class TopicError(ValueError):

@@ -1,12 +1,18 @@
 """Validation at the edge: every VDA 5050 message in and out against the official schemas.
 
-The schemas are the standard's own JSON schemas of version 3.0.0 (MIT, see
-``schemas/LICENSE.txt``), shipped with the package. Each is compiled once, on first use,
+The schemas are the standard's own JSON schemas, shipped with the package, each under its
+licence (MIT): 3.0.0 in ``schemas/``, 2.1.0 in ``schemas/v2.1.0/``, 2.0.0 in
+``schemas/v2.0.0/`` (copied unchanged; 2.0.0 names its factsheet schema
+``factsheet.json``). A message is checked against the release the fleet speaks. Each is compiled once, on first use,
 with fastjsonschema (fast enough for 200 robots at 10 Hz); a problem names the field by
 its JSON path, e.g. ``mobileRobotPosition.x``.
 
 >>> validate("connection", {"headerId": 1})
 'connection: connectionState: missing (required)'
+>>> validate("connection", {"headerId": 1, "timestamp": "1970-01-01T00:00:00.000Z",
+...     "version": "2.0.0", "manufacturer": "KIT", "serialNumber": "1",
+...     "connectionState": "CONNECTIONBROKEN"}, Release.V2_0) is None
+True
 """
 
 from __future__ import annotations
@@ -20,7 +26,9 @@ from typing import Any
 
 import fastjsonschema
 
-__all__ = ["TOPICS", "problem_field", "schema", "validate"]
+from fleetlight.adapters.vda5050.topics import Release
+
+__all__ = ["TOPICS", "Release", "problem_field", "schema", "topics_of", "validate"]
 
 TOPICS = (
     "connection",
@@ -32,37 +40,51 @@ TOPICS = (
     "visualization",
     "zoneSet",
 )
-"""Topics with an official schema."""
+"""Topics with an official schema in 3.0.0."""
+
+_V2_TOPICS = ("connection", "factsheet", "instantActions", "order", "state", "visualization")
+_FOLDER = {Release.V3_0: (), Release.V2_1: ("v2.1.0",), Release.V2_0: ("v2.0.0",)}
+
+
+def topics_of(release: Release) -> tuple[str, ...]:
+    """The topics ``release`` has a schema for (2.x: no ``responses``, no ``zoneSet``)."""
+    return TOPICS if release is Release.V3_0 else _V2_TOPICS
 
 _MISSING = re.compile(r"must contain \[(.*)\] properties")
 
 
 @functools.cache
-def schema(topic: str) -> dict[str, Any]:
-    """The official schema of ``topic`` (decoded JSON)."""
-    if topic not in TOPICS:
-        raise ValueError(f"no VDA 5050 schema for topic {topic!r}; known: {', '.join(TOPICS)}")
-    text = (resources.files(__name__.rpartition(".")[0]) / "schemas" / f"{topic}.schema").read_text(
-        "utf-8"
-    )
-    data: dict[str, Any] = json.loads(text)
+def schema(topic: str, release: Release = Release.V3_0) -> dict[str, Any]:
+    """The official schema of ``topic`` in ``release`` (decoded JSON)."""
+    known = topics_of(release)
+    if topic not in known:
+        raise ValueError(
+            f"no VDA 5050 {release.value} schema for topic {topic!r}; known: {', '.join(known)}"
+        )
+    folder = resources.files(__name__.rpartition(".")[0]) / "schemas"
+    for part in _FOLDER[release]:
+        folder = folder / part
+    name = "factsheet.json" if (release is Release.V2_0 and topic == "factsheet") else topic
+    suffix = "" if name.endswith(".json") else ".schema"
+    data: dict[str, Any] = json.loads((folder / f"{name}{suffix}").read_text("utf-8"))
     return data
 
 
 @functools.cache
-def _validator(topic: str) -> Callable[[Any], Any]:
-    fn: Callable[[Any], Any] = fastjsonschema.compile(schema(topic))
+def _validator(topic: str, release: Release) -> Callable[[Any], Any]:
+    fn: Callable[[Any], Any] = fastjsonschema.compile(schema(topic, release))
     return fn
 
 
-def validate(topic: str, message: Any) -> str | None:
-    """None if ``message`` is a valid ``topic`` message, else the problem, naming the field.
+def validate(topic: str, message: Any, release: Release = Release.V3_0) -> str | None:
+    """None if ``message`` is a valid ``topic`` message of ``release``, else the problem,
+    naming the field.
 
     The problem reads ``"<topic>: <field path>: <reason>"``; :func:`problem_field` takes
     the field path back out of it.
     """
     try:
-        _validator(topic)(message)
+        _validator(topic, release)(message)
     except fastjsonschema.JsonSchemaValueException as exc:
         path = exc.path[1:] if exc.path else []
         field = _dotted(path)
