@@ -59,7 +59,7 @@ class Service:
         self.loop.stop_on(self._stop)()
         self._thread.join(timeout=10)
         for t, m in self.sent:
-            problem = validate(t.rsplit("/", 1)[1], m)
+            problem = validate(t.rsplit("/", 1)[1], m, self.transport.profile.release)
             assert problem is None, (t, problem)
 
 

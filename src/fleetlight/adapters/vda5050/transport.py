@@ -1,16 +1,32 @@
 """The VDA 5050 transport of the service loop: robots on an MQTT broker (paho-mqtt 2.x).
 
-In: ``<iface>/<major>/+/+/state`` (a report, or a refusal), ``connection`` (retained;
-a robot whose link is ``CONNECTION_BROKEN`` or ``OFFLINE`` is refused as "held as an
-occupant": the coordinator keeps it, failed, at its last position, and never forgets it),
-``factsheet`` (footprint and top speed) and ``zoneSet`` (RELEASE zones). Out, from
-:meth:`Vda5050Transport.send` only: ``instantActions`` (pause commands and replan
-requests, :mod:`.commands`) and ``responses`` (zone grants, :mod:`.zones`).
+In: ``<iface>/<major>/+/+/state`` (a report, or a refusal), ``visualization`` (a newer
+position and speed for the last state's path), ``connection`` (retained; a robot whose
+link is broken (2.x ``CONNECTIONBROKEN``, 3.0 ``CONNECTION_BROKEN``) or ``OFFLINE`` is
+refused as "held as an occupant": the coordinator keeps it, failed, at its last position,
+and never forgets it), ``factsheet`` (footprint, top speed, state interval) and
+``zoneSet`` (RELEASE zones, 3.0). Out, from :meth:`Vda5050Transport.send` only:
+``instantActions`` (pause commands and replan requests, :mod:`.commands`) and
+``responses`` (zone grants, :mod:`.zones`, 3.0).
 
-Every message in and out is validated against the official schemas; a bad one is refused
-(the loop holds its robot at STOP and logs the reason naming robot and field), a bad one
-of our own is logged as an error and not sent. Robots on different ``mapId``s are placed
-``map_spacing`` apart inside the coordinator so that they never conflict.
+Every message in and out is validated against the official schemas of the release the
+fleet speaks (:mod:`.profiles`); a bad one is refused (the loop holds its robot at STOP
+and logs the reason naming robot and field), a bad one of our own is logged as an error
+and not sent. A stack's known deviation (``compat``) is applied after validation. Robots
+on different ``mapId``s are placed ``map_spacing`` apart inside the coordinator so that
+they never conflict.
+
+Cadence (VDA 5050 2.0, section 6.10: a state on every event and at least every 30 s,
+positions on ``visualization`` at a higher rate): a robot's path is as fresh as its last
+state (``state_max_age``); the position of a robot that stands (``driving`` false, at
+rest) stays valid as long, because starting to drive is an event that brings a state, so
+its report is re-stamped for the coordinator; a driving robot's position is only as fresh
+as its last state or visualization (the coordinator's ``stale_after`` judges it).
+
+A STOP the robot refuses (:class:`~.commands.StopRefusal`: its ``errors``, a FAILED
+action, no confirmation within ``confirm_within``) is logged as an error naming the
+robot, and its reports carry ``stop_refused`` until it is seen paused or released, so
+that the coordinator holds its partners instead.
 
 paho runs its network loop in its own thread (``loop_start``) and reconnects on its own
 (``reconnect_delay_set``); every subscription is renewed on each connect.
@@ -18,14 +34,18 @@ paho runs its network loop in its own thread (``loop_start``) and reconnects on 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
+import math
 import threading
 import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 import paho.mqtt.client as mqtt
 from paho.mqtt.enums import CallbackAPIVersion
@@ -36,6 +56,7 @@ from fleetlight.adapters.vda5050.messages import (
     Footprint,
     StateInfo,
     ZoneRequest,
+    apply_compat,
     connection_from_json,
     footprint_from_factsheet,
     instant_actions_to_json,
@@ -44,18 +65,22 @@ from fleetlight.adapters.vda5050.messages import (
     replan_action,
     responses_to_json,
     state_from_json,
+    visualization_from_json,
 )
-from fleetlight.adapters.vda5050.topics import Topic, TopicError, Version, subscription, topic
+from fleetlight.adapters.vda5050.topics import Topic, TopicError, subscription, topic
 from fleetlight.adapters.vda5050.validate import problem_field, validate
 from fleetlight.adapters.vda5050.zones import ZoneBook, answer_requests, release_zones
-from fleetlight.core.types import InvalidReport, Signal
+from fleetlight.core.types import InvalidReport, RobotReport, Signal
 from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick
 
 __all__ = ["Vda5050Transport", "make_transport"]
 
 log = logging.getLogger("fleetlight.vda5050")
 
-_DOWN = ("CONNECTION_BROKEN", "OFFLINE")
+REFRESH_EVERY = 0.5
+"""Seconds between re-stamped reports of a standing robot (well inside any stale_after)."""
+REPEAT_FAULT_EVERY = 10.0
+"""Seconds between repeats of the error log of a refused STOP that persists."""
 
 
 @dataclass(slots=True)
@@ -69,6 +94,16 @@ class _Robot:
     heard_state: bool = False
     """A state came in (good or refused): only then is the robot commanded."""
     pause: commands.PauseState = field(default_factory=commands.PauseState)
+    state_received: float = -math.inf
+    """When the last good state arrived (loop clock)."""
+    report: RobotReport | None = None
+    """The last report posted (from a state, or a visualization on top of it)."""
+    posted_at: float = -math.inf
+    refused_input: bool = False
+    """Its last message was refused: nothing is re-posted until a good state."""
+    fault_logged_at: float = -math.inf
+    fault_logged: commands.StopRefusal | None = None
+    errors_seen: frozenset[tuple[str, str]] = frozenset()
 
 
 class Vda5050Transport:
@@ -91,6 +126,7 @@ class Vda5050Transport:
         self.name = name
         self.url = parse_broker_url(url) if isinstance(url, str) else url
         self.config = config or Vda5050Config()
+        self.profile = self.config.profile
         self._wall = clock_wall
         self._on_publish = on_publish
         self._lock = threading.Lock()
@@ -144,10 +180,12 @@ class Vda5050Transport:
 
     def send(self, tick: Tick) -> None:
         """Publish what ``tick`` changes: pause commands (on change, re-sent until
-        confirmed), replan requests, zone responses."""
+        confirmed), replan requests, zone responses; judge refused STOPs; re-post the
+        reports of standing robots (see the module docstring)."""
         out: list[tuple[str, dict[str, Any]]] = []
         cfg = self.config
         now_wall = self._wall()
+        reposts: list[RobotReport] = []
         with self._lock:
             for rid, robot in self._robots.items():
                 signal = tick.signals.get(rid)
@@ -158,29 +196,95 @@ class Vda5050Transport:
                 if robot.info is not None and rid not in tick.result and not tick.final:
                     continue  # its first report is on the way to the coordinator
                 pause = tick.final or signal is Signal.STOP
+                before = robot.pause.refused
                 robot.pause, cmd = commands.plan(
                     robot.pause,
                     pause=pause,
                     now=tick.now,
                     resend_after=cfg.resend_after,
-                    online=robot.connection not in _DOWN,
+                    confirm_within=cfg.confirm_within,
+                    online=robot.connection not in self.profile.down_states,
                     new_id=new_action_id,
                 )
+                self._judge(rid, robot, tick.now)
+                if before != robot.pause.refused and robot.report is not None:
+                    reports = robot.report.stop_refused != robot.pause.stop_refused
+                    if reports and not tick.final and not robot.refused_input:
+                        reposts.append(self._restamped(robot, robot.report.stamp))
                 actions = []
                 if cmd is not None:
                     actions.append(pause_action(cmd.pause, cmd.action_id))
                     self.commands_sent += 1
                     self.resends += cmd.resend
                 req = tick.result.replans.get(rid)
-                if req is not None and cfg.replan_actions and not tick.final:
+                if (
+                    req is not None
+                    and cfg.replan_actions
+                    and self.profile.replan_actions
+                    and not tick.final
+                ):
                     offset = self._offset(robot.info.map_id) if robot.info else (0.0, 0.0)
                     actions.append(replan_action(req, new_action_id(), offset))
                 if actions:
-                    out.append(self._message(robot, "instantActions", actions, now_wall))
-            if cfg.version is Version.V3:
+                    t, msg = self._message(robot, "instantActions", actions, now_wall)
+                    if cmd is not None:
+                        robot.pause = commands.carried(robot.pause, msg["headerId"])
+                    out.append((t, msg))
+                if not tick.final and self._standing_fresh(robot, tick.now):
+                    if tick.now - robot.posted_at >= REFRESH_EVERY:
+                        reposts.append(self._restamped(robot, tick.now))
+            if self.profile.zones:
                 out.extend(self._zone_responses(tick.now, now_wall))
         for t, msg in out:
             self._publish(t, msg)
+        inbox = self._inbox
+        if inbox is not None:
+            for report in reposts:
+                inbox.post(Arrival(report=report, received=tick.now, source=self.name))
+
+    def _judge(self, rid: str, robot: _Robot, now: float) -> None:
+        """Log a refused STOP loudly when it starts, while it lasts, and when it ends."""
+        fault = robot.pause.refused
+        if fault is not None and (
+            fault != robot.fault_logged or now - robot.fault_logged_at >= REPEAT_FAULT_EVERY
+        ):
+            robot.fault_logged, robot.fault_logged_at = fault, now
+            log.error(
+                "STOP REFUSED by robot %s: %s; it is not obeying, the robots in conflict"
+                " with it are held",
+                rid,
+                fault.describe(),
+                extra={"robot_id": rid, "fault": fault.fault.value},
+            )
+        elif fault is None and robot.fault_logged is not None:
+            robot.fault_logged = None
+            log.warning("robot %s obeys its STOP again (seen paused, or released)", rid)
+
+    def _standing_fresh(self, robot: _Robot, now: float) -> bool:
+        """The robot stands and its last state is within the cadence: its position and
+        path are still what it said."""
+        info, report = robot.info, robot.report
+        if info is None or report is None or robot.refused_input:
+            return False
+        if robot.connection in self.profile.down_states:
+            return False
+        if info.driving or report.speed > 1e-6:
+            return False
+        return now - robot.state_received <= self._state_max_age(robot)
+
+    def _state_max_age(self, robot: _Robot) -> float:
+        interval = robot.footprint.state_interval if robot.footprint else None
+        limit = self.config.state_max_age
+        return max(limit, 1.5 * interval) if interval else limit
+
+    def _restamped(self, robot: _Robot, stamp: float) -> RobotReport:
+        assert robot.report is not None
+        report = dataclasses.replace(
+            robot.report, stamp=stamp, stop_refused=robot.pause.stop_refused
+        )
+        robot.report = report
+        robot.posted_at = stamp
+        return report
 
     def close(self) -> None:
         client, self._client = self._client, None
@@ -193,6 +297,13 @@ class Vda5050Transport:
             self.connected.clear()
 
     # -- diagnostics --------------------------------------------------------------------
+    def faults(self) -> dict[str, commands.StopRefusal]:
+        """The robots refusing their STOP now, with why."""
+        with self._lock:
+            return {
+                rid: r.pause.refused for rid, r in self._robots.items() if r.pause.refused
+            }
+
     def pause_state(self, robot_id: str) -> commands.PauseState | None:
         with self._lock:
             r = self._robots.get(robot_id)
@@ -218,9 +329,9 @@ class Vda5050Transport:
             )
             return
         cfg = self.config
-        major = cfg.version.value
-        names = ["state", "connection", "factsheet"] + (
-            ["zoneSet"] if cfg.version is Version.V3 else []
+        major = self.profile.major
+        names = ["state", "visualization", "connection", "factsheet"] + (
+            ["zoneSet"] if self.profile.zones else []
         )
         makers = cfg.manufacturers or (None,)
         subs = [(subscription(cfg.interface, major, n, m), cfg.qos) for n in names for m in makers]
@@ -254,7 +365,7 @@ class Vda5050Transport:
         received = inbox.clock()
         cfg = self.config
         try:
-            t = Topic.parse(topic_name, interface=cfg.interface, major=cfg.version.value)
+            t = Topic.parse(topic_name, interface=cfg.interface, major=self.profile.major)
         except TopicError as exc:
             log.debug("ignored: %s", exc)
             return
@@ -275,6 +386,8 @@ class Vda5050Transport:
             return
         if t.topic == "state":
             self._on_state(inbox, t, data, received)
+        elif t.topic == "visualization":
+            self._on_visualization(inbox, t, data, received)
         elif t.topic == "connection":
             self._on_connection(inbox, t, data, received)
         elif t.topic == "factsheet":
@@ -304,7 +417,7 @@ class Vda5050Transport:
                     serial_number=t.serial_number,
                     received=received,
                     footprint=footprint,
-                    version=cfg.version,
+                    version=self.profile,
                     offset=offset,
                 )
             except InvalidReport as exc:
@@ -319,17 +432,111 @@ class Vda5050Transport:
             if problem is None:
                 robot.last_timestamp = info.timestamp
                 robot.info = info
+                robot.state_received = received
+                robot.refused_input = False
                 robot.pause = commands.observe(
-                    robot.pause, paused=info.paused, action_states=info.action_states
+                    robot.pause,
+                    paused=info.paused,
+                    action_states=info.action_states,
+                    errors=info.errors,
                 )
+                self._errors_about_us(t.robot_id, robot, info)
+                self._judge(t.robot_id, robot, received)
+                report = dataclasses.replace(info.report, stop_refused=robot.pause.stop_refused)
+                robot.report = report
+                robot.posted_at = received
         if problem is not None:
             self._refuse(inbox, problem, received)
         else:
-            inbox.post(Arrival(report=info.report, received=received, source=self.name))
+            inbox.post(Arrival(report=report, received=received, source=self.name))
+
+    def _errors_about_us(self, rid: str, robot: _Robot, info: StateInfo) -> None:
+        """Log, once each, the robot's errors about fleetlight's instantActions."""
+        seen = set()
+        for e in info.errors:
+            refs = dict(e.references)
+            if refs.get("topic") != "instantActions":
+                continue
+            key = (e.error_type, refs.get("actionId") or refs.get("headerId") or "")
+            seen.add(key)
+            if key not in robot.errors_seen:
+                log.warning(
+                    "robot %s reports an error about an instantActions message: %s (%s): %s %s",
+                    rid,
+                    e.error_type,
+                    e.level,
+                    e.description,
+                    dict(e.references),
+                    extra={"robot_id": rid},
+                )
+        robot.errors_seen = frozenset(seen)
+
+    def _on_visualization(self, inbox: Inbox, t: Topic, data: Any, received: float) -> None:
+        try:
+            vis = visualization_from_json(
+                data,
+                manufacturer=t.manufacturer,
+                serial_number=t.serial_number,
+                version=self.profile,
+            )
+        except InvalidReport as exc:
+            self._refuse(inbox, exc, received)
+            return
+        with self._lock:
+            robot = self._robots.get(t.robot_id)
+            if (
+                vis is None
+                or robot is None
+                or robot.info is None
+                or robot.report is None
+                or robot.refused_input
+                or robot.connection in self.profile.down_states
+                or vis.map_id != robot.info.map_id
+                or received - robot.state_received > self._state_max_age(robot)
+            ):
+                return  # nothing to add to: the next state places the robot
+            dx, dy = self._offset(vis.map_id)
+            old = robot.report
+            xy = (vis.position[0] + dx, vis.position[1] + dy)
+            path = old.path
+            times = old.path_times
+            if path is not None:
+                path = np.array(path, dtype=np.float64)
+                path[0] = xy
+                if np.allclose(path[0], path[1]):
+                    path = None if len(path) == 2 else path[1:]
+                    times = None if (path is None or times is None) else times[1:]
+                if times is not None:
+                    times = np.array(times, dtype=np.float64)
+                    times[0] = min(received, times[1]) if len(times) > 1 else received
+            try:
+                report = dataclasses.replace(
+                    old,
+                    position=xy,
+                    heading=vis.theta,
+                    speed=old.speed if vis.speed is None else vis.speed,
+                    path=path,
+                    path_times=times,
+                    stamp=received,
+                    stop_refused=robot.pause.stop_refused,
+                )
+            except (InvalidReport, OverflowError):
+                report = None
+            else:
+                robot.report = report
+                robot.posted_at = received
+        if report is None:
+            self._refuse(
+                inbox,
+                InvalidReport(t.robot_id, "agvPosition", "visualization out of range"),
+                received,
+            )
+            return
+        inbox.post(Arrival(report=report, received=received, source=self.name))
 
     def _on_connection(self, inbox: Inbox, t: Topic, data: Any, received: float) -> None:
         try:
-            state = connection_from_json(data)
+            state = connection_from_json(data, self.profile)
         except ValueError as exc:
             self._refuse(inbox, _problem(t.robot_id, str(exc)), received)
             return
@@ -348,7 +555,7 @@ class Vda5050Transport:
                 # timestamps are compared within one connection only
                 robot.last_timestamp = None
         log.info("robot %s: connection %s", t.robot_id, state)
-        if state in _DOWN:
+        if state in self.profile.down_states:
             self._refuse(
                 inbox,
                 InvalidReport(
@@ -363,7 +570,7 @@ class Vda5050Transport:
         cfg = self.config
         default = Footprint(radius=cfg.radius, max_speed=cfg.max_speed)
         try:
-            fp = footprint_from_factsheet(data, default, cfg.version)
+            fp = footprint_from_factsheet(data, default, self.profile)
         except ValueError as exc:
             self._refuse(inbox, _problem(t.robot_id, str(exc)), received)
             return
@@ -399,6 +606,9 @@ class Vda5050Transport:
             manufacturer, _, serial = problem.robot_id.partition("/")
             if problem.robot_id not in self._robots and serial:
                 self._robots[problem.robot_id] = _Robot(manufacturer, serial)
+            robot = self._robots.get(problem.robot_id)
+            if robot is not None:
+                robot.refused_input = True
         inbox.post(Refusal(problem=problem, received=received, source=self.name))
 
     def _offset(self, map_id: str) -> tuple[float, float]:
@@ -409,7 +619,7 @@ class Vda5050Transport:
         self, robot: _Robot, name: str, actions: list[Any], now_wall: float
     ) -> tuple[str, dict[str, Any]]:
         cfg = self.config
-        t = topic(cfg.interface, cfg.version.value, robot.manufacturer, robot.serial_number, name)
+        t = topic(cfg.interface, self.profile.major, robot.manufacturer, robot.serial_number, name)
         header = self._headers[t] = self._headers.get(t, -1) + 1
         msg = instant_actions_to_json(
             header_id=header,
@@ -417,7 +627,7 @@ class Vda5050Transport:
             manufacturer=robot.manufacturer,
             serial_number=robot.serial_number,
             actions=actions,
-            version=cfg.version,
+            version=self.profile,
         )
         return t, msg
 
@@ -442,7 +652,7 @@ class Vda5050Transport:
             robot = self._robots[rid]
             t = topic(
                 cfg.interface,
-                cfg.version.value,
+                self.profile.major,
                 robot.manufacturer,
                 robot.serial_number,
                 "responses",
@@ -457,7 +667,7 @@ class Vda5050Transport:
                         manufacturer=robot.manufacturer,
                         serial_number=robot.serial_number,
                         responses=responses,
-                        version=cfg.version,
+                        version=self.profile,
                     ),
                 )
             )
@@ -465,14 +675,15 @@ class Vda5050Transport:
 
     def _publish(self, t: str, msg: dict[str, Any]) -> None:
         schema = t.rsplit("/", 1)[1]
-        problem = validate(schema, msg)
+        problem = validate(schema, msg, self.profile.release)
         if problem is not None:
             log.error("not sending an invalid %s message on %s: %s", schema, t, problem)
             return
         client = self._client
         if client is None:
             return
-        client.publish(t, json.dumps(msg, separators=(",", ":")), qos=self.config.qos)
+        wire = apply_compat(schema, msg, self.profile)
+        client.publish(t, json.dumps(wire, separators=(",", ":")), qos=self.config.qos)
         if self._on_publish is not None:
             self._on_publish(t, msg)
 
@@ -493,6 +704,6 @@ def _problem(rid: str, problem: str) -> InvalidReport:
 def make_transport(url: str, config: Vda5050Config | None = None) -> Vda5050Transport:
     """The transport ``fleetlight serve --vda5050 URL`` runs: robots under
     ``<interface>/<major>/`` on the broker at ``url`` (``mqtt://host:port`` or
-    ``mqtts://host:port``), configured by ``config`` (defaults: every manufacturer under
-    ``vda5050/v3/``, footprints from factsheets, else 0.5 m at 1.0 m/s)."""
+    ``mqtts://host:port``), configured by ``config`` (defaults: 3.0.0, every manufacturer
+    under ``vda5050/v3/``, footprints from factsheets, else 0.5 m at 1.0 m/s)."""
     return Vda5050Transport(url, config or Vda5050Config())
