@@ -66,7 +66,8 @@ def test_crossing_robots_one_is_paused_and_header_ids_count_up(broker: Broker) -
     b.sub(f"{B}/instantActions")
     with Service(broker.url):
         # both inside the crossing's stop area, equally far from it
-        a.pub(f"{A}/state", robot_state("0001", (3, 5), EAST))
+        # (A paused by hand before: its GO is a stopPause)
+        a.pub(f"{A}/state", robot_state("0001", (3, 5), EAST, paused=True))
         b.pub(f"{B}/state", robot_state("0002", (5, 3), NORTH))
         assert wait_until(lambda: "startPause" in [k for k, _ in actions(b, B)], 5.0)
         # ties go by id: A first
@@ -82,8 +83,8 @@ def test_robots_on_different_maps_never_conflict(broker: Broker) -> None:
     a.sub(f"{A}/instantActions")
     b.sub(f"{B}/instantActions")
     with Service(broker.url) as svc:
-        a.pub(f"{A}/state", robot_state("0001", (3, 5), EAST, map_id="floor1"))
-        b.pub(f"{B}/state", robot_state("0002", (5, 3), NORTH, map_id="floor2"))
+        a.pub(f"{A}/state", robot_state("0001", (3, 5), EAST, map_id="floor1", paused=True))
+        b.pub(f"{B}/state", robot_state("0002", (5, 3), NORTH, map_id="floor2", paused=True))
         assert wait_until(lambda: actions(a, A) and actions(b, B), 5.0)
         assert wait_until(
             lambda: (
@@ -114,22 +115,22 @@ def test_bad_message_holds_its_robot_and_the_rest_is_served(broker: Broker) -> N
     a.sub(f"{A}/instantActions")
     b.sub(f"{B}/instantActions")
     with Service(broker.url) as svc:
-        a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST))
+        a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
         assert wait_until(lambda: actions(a, A), 5.0)
         a.pub(f"{A}/state", b"{not json")
         assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 5.0)
-        b.pub(f"{B}/state", robot_state("0002", (50, 50), [(60.0, 50.0)]))
+        b.pub(f"{B}/state", robot_state("0002", (50, 50), [(60.0, 50.0)], paused=True))
         assert wait_until(lambda: [k for k, _ in actions(b, B)] == ["stopPause"], 5.0)
         # a serial number that does not match its topic, and a timestamp going backwards
-        a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST))
+        a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
         assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["stopPause"], 5.0)
-        a.pub(f"{A}/state", robot_state("0009", (0, 5), EAST))
+        a.pub(f"{A}/state", robot_state("0009", (0, 5), EAST, paused=True))
         assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 5.0)
         reasons = svc.loop.last.reasons if svc.loop.last else {}
         assert "serialNumber" in reasons.get("KIT/0001", "")
-        a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST))
+        a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
         assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["stopPause"], 5.0)
-        old = robot_state("0001", (0, 5), EAST, timestamp="2000-01-01T00:00:00.000Z")
+        old = robot_state("0001", (0, 5), EAST, paused=True, timestamp="2000-01-01T00:00:00.000Z")
         a.pub(f"{A}/state", old)
         assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 5.0)
         assert "timestamp" in (svc.loop.last.reasons if svc.loop.last else {}).get("KIT/0001", "")
@@ -249,7 +250,7 @@ def test_restarted_coordinator_rebuilds_from_retained_connection(broker: Broker)
     agv.sub(f"{A}/instantActions")
     agv.pub(f"{A}/connection", connection("0001", "ONLINE"), retain=True)
     with Service(broker.url):
-        agv.pub(f"{A}/state", robot_state("0001", (0, 5), EAST))
+        agv.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
         assert wait_until(lambda: [k for k, _ in actions(agv, A)] == ["stopPause"], 5.0)
     # the old service's last word is STOP for everyone
     assert wait_until(lambda: [k for k, _ in actions(agv, A)][-1:] == ["startPause"], 5.0)
@@ -343,7 +344,7 @@ def test_v2_fleet_under_uagv_is_served_with_2x_messages(broker: Broker) -> None:
     agv = Probe(broker.port)
     agv.sub("uagv/v2/KIT/0001/instantActions")
     with Service(broker.url, Vda5050Config(version="v2")) as svc:  # type: ignore[arg-type]
-        msg = v2_state(timestamp=robot_state("0001", (0, 0))["timestamp"])
+        msg = v2_state(timestamp=robot_state("0001", (0, 0))["timestamp"], paused=True)
         agv.pub("uagv/v2/KIT/0001/state", msg)
         assert wait_until(lambda: agv.got("uagv/v2/KIT/0001/instantActions"), 5.0)
         cmd = agv.got("uagv/v2/KIT/0001/instantActions")[0]
