@@ -180,7 +180,9 @@ def plan(
     sent = state.sent
     if not pause and not _known_paused(state):
         # GO to a robot that is not paused: nothing to say; it is released
-        return PauseState(reported=state.reported), None
+        if sent is None or not sent.pause:
+            return state, None
+        return PauseState(reported=state.reported), None  # a startPause that never took
     if pause and state.reported is True and (sent is None or (sent.pause and state.confirmed)):
         return state, None  # it stands paused already
     changed = (

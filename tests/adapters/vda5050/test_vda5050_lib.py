@@ -1,0 +1,220 @@
+"""``fleetlight serve --vda5050`` against a third-party stack: vda-5050-lib 1.4.0 (npm,
+pinned in ``node/package.json``, installed by ``.ci/run`` with ``npm ci``), its AGVs
+(``AgvController`` with the ``VirtualAgvAdapter``) and its master control
+(``MasterController`` giving the orders), speaking VDA 5050 2.0.0 on a real mosquitto.
+
+fleetlight runs as the integrator runs it: ``[vda5050] version = "2.0.0"`` and
+``compat = "vda-5050-lib"``. The AGVs' own reports judge the outcome: who paused (their
+``paused``), that a paused AGV stands still, the distance between their centres (0.5 m
+discs: 1 m or more means no overlap), that every order reached its last node, and that
+no AGV ever carried an error.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from .conftest import Broker, wait_until
+from .thirdparty import Serve, fleet_process, lines, read_events, require_vda5050_lib, run_fleet
+
+pytestmark = pytest.mark.network
+
+RADIUS = 0.5  # fleetlight's default footprint for AGVs without a factsheet
+
+
+@pytest.fixture(autouse=True)
+def _lib() -> None:
+    require_vda5050_lib()
+
+
+def _config(tmp_path: Path, **vda: Any) -> Path:
+    table = {"version": "2.0.0", "compat": "vda-5050-lib", **vda}
+    body = "\n".join(
+        f"{k} = {str(v).lower() if isinstance(v, bool) else repr(v)}" for k, v in table.items()
+    )
+    path = tmp_path / "fleetlight.toml"
+    path.write_text(f"[vda5050]\n{body}\n".replace("'", '"'))
+    return path
+
+
+def _spec(broker: Broker, agvs: list[dict[str, Any]], **over: Any) -> dict[str, Any]:
+    spec: dict[str, Any] = {
+        "broker": broker.url,
+        "interfaceName": "uagv",
+        "vdaVersion": "2.0.0",
+        "manufacturer": "lib",
+        "tickRate": 20,
+        "sampleMs": 50,
+        "startAfterMs": 1000,
+        "timeoutMs": 30000,
+        "agvs": agvs,
+    }
+    spec.update(over)
+    return spec
+
+
+CROSSING = [
+    {"serial": "a1", "route": [[-6.0, 0.0], [6.0, 0.0]], "speed": 1.5},
+    {"serial": "a2", "route": [[0.0, -6.0], [0.0, 6.0]], "speed": 1.5},
+]
+"""Two AGVs crossing at (0, 0) with equal arrival."""
+
+
+def _all_reached_their_last_node(run: Any, agvs: list[dict[str, Any]]) -> None:
+    assert run.end == "done", run.events[-5:]
+    for a in agvs:
+        (done,) = run.of("done", a["serial"])
+        assert not done["withError"]
+        assert done["lastNodeId"] == f"{a['serial']}-n{len(a['route']) - 1}"
+
+
+def _crossing_holds_exactly_one(run: Any) -> str:
+    paused = run.paused_agvs()
+    assert len(paused) == 1, paused
+    (held,) = paused
+    assert run.moved_while_paused(held) < 1e-6  # it really stands
+    assert not run.pos[held][-1]["paused"]  # released
+    assert run.min_distance("a1", "a2") >= 2 * RADIUS
+    return str(held)
+
+
+def test_crossing_one_agv_is_paused_stands_and_both_orders_finish(
+    broker: Broker, tmp_path: Path
+) -> None:
+    with Serve(broker.url, _config(tmp_path)) as serve:
+        run = run_fleet(_spec(broker, CROSSING))
+    _all_reached_their_last_node(run, CROSSING)
+    held = _crossing_holds_exactly_one(run)
+    # the pause landed and was lifted, each once, both FINISHED by the AGV itself
+    assert ("startPause", "FINISHED") in run.pause_actions(held)
+    assert ("stopPause", "FINISHED") in run.pause_actions(held)
+    assert run.errors_seen() == []
+    assert "STOP REFUSED" not in serve.log()
+
+
+def test_states_every_30_s_and_visualization_at_10_hz_do_not_flap(
+    broker: Broker, tmp_path: Path
+) -> None:
+    # the AGVs stand for 4 s (twice the coordinator's stale_after) before their orders:
+    # a state only on events and every 30 s must not make them stale, and while they
+    # drive the positions come from visualization
+    spec = _spec(
+        broker,
+        CROSSING,
+        publishStateInterval=30000,
+        publishVisualizationInterval=100,
+        startAfterMs=4000,
+    )
+    with Serve(broker.url, _config(tmp_path)) as serve:
+        run = run_fleet(spec)
+    _all_reached_their_last_node(run, CROSSING)
+    held = _crossing_holds_exactly_one(run)
+    starts = [a for a in run.pause_actions(held) if a[0] == "startPause"]
+    assert len(starts) == 1, run.pause_actions(held)  # one pause, no pause/resume flapping
+    other = ({"a1", "a2"} - {held}).pop()
+    assert run.pause_actions(other) == []
+    assert run.errors_seen() == []
+    assert "stale" not in serve.log().split("status:")[-1] or "stale 0" in serve.log()
+
+
+FOUR = [
+    {"serial": "a1", "route": [[-7.0, -1.0], [7.0, -1.0]], "speed": 1.5},
+    {"serial": "a2", "route": [[1.0, -7.5], [1.0, 7.0]], "speed": 1.5},
+    {"serial": "a3", "route": [[8.0, 1.0], [-7.0, 1.0]], "speed": 1.5},
+    {"serial": "a4", "route": [[-1.0, 8.5], [-1.0, -7.0]], "speed": 1.5},
+]
+"""Four AGVs on lanes 2 m apart through one square of four crossings, arriving staggered."""
+
+
+def test_four_agvs_through_four_crossings(broker: Broker, tmp_path: Path) -> None:
+    with Serve(broker.url, _config(tmp_path)):
+        run = run_fleet(_spec(broker, FOUR, timeoutMs=45000), timeout=70.0)
+    _all_reached_their_last_node(run, FOUR)
+    names = [a["serial"] for a in FOUR]
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            assert run.min_distance(a, b) >= 2 * RADIUS, (a, b)
+    assert run.paused_agvs(), "nobody was held at any crossing"
+    for a in run.paused_agvs():
+        assert run.moved_while_paused(a) < 1e-6
+    assert run.errors_seen() == []
+
+
+def test_agv_that_refuses_its_pause_has_its_partner_held(broker: Broker, tmp_path: Path) -> None:
+    # a2 is the one fleetlight pauses at this crossing (ties go by id), and its safety
+    # controller vetoes every startPause: the library reports it in the AGV's errors
+    agvs = [dict(CROSSING[0]), dict(CROSSING[1], refusePause=True)]
+    with Serve(broker.url, _config(tmp_path)) as serve:
+        run = run_fleet(_spec(broker, agvs))
+    log = serve.log()
+    assert "STOP REFUSED by robot lib/a2" in log, log
+    assert run.min_distance("a1", "a2") >= 2 * RADIUS
+    assert "a2" not in run.paused_agvs()
+    assert "a1" in run.paused_agvs()  # held instead
+    assert run.moved_while_paused("a1") < 1e-6
+    _all_reached_their_last_node(run, agvs)
+    refused = [e for e in run.errors_seen() if "vetoed" in e.get("errorDescription", "")]
+    assert refused, run.errors_seen()
+    # the only errors are the veto's: none caused by the form of fleetlight's messages
+    assert all("vetoed" in e.get("errorDescription", "") for e in run.errors_seen())
+
+
+def test_dropped_link_leaves_the_agv_an_occupant_at_its_last_position(
+    broker: Broker, tmp_path: Path
+) -> None:
+    # a2 stands on a1's way (no order); its process dies (SIGKILL): the broker sends its
+    # last will CONNECTIONBROKEN, and a1 must still stop short of where a2 stood
+    doomed = _spec(
+        broker,
+        [{"serial": "a2", "route": [[0.0, 0.0], [0.0, 1.0]]}],
+        master=False,
+        timeoutMs=60000,
+        sampleMs=100,
+    )
+    with Serve(broker.url, _config(tmp_path)) as serve:
+        proc = fleet_process(doomed)
+        stream = lines(proc)
+        assert next(e for e in stream if e["ev"] == "ready")
+        last = next(e for e in stream if e["ev"] == "pos")
+        assert wait_until(lambda: "lib/a2: connection ONLINE" in serve.log(), 10.0)
+        proc.kill()
+        proc.wait(timeout=10)
+        assert proc.stdout is not None
+        proc.stdout.close()
+        assert wait_until(lambda: "lib/a2: connection CONNECTIONBROKEN" in serve.log(), 10.0)
+        run = run_fleet(_spec(broker, [CROSSING[0]], timeoutMs=9000))
+        log = serve.log()
+    assert "CONNECTIONBROKEN: held as an occupant" in log
+    assert run.end == "timeout"  # a1 waits before the dead AGV
+    assert run.min_distance_to("a1", (last["x"], last["y"])) >= 2 * RADIUS
+    assert run.pos["a1"][-1]["paused"]
+    assert run.errors_seen() == []
+
+
+def test_malformed_input_holds_its_agv_names_it_and_the_fleet_carries_on(
+    broker: Broker, tmp_path: Path
+) -> None:
+    from .netkit import Probe
+
+    intruder = Probe(broker.port)
+    with Serve(broker.url, _config(tmp_path)) as serve:
+        proc = fleet_process(_spec(broker, CROSSING, startAfterMs=2500))
+        stream = lines(proc)
+        assert next(e for e in stream if e["ev"] == "ready")
+        # broken JSON and a state of the wrong release for a1, a state of a stranger
+        intruder.pub("uagv/v2/lib/a1/state", b"{not json")
+        intruder.pub("uagv/v2/lib/a9/state", {"headerId": 1, "version": "2.0.0"})
+        assert wait_until(
+            lambda: "lib/a1" in serve.log() and "broken JSON" in serve.log(), 10.0
+        )
+        assert wait_until(lambda: "lib/a9" in serve.log() and "missing" in serve.log(), 10.0)
+        run = read_events(proc, 60.0)
+    intruder.close()
+    _all_reached_their_last_node(run, CROSSING)
+    assert run.min_distance("a1", "a2") >= 2 * RADIUS
+    assert run.errors_seen() == []
+    assert math.isfinite(run.min_distance("a1", "a2"))
