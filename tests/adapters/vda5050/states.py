@@ -143,7 +143,11 @@ def v2_factsheet(release: str = "2.1.0", **physical: Any) -> dict[str, Any]:
         "protocolLimits": {
             "maxStringLens": {},
             "maxArrayLens": {},
-            "timing": {"minOrderInterval": 1.0, "minStateInterval": 0.1, "defaultStateInterval": 30.0},
+            "timing": {
+                "minOrderInterval": 1.0,
+                "minStateInterval": 0.1,
+                "defaultStateInterval": 30.0,
+            },
         },
         "protocolFeatures": {"optionalParameters": [], "agvActions": []},
         "agvGeometry": {},

@@ -128,9 +128,13 @@ def test_an_error_naming_the_message_that_carried_it_is_a_refused_stop() -> None
     new = planner()
     s, _ = plan(PauseState(), pause=True, now=0.0, resend_after=1.0, new_id=new)
     s = carried(s, 4)
-    other = observe(s, paused=False, action_states={}, errors=[_error(topic="instantActions", headerId="3")])
+    other = observe(
+        s, paused=False, action_states={}, errors=[_error(topic="instantActions", headerId="3")]
+    )
     assert not other.stop_refused
-    s = observe(s, paused=False, action_states={}, errors=[_error(topic="instantActions", headerId="4")])
+    s = observe(
+        s, paused=False, action_states={}, errors=[_error(topic="instantActions", headerId="4")]
+    )
     assert s.stop_refused
 
 
@@ -162,12 +166,13 @@ def test_unconfirmed_stop_is_refused_after_confirm_within_and_resent_meanwhile()
 
 def test_refused_stop_clears_when_seen_paused_or_released() -> None:
     new = planner()
-    s, a = plan(PauseState(), pause=True, now=0.0, resend_after=1.0, confirm_within=1.0, new_id=new)
+    s, _ = plan(PauseState(), pause=True, now=0.0, resend_after=1.0, confirm_within=1.0, new_id=new)
     s, _ = plan(s, pause=True, now=1.0, resend_after=1.0, confirm_within=1.0, new_id=new)
     assert s.stop_refused
     assert not observe(s, paused=True, action_states={}).stop_refused
     released, cmd = plan(s, pause=False, now=1.1, resend_after=1.0, new_id=new)
     assert not released.stop_refused
+    assert cmd is None  # it never paused: no stopPause either
 
 
 def test_confirmation_by_action_state_finished() -> None:

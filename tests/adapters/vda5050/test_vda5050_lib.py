@@ -4,7 +4,9 @@ pinned in ``node/package.json``, installed by ``.ci/run`` with ``npm ci``), its 
 (``MasterController`` giving the orders), speaking VDA 5050 2.0.0 on a real mosquitto.
 
 fleetlight runs as the integrator runs it: ``[vda5050] version = "2.0.0"`` and
-``compat = "vda-5050-lib"``. The AGVs' own reports judge the outcome: who paused (their
+``compat = "vda-5050-lib"``, one ``serve`` process for the module; each test's fleet has
+its own manufacturer and map, so that the AGVs of one test (held as occupants where they
+went offline) never meet another's. The AGVs' own reports judge the outcome: who paused (their
 ``paused``), that a paused AGV stands still, the distance between their centres (0.5 m
 discs: 1 m or more means no overlap), that every order reached its last node, and that
 no AGV ever carried an error.
@@ -12,13 +14,15 @@ no AGV ever carried an error.
 
 from __future__ import annotations
 
-import math
+import itertools
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from .conftest import Broker, wait_until
+from .conftest import MOSQUITTO, Broker, free_port, wait_until
 from .thirdparty import Serve, fleet_process, lines, read_events, require_vda5050_lib, run_fleet
 
 pytestmark = pytest.mark.network
@@ -26,13 +30,41 @@ pytestmark = pytest.mark.network
 RADIUS = 0.5  # fleetlight's default footprint for AGVs without a factsheet
 
 
-@pytest.fixture(autouse=True)
-def _lib() -> None:
+@dataclass
+class Site:
+    """The module's broker and ``serve``; ``fleet()`` names a fresh fleet on it."""
+
+    broker: Broker
+    serve: Serve
+    _n: Iterator[int]
+
+    def fleet(self) -> tuple[str, int]:
+        """A fresh manufacturer (its map is named alike) and the log's current line."""
+        return f"lib{next(self._n)}", self.serve.mark()
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Site]:
     require_vda5050_lib()
+    if MOSQUITTO is None:
+        pytest.skip("mosquitto is not installed (Debian: apt-get install mosquitto)")
+    d = tmp_path_factory.mktemp("vda5050-lib")
+    broker = Broker(directory=d, port=free_port())
+    broker.start()
+    try:
+        with Serve(broker.url, _config(d)) as serve:
+            yield Site(broker=broker, serve=serve, _n=itertools.count(1))
+    finally:
+        broker.stop()
+
+
+SPEED = 2.0
+"""The AGVs' speed (m/s). vda-5050-lib's AGVs have no factsheet (2.0 sends one on
+request only, and the library's is empty), so fleetlight is told their top speed."""
 
 
 def _config(tmp_path: Path, **vda: Any) -> Path:
-    table = {"version": "2.0.0", "compat": "vda-5050-lib", **vda}
+    table = {"version": "2.0.0", "compat": "vda-5050-lib", "max_speed": SPEED, **vda}
     body = "\n".join(
         f"{k} = {str(v).lower() if isinstance(v, bool) else repr(v)}" for k, v in table.items()
     )
@@ -41,12 +73,13 @@ def _config(tmp_path: Path, **vda: Any) -> Path:
     return path
 
 
-def _spec(broker: Broker, agvs: list[dict[str, Any]], **over: Any) -> dict[str, Any]:
+def _spec(site: Site, maker: str, agvs: list[dict[str, Any]], **over: Any) -> dict[str, Any]:
     spec: dict[str, Any] = {
-        "broker": broker.url,
+        "broker": site.broker.url,
         "interfaceName": "uagv",
         "vdaVersion": "2.0.0",
-        "manufacturer": "lib",
+        "manufacturer": maker,
+        "mapId": maker,
         "tickRate": 20,
         "sampleMs": 50,
         "startAfterMs": 1000,
@@ -58,8 +91,8 @@ def _spec(broker: Broker, agvs: list[dict[str, Any]], **over: Any) -> dict[str, 
 
 
 CROSSING = [
-    {"serial": "a1", "route": [[-6.0, 0.0], [6.0, 0.0]], "speed": 1.5},
-    {"serial": "a2", "route": [[0.0, -6.0], [0.0, 6.0]], "speed": 1.5},
+    {"serial": "a1", "route": [[-5.0, 0.0], [5.0, 0.0]], "speed": SPEED},
+    {"serial": "a2", "route": [[0.0, -5.0], [0.0, 5.0]], "speed": SPEED},
 ]
 """Two AGVs crossing at (0, 0) with equal arrival."""
 
@@ -82,35 +115,32 @@ def _crossing_holds_exactly_one(run: Any) -> str:
     return str(held)
 
 
-def test_crossing_one_agv_is_paused_stands_and_both_orders_finish(
-    broker: Broker, tmp_path: Path
-) -> None:
-    with Serve(broker.url, _config(tmp_path)) as serve:
-        run = run_fleet(_spec(broker, CROSSING))
+def test_crossing_one_agv_is_paused_stands_and_both_orders_finish(site: Site) -> None:
+    maker, since = site.fleet()
+    run = run_fleet(_spec(site, maker, CROSSING))
     _all_reached_their_last_node(run, CROSSING)
     held = _crossing_holds_exactly_one(run)
-    # the pause landed and was lifted, each once, both FINISHED by the AGV itself
+    # the pause landed and was lifted, both FINISHED by the AGV itself
     assert ("startPause", "FINISHED") in run.pause_actions(held)
     assert ("stopPause", "FINISHED") in run.pause_actions(held)
     assert run.errors_seen() == []
-    assert "STOP REFUSED" not in serve.log()
+    assert "STOP REFUSED" not in site.serve.log(since)
 
 
-def test_states_every_30_s_and_visualization_at_10_hz_do_not_flap(
-    broker: Broker, tmp_path: Path
-) -> None:
-    # the AGVs stand for 4 s (twice the coordinator's stale_after) before their orders:
-    # a state only on events and every 30 s must not make them stale, and while they
-    # drive the positions come from visualization
+def test_states_every_30_s_and_visualization_at_10_hz_do_not_flap(site: Site) -> None:
+    # the AGVs stand for 3 s (more than the coordinator's stale_after) before their
+    # orders: a state only on events and every 30 s must not make them stale, and while
+    # they drive their positions come from visualization
+    maker, since = site.fleet()
     spec = _spec(
-        broker,
+        site,
+        maker,
         CROSSING,
         publishStateInterval=30000,
         publishVisualizationInterval=100,
-        startAfterMs=4000,
+        startAfterMs=3000,
     )
-    with Serve(broker.url, _config(tmp_path)) as serve:
-        run = run_fleet(spec)
+    run = run_fleet(spec)
     _all_reached_their_last_node(run, CROSSING)
     held = _crossing_holds_exactly_one(run)
     starts = [a for a in run.pause_actions(held) if a[0] == "startPause"]
@@ -118,21 +148,46 @@ def test_states_every_30_s_and_visualization_at_10_hz_do_not_flap(
     other = ({"a1", "a2"} - {held}).pop()
     assert run.pause_actions(other) == []
     assert run.errors_seen() == []
-    assert "stale" not in serve.log().split("status:")[-1] or "stale 0" in serve.log()
+    assert "STOP REFUSED" not in site.serve.log(since)
+
+
+def test_standing_agvs_with_a_state_every_30_s_and_no_visualization_are_not_stale(
+    site: Site,
+) -> None:
+    # nothing but the state on start-up for 4 s (twice the coordinator's stale_after):
+    # standing AGVs (driving false) are where their last state says until it changes
+    maker, since = site.fleet()
+    spec = _spec(
+        site,
+        maker,
+        CROSSING,
+        orders=False,
+        publishStateInterval=30000,
+        publishVisualizationInterval=0,
+        timeoutMs=4000,
+        sampleMs=200,
+    )
+    run = run_fleet(spec)
+    assert run.end == "timeout"
+    assert run.paused_agvs() == set()
+    assert run.pause_actions("a1") == run.pause_actions("a2") == []
+    assert run.errors_seen() == []
+    assert "STOP REFUSED" not in site.serve.log(since)
 
 
 FOUR = [
-    {"serial": "a1", "route": [[-7.0, -1.0], [7.0, -1.0]], "speed": 1.5},
-    {"serial": "a2", "route": [[1.0, -7.5], [1.0, 7.0]], "speed": 1.5},
-    {"serial": "a3", "route": [[8.0, 1.0], [-7.0, 1.0]], "speed": 1.5},
-    {"serial": "a4", "route": [[-1.0, 8.5], [-1.0, -7.0]], "speed": 1.5},
+    {"serial": "a1", "route": [[-6.0, -0.6], [6.0, -0.6]], "speed": SPEED},
+    {"serial": "a2", "route": [[0.6, -6.0], [0.6, 6.0]], "speed": SPEED},
+    {"serial": "a3", "route": [[6.0, 0.6], [-6.0, 0.6]], "speed": SPEED},
+    {"serial": "a4", "route": [[-0.6, 6.0], [-0.6, -6.0]], "speed": SPEED},
 ]
-"""Four AGVs on lanes 2 m apart through one square of four crossings, arriving staggered."""
+"""Four AGVs from four sides at equal arrival, on lanes 1.2 m apart (right-hand traffic):
+a square of four crossings, each AGV through two of them."""
 
 
-def test_four_agvs_through_four_crossings(broker: Broker, tmp_path: Path) -> None:
-    with Serve(broker.url, _config(tmp_path)):
-        run = run_fleet(_spec(broker, FOUR, timeoutMs=45000), timeout=70.0)
+def test_four_agvs_through_four_crossings(site: Site) -> None:
+    maker, _ = site.fleet()
+    run = run_fleet(_spec(site, maker, FOUR, timeoutMs=45000), timeout=70.0)
     _all_reached_their_last_node(run, FOUR)
     names = [a["serial"] for a in FOUR]
     for i, a in enumerate(names):
@@ -141,17 +196,19 @@ def test_four_agvs_through_four_crossings(broker: Broker, tmp_path: Path) -> Non
     assert run.paused_agvs(), "nobody was held at any crossing"
     for a in run.paused_agvs():
         assert run.moved_while_paused(a) < 1e-6
+        assert not run.pos[a][-1]["paused"]
     assert run.errors_seen() == []
 
 
-def test_agv_that_refuses_its_pause_has_its_partner_held(broker: Broker, tmp_path: Path) -> None:
+def test_agv_that_refuses_its_pause_has_its_partner_held(site: Site) -> None:
     # a2 is the one fleetlight pauses at this crossing (ties go by id), and its safety
     # controller vetoes every startPause: the library reports it in the AGV's errors
+    maker, since = site.fleet()
     agvs = [dict(CROSSING[0]), dict(CROSSING[1], refusePause=True)]
-    with Serve(broker.url, _config(tmp_path)) as serve:
-        run = run_fleet(_spec(broker, agvs))
-    log = serve.log()
-    assert "STOP REFUSED by robot lib/a2" in log, log
+    run = run_fleet(_spec(site, maker, agvs))
+    log = site.serve.log(since)
+    assert f"STOP REFUSED by robot {maker}/a2" in log, log
+    assert f"STOP REFUSED by robot {maker}/a1" not in log
     assert run.min_distance("a1", "a2") >= 2 * RADIUS
     assert "a2" not in run.paused_agvs()
     assert "a1" in run.paused_agvs()  # held instead
@@ -163,58 +220,56 @@ def test_agv_that_refuses_its_pause_has_its_partner_held(broker: Broker, tmp_pat
     assert all("vetoed" in e.get("errorDescription", "") for e in run.errors_seen())
 
 
-def test_dropped_link_leaves_the_agv_an_occupant_at_its_last_position(
-    broker: Broker, tmp_path: Path
-) -> None:
+def test_dropped_link_leaves_the_agv_an_occupant_at_its_last_position(site: Site) -> None:
     # a2 stands on a1's way (no order); its process dies (SIGKILL): the broker sends its
     # last will CONNECTIONBROKEN, and a1 must still stop short of where a2 stood
+    maker, since = site.fleet()
+    serve = site.serve
     doomed = _spec(
-        broker,
+        site,
+        maker,
         [{"serial": "a2", "route": [[0.0, 0.0], [0.0, 1.0]]}],
         master=False,
         timeoutMs=60000,
         sampleMs=100,
     )
-    with Serve(broker.url, _config(tmp_path)) as serve:
-        proc = fleet_process(doomed)
-        stream = lines(proc)
-        assert next(e for e in stream if e["ev"] == "ready")
-        last = next(e for e in stream if e["ev"] == "pos")
-        assert wait_until(lambda: "lib/a2: connection ONLINE" in serve.log(), 10.0)
-        proc.kill()
-        proc.wait(timeout=10)
-        assert proc.stdout is not None
-        proc.stdout.close()
-        assert wait_until(lambda: "lib/a2: connection CONNECTIONBROKEN" in serve.log(), 10.0)
-        run = run_fleet(_spec(broker, [CROSSING[0]], timeoutMs=9000))
-        log = serve.log()
-    assert "CONNECTIONBROKEN: held as an occupant" in log
+    proc = fleet_process(doomed)
+    stream = lines(proc)
+    assert next(e for e in stream if e["ev"] == "ready")
+    last = next(e for e in stream if e["ev"] == "pos")
+    assert wait_until(lambda: f"{maker}/a2: connection ONLINE" in serve.log(since), 10.0)
+    proc.kill()
+    proc.wait(timeout=10)
+    assert proc.stdout is not None
+    proc.stdout.close()
+    assert wait_until(lambda: f"{maker}/a2: connection CONNECTIONBROKEN" in serve.log(since), 10.0)
+    run = run_fleet(_spec(site, maker, [CROSSING[0]], timeoutMs=8000))
+    assert "CONNECTIONBROKEN: held as an occupant" in serve.log(since)
     assert run.end == "timeout"  # a1 waits before the dead AGV
     assert run.min_distance_to("a1", (last["x"], last["y"])) >= 2 * RADIUS
     assert run.pos["a1"][-1]["paused"]
     assert run.errors_seen() == []
 
 
-def test_malformed_input_holds_its_agv_names_it_and_the_fleet_carries_on(
-    broker: Broker, tmp_path: Path
-) -> None:
+def test_malformed_input_holds_its_agv_names_it_and_the_fleet_carries_on(site: Site) -> None:
     from .netkit import Probe
 
-    intruder = Probe(broker.port)
-    with Serve(broker.url, _config(tmp_path)) as serve:
-        proc = fleet_process(_spec(broker, CROSSING, startAfterMs=2500))
-        stream = lines(proc)
-        assert next(e for e in stream if e["ev"] == "ready")
-        # broken JSON and a state of the wrong release for a1, a state of a stranger
-        intruder.pub("uagv/v2/lib/a1/state", b"{not json")
-        intruder.pub("uagv/v2/lib/a9/state", {"headerId": 1, "version": "2.0.0"})
-        assert wait_until(
-            lambda: "lib/a1" in serve.log() and "broken JSON" in serve.log(), 10.0
-        )
-        assert wait_until(lambda: "lib/a9" in serve.log() and "missing" in serve.log(), 10.0)
-        run = read_events(proc, 60.0)
+    maker, since = site.fleet()
+    serve = site.serve
+    intruder = Probe(site.broker.port)
+    proc = fleet_process(_spec(site, maker, CROSSING, startAfterMs=2500))
+    stream = lines(proc)
+    assert next(e for e in stream if e["ev"] == "ready")
+    # broken JSON for a1, and a state missing nearly everything for a stranger
+    intruder.pub(f"uagv/v2/{maker}/a1/state", b"{not json")
+    intruder.pub(f"uagv/v2/{maker}/a9/state", {"headerId": 1, "version": "2.0.0"})
+    assert wait_until(lambda: f"{maker}/a1': (message): broken JSON" in serve.log(since), 10.0)
+    assert wait_until(
+        lambda: f"{maker}/a9': actionStates: state: actionStates: missing" in serve.log(since),
+        10.0,
+    )
+    run = read_events(proc, 60.0)
     intruder.close()
     _all_reached_their_last_node(run, CROSSING)
     assert run.min_distance("a1", "a2") >= 2 * RADIUS
     assert run.errors_seen() == []
-    assert math.isfinite(run.min_distance("a1", "a2"))

@@ -45,8 +45,10 @@ class Serve:
         self.lines: list[str] = []
         self._lock = threading.Lock()
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "fleetlight", "serve", "--vda5050", url]
-            + ["--config", str(config), "--status-every", "1", *extra],
+            [
+                *(sys.executable, "-m", "fleetlight", "serve", "--vda5050", url),
+                *("--config", str(config), "--status-every", "1", *extra),
+            ],
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
@@ -61,9 +63,14 @@ class Serve:
             with self._lock:
                 self.lines.append(line.rstrip("\n"))
 
-    def log(self) -> str:
+    def log(self, since: int = 0) -> str:
+        """The log from line ``since`` on (see :meth:`mark`)."""
         with self._lock:
-            return "\n".join(self.lines)
+            return "\n".join(self.lines[since:])
+
+    def mark(self) -> int:
+        with self._lock:
+            return len(self.lines)
 
     def __enter__(self) -> Serve:
         if not wait_until(lambda: "connected to" in self.log(), 60.0, interval=0.1):

@@ -102,8 +102,10 @@ class Vda5050Config:
     """Send the coordinator's replan requests as ``fleetlight.replan`` instant actions."""
     zone_sets: tuple[ReleaseZone, ...] = ()
     """RELEASE zones known from the start (more arrive on ``zoneSet`` topics)."""
-    map_spacing: float = 1.0e6
-    """Robots on different maps are kept this far apart (m) inside the coordinator."""
+    map_spacing: float = 1.0e4
+    """Robots on different maps are kept this far apart (m) inside the coordinator: more
+    than any one map is wide, and no more (at 1e6 m, the old default, the coordinator's
+    geometry lost precision: robots on a second map were released while in conflict)."""
     confirm_within: float = 3.0
     """A ``startPause`` the robot has not confirmed (``paused`` true, or its action
     FINISHED) this many seconds after it first went out is a refused STOP."""

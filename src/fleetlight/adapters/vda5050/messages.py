@@ -290,8 +290,9 @@ def state_from_json(
     """Read a ``state`` message of robot ``manufacturer/serial_number`` (from its topic).
 
     Validated against the official schema of the fleet's release (``version``: 2.x states
-    against 2.0.0's or 2.1.0's, then read through :func:`~.v2.upgrade_state`), then: the header must name the topic's robot, the robot must be localized. The path
-    is, in this order of preference: ``intermediatePath`` (its ETAs become
+    against 2.0.0's or 2.1.0's, then read through :func:`~.v2.upgrade_state`), then: the
+    header must name the topic's robot, the robot must be localized. The path is, in
+    this order of preference: ``intermediatePath`` (its ETAs become
     ``RobotReport.path_times``), ``plannedPath`` (NURBS), the released order nodes with a
     position on the robot's map, else none. ``received`` (s, the coordinator's clock)
     stamps the report. ``offset`` shifts the robot's map frame (robots on different maps
@@ -401,15 +402,15 @@ def visualization_from_json(
         return None
     vel = msg.get("velocity")
     speed = (
-        None
-        if vel is None
-        else math.hypot(float(vel.get("vx", 0.0)), float(vel.get("vy", 0.0)))
+        None if vel is None else math.hypot(float(vel.get("vx", 0.0)), float(vel.get("vy", 0.0)))
     )
     x, y, theta = float(pos["x"]), float(pos["y"]), float(pos["theta"])
     if not all(math.isfinite(v) for v in (x, y, theta)) or (
         speed is not None and not math.isfinite(speed)
     ):
-        raise InvalidReport(rid, "agvPosition" if profile.v2 else "mobileRobotPosition", "not finite")
+        raise InvalidReport(
+            rid, "agvPosition" if profile.v2 else "mobileRobotPosition", "not finite"
+        )
     return Visualization(
         timestamp=timestamp, map_id=str(pos["mapId"]), position=(x, y), theta=theta, speed=speed
     )

@@ -46,7 +46,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-
 import paho.mqtt.client as mqtt
 from paho.mqtt.enums import CallbackAPIVersion
 
@@ -210,7 +209,7 @@ class Vda5050Transport:
                 if before != robot.pause.refused and robot.report is not None:
                     reports = robot.report.stop_refused != robot.pause.stop_refused
                     if reports and not tick.final and not robot.refused_input:
-                        reposts.append(self._restamped(robot, robot.report.stamp))
+                        reposts.append(self._restamped(robot, refresh=False))
                 actions = []
                 if cmd is not None:
                     actions.append(pause_action(cmd.pause, cmd.action_id))
@@ -230,17 +229,22 @@ class Vda5050Transport:
                     if cmd is not None:
                         robot.pause = commands.carried(robot.pause, msg["headerId"])
                     out.append((t, msg))
-                if not tick.final and self._standing_fresh(robot, tick.now):
-                    if tick.now - robot.posted_at >= REFRESH_EVERY:
-                        reposts.append(self._restamped(robot, tick.now))
+                if (
+                    not tick.final
+                    and self._standing_fresh(robot, tick.now)
+                    and tick.now - robot.posted_at >= REFRESH_EVERY
+                ):
+                    reposts.append(self._restamped(robot, refresh=True))
             if self.profile.zones:
                 out.extend(self._zone_responses(tick.now, now_wall))
+            # posted under the lock: a newer report from paho's thread cannot slip in
+            # between and be replaced in the inbox by this older one
+            inbox = self._inbox
+            if inbox is not None:
+                for report in reposts:
+                    inbox.post(Arrival(report=report, received=report.stamp, source=self.name))
         for t, msg in out:
             self._publish(t, msg)
-        inbox = self._inbox
-        if inbox is not None:
-            for report in reposts:
-                inbox.post(Arrival(report=report, received=tick.now, source=self.name))
 
     def _judge(self, rid: str, robot: _Robot, now: float) -> None:
         """Log a refused STOP loudly when it starts, while it lasts, and when it ends."""
@@ -277,13 +281,16 @@ class Vda5050Transport:
         limit = self.config.state_max_age
         return max(limit, 1.5 * interval) if interval else limit
 
-    def _restamped(self, robot: _Robot, stamp: float) -> RobotReport:
+    def _restamped(self, robot: _Robot, *, refresh: bool) -> RobotReport:
+        """The robot's last report with its stop_refused brought up to date, stamped now
+        (``refresh``: a standing robot's position is still valid) or as it was."""
         assert robot.report is not None
-        report = dataclasses.replace(
-            robot.report, stamp=stamp, stop_refused=robot.pause.stop_refused
-        )
+        clock = self._inbox.clock if self._inbox is not None else time.monotonic
+        old = robot.report
+        stamp = max(old.stamp, clock()) if refresh else old.stamp
+        report = dataclasses.replace(old, stamp=stamp, stop_refused=robot.pause.stop_refused)
         robot.report = report
-        robot.posted_at = stamp
+        robot.posted_at = clock()
         return report
 
     def close(self) -> None:
@@ -300,9 +307,7 @@ class Vda5050Transport:
     def faults(self) -> dict[str, commands.StopRefusal]:
         """The robots refusing their STOP now, with why."""
         with self._lock:
-            return {
-                rid: r.pause.refused for rid, r in self._robots.items() if r.pause.refused
-            }
+            return {rid: r.pause.refused for rid, r in self._robots.items() if r.pause.refused}
 
     def pause_state(self, robot_id: str) -> commands.PauseState | None:
         with self._lock:

@@ -3,9 +3,9 @@
 The schemas are the standard's own JSON schemas, shipped with the package, each under its
 licence (MIT): 3.0.0 in ``schemas/``, 2.1.0 in ``schemas/v2.1.0/``, 2.0.0 in
 ``schemas/v2.0.0/`` (copied unchanged; 2.0.0 names its factsheet schema
-``factsheet.json``). A message is checked against the release the fleet speaks. Each is compiled once, on first use,
-with fastjsonschema (fast enough for 200 robots at 10 Hz); a problem names the field by
-its JSON path, e.g. ``mobileRobotPosition.x``.
+``factsheet.json``). A message is checked against the release the fleet speaks. Each
+schema is compiled once, on first use, with fastjsonschema (fast enough for 200 robots at
+10 Hz); a problem names the field by its JSON path, e.g. ``mobileRobotPosition.x``.
 
 >>> validate("connection", {"headerId": 1})
 'connection: connectionState: missing (required)'
@@ -49,6 +49,7 @@ _FOLDER = {Release.V3_0: (), Release.V2_1: ("v2.1.0",), Release.V2_0: ("v2.0.0",
 def topics_of(release: Release) -> tuple[str, ...]:
     """The topics ``release`` has a schema for (2.x: no ``responses``, no ``zoneSet``)."""
     return TOPICS if release is Release.V3_0 else _V2_TOPICS
+
 
 _MISSING = re.compile(r"must contain \[(.*)\] properties")
 

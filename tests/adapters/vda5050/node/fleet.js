@@ -15,7 +15,8 @@
  * Argument: {"broker": "mqtt://127.0.0.1:1883", "interfaceName": "uagv",
  *   "vdaVersion": "2.0.0", "manufacturer": "lib", "tickRate": 20,
  *   "publishStateInterval": ms, "publishVisualizationInterval": ms,
- *   "sampleMs": 50, "startAfterMs": 1000, "timeoutMs": 30000, "master": true,
+ *   "sampleMs": 50, "startAfterMs": 1000, "timeoutMs": 30000, "master": true, "mapId": "local",
+ *   "orders": true (false: the AGVs only stand; publishVisualizationInterval 0: none),
  *   "agvs": [{"serial": "a1", "route": [[x, y], ...], "speed": 1.5,
  *             "refusePause": false}]}
  * An AGV with "refusePause" rejects every startPause as not executable (a safety veto):
@@ -59,7 +60,7 @@ function orderFor(agv, manufacturer) {
         sequenceId: 2 * i,
         released: true,
         nodePosition: {
-            x: p[0], y: p[1], mapId: "local",
+            x: p[0], y: p[1], mapId: cfg.mapId || "local",
             theta: heading(route[Math.max(0, i - 1)], route[Math.max(1, i)]),
         },
         actions: [],
@@ -85,11 +86,11 @@ async function main() {
             clientOptions(),
             {
                 agvAdapterType: a.refusePause ? RefusingAgvAdapter : VirtualAgvAdapter,
-                publishStateInterval: cfg.publishStateInterval || 30000,
-                publishVisualizationInterval: cfg.publishVisualizationInterval || 1000,
+                publishStateInterval: cfg.publishStateInterval ?? 30000,
+                publishVisualizationInterval: cfg.publishVisualizationInterval ?? 1000,
             },
             {
-                initialPosition: { mapId: "local", x: start[0], y: start[1], theta, lastNodeId: "" },
+                initialPosition: { mapId: cfg.mapId || "local", x: start[0], y: start[1], theta, lastNodeId: "" },
                 vehicleSpeed: a.speed || 1.5,
                 tickRate: cfg.tickRate || 20,
             },
@@ -139,7 +140,7 @@ async function main() {
     }, cfg.sampleMs || 50);
 
     await new Promise(r => setTimeout(r, cfg.startAfterMs || 1000));
-    if (master) {
+    if (master && cfg.orders !== false) {
         await Promise.all(agvs.map(async a => {
             await master.assignOrder({ manufacturer, serialNumber: a.cfg.serial }, orderFor(a.cfg, manufacturer), {
                 onOrderProcessed: (withError, byCancelation, active, ctx) => {
