@@ -352,3 +352,60 @@ def test_v2_fleet_under_uagv_is_served_with_2x_messages(broker: Broker) -> None:
         assert [a["actionType"] for a in cmd["actions"]] == ["stopPause"]
         assert "KIT/0001" in svc.loop.coordinator.robot_ids
     agv.close()
+
+
+AGV_SCRIPT_21 = textwrap.dedent(
+    """
+    import json, sys, time
+    import paho.mqtt.client as mqtt
+    from paho.mqtt.enums import CallbackAPIVersion
+    sys.path.insert(0, {tests!r})
+    from fleetlight.adapters.vda5050.messages import connection_to_json, iso_timestamp
+    from fleetlight.adapters.vda5050.topics import Release
+    from adapters.vda5050.states import v2_state
+    def conn(s):
+        return json.dumps(connection_to_json(header_id=0, timestamp=time.time(),
+            manufacturer="KIT", serial_number="0001", state=s, version=Release.V2_1))
+    port = int(sys.argv[1])
+    c = mqtt.Client(callback_api_version=CallbackAPIVersion.VERSION2, client_id="doomed21")
+    c.will_set("uagv/v2/KIT/0001/connection", conn("CONNECTIONBROKEN"), qos=1, retain=True)
+    c.connect("127.0.0.1", port, keepalive=5)
+    c.loop_start()
+    c.publish("uagv/v2/KIT/0001/connection", conn("ONLINE"), qos=1,
+              retain=True).wait_for_publish(5)
+    st = v2_state(version="2.1.0", timestamp=iso_timestamp(time.time()), paused=False)
+    c.publish("uagv/v2/KIT/0001/state", json.dumps(st), qos=1).wait_for_publish(5)
+    print("ready", flush=True)
+    time.sleep(60)
+    """
+)
+
+
+def test_killed_2_1_agv_last_will_connectionbroken_keeps_it_an_occupant(broker: Broker) -> None:
+    from pathlib import Path
+
+    tests = Path(__file__).resolve().parents[2]
+    script = AGV_SCRIPT_21.format(tests=str(tests))
+    cfg = Vda5050Config(version="2.1.0")  # type: ignore[arg-type]
+    with Service(broker.url, cfg) as svc:
+        proc = subprocess.Popen(
+            [sys.executable, "-c", script, str(broker.port)], stdout=subprocess.PIPE, text=True
+        )
+        try:
+            assert proc.stdout is not None
+            assert proc.stdout.readline().strip() == "ready"
+            assert wait_until(lambda: "KIT/0001" in svc.loop.coordinator.robot_ids, 5.0)
+        finally:
+            proc.kill()  # no DISCONNECT: the broker publishes the last will
+            proc.wait()
+        # the 2.x spelling is accepted (2.1.0's schema), and the AGV is held where it was
+        assert wait_until(lambda: svc.transport.connection("KIT/0001") == "CONNECTIONBROKEN", 5.0)
+        assert wait_until(
+            lambda: (
+                (last := svc.loop.last) is not None
+                and "connection" in last.reasons.get("KIT/0001", "")
+            ),
+            5.0,
+        )
+        assert "KIT/0001" in svc.loop.coordinator.robot_ids
+        assert svc.transport.refused == 1
