@@ -170,6 +170,8 @@ def test_refused_stop_clears_when_seen_paused_or_released() -> None:
     s, _ = plan(s, pause=True, now=1.0, resend_after=1.0, confirm_within=1.0, new_id=new)
     assert s.stop_refused
     assert not observe(s, paused=True, action_states={}).stop_refused
+    s = observe(s, paused=False, action_states={})
+    assert s.stop_refused
     released, cmd = plan(s, pause=False, now=1.1, resend_after=1.0, new_id=new)
     assert not released.stop_refused
     assert cmd is None  # it never paused: no stopPause either
