@@ -1,8 +1,9 @@
 """VDA 5050 for fleetlight: the traffic light of a standard AGV fleet on an MQTT broker.
 
 Needs the ``vda5050`` extra (``pip install "fleetlight[vda5050]"``): paho-mqtt 2.x and
-fastjsonschema. Pure modules: :mod:`.topics`, :mod:`.validate` (the official 3.0.0
-schemas, shipped in ``schemas/``), :mod:`.messages`, :mod:`.nurbs`, :mod:`.v2`,
+fastjsonschema. Pure modules: :mod:`.topics`, :mod:`.profiles` (releases 2.0.0, 2.1.0 and
+3.0.0 as fleets speak them, and known stacks' deviations), :mod:`.validate` (the official
+schemas of each release, shipped in ``schemas/``), :mod:`.messages`, :mod:`.nurbs`, :mod:`.v2`,
 :mod:`.zones` (RELEASE zones, first come first served) and :mod:`.commands` (pause
 commands: change only, confirmation, re-send). The MQTT shells: :mod:`.transport` (the
 service loop's transport, ``fleetlight serve --vda5050 URL``) and :mod:`.agv` (the

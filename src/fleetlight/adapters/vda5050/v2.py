@@ -1,7 +1,8 @@
 """VDA 5050 2.x compatibility: a 2.x ``state`` read as a 3.0 one.
 
-The 2.x schemas are not shipped; a 2.x state is checked against the 3.0 schema after
-this upgrade of what 2.x names or shapes differently (VDA 5050 3.0.0, migration notes):
+A 2.x state is first checked against its own release's schema (2.0.0 or 2.1.0, shipped
+in ``schemas/``), then read through this upgrade of what 2.x names or shapes differently
+(VDA 5050 3.0.0, migration notes):
 
 - ``agvPosition`` (``positionInitialized``) -> ``mobileRobotPosition`` (``localized``);
 - ``batteryState`` (``batteryCharge``, ``reach``) -> ``powerSupply`` (``stateOfCharge``,
