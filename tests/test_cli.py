@@ -146,7 +146,7 @@ def bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
         (["run", "--policy", "fifo"], "unknown policy 'fifo'"),
         (["run", "--mode", "decentralized", "--policy", "paper"], "decentralized has none"),
         (["run", "--config", str(negative)], "'robot.max_speed' must be > 0, got -2.0"),
-        (["run", "--config", str(no_rays)], "'lidar.n_rays' must be >= 1, got 0"),
+        (["run", "--config", str(no_rays)], "'lidar.n_rays' must be in [1, 3600], got 0"),
         (["run", "--config", str(never)], "'timeout' must be > 0, got -1.0"),
         (["experiment", "--out", out, "--config", str(negative)], "'robot.max_speed' must be > 0"),
         (["experiment", "--robots", "400", "--out", out], "cannot run 400 robots"),

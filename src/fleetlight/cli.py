@@ -13,11 +13,11 @@ resume). Progress and messages go to stderr, results (``--json``) to stdout.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
+import math
 import os
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -25,18 +25,10 @@ import typer
 from rich import box
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TaskID,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 from rich.table import Table
 
 import fleetlight
+from fleetlight.cli_progress import progress
 from fleetlight.configfile import ConfigError, RunConfig, load_config
 from fleetlight.sim.results import Mode
 from fleetlight.sim.workload import Prepared, Workload
@@ -61,7 +53,7 @@ _MAP_HELP = (
 )
 _CELL_SIZE_HELP = "--map: simulation cells per map cell along each axis [default: 1]."
 _LIFELONG_HELP = "A robot that reaches its goal gets a new task at once."
-_DURATION_HELP = "--lifelong: simulated seconds [default: the config's timeout]."
+_DURATION_HELP = "--lifelong: simulated seconds, > 0 [default: the config's timeout]."
 _TASKS_HELP = (
     "--lifelong: CSV of x,y goals (cells), handed out in order [default: random free cells]."
 )
@@ -79,6 +71,10 @@ _WORKLOAD_FLAGS = {
     "tasks": "--tasks",
     "map": "--map",
 }
+BUILTIN_CELL_SIZES = {"warehouse-10-20-10-2-1": 6, "crossdock": 3}
+"""The cell size each built-in map is drawn for (its aisles fit the paper's 3-cell robot)."""
+MAX_GIF_FRAMES = 5_000
+"""Frames of one --gif (each is drawn, and all are held until the file is written)."""
 PAPER_COUNTS = "1-10"
 DEFAULT_REPRODUCE_DIR = Path("results/paper-protocol")
 SNAPSHOT_SUFFIXES = (".png", ".svg", ".pdf")
@@ -185,18 +181,25 @@ def _parse(fn: Any, text: str, option: str) -> Any:
         raise CliError(f"{option}: {e}") from None
 
 
-class _ProgressBar:
-    """A rich progress bar with ETA, on stderr, as a sweep observer."""
+def _wrote(prefix: str, path: Path) -> None:
+    """``wrote <path>`` on one line whatever the terminal's width, so it can be copied."""
+    err.print(f"{prefix} {path}", soft_wrap=True, markup=False, highlight=False)
 
-    def __init__(self, progress: Progress) -> None:
-        self._progress = progress
-        self._task: TaskID | None = None
+
+class _ProgressBar:
+    """A sweep observer feeding :func:`fleetlight.cli_progress.progress` (a bar on a
+    terminal, plain lines in a log) and printing each failed trial."""
+
+    def __init__(self, update: Callable[[float], None]) -> None:
+        self._update = update
+        self.done = 0
         self.failed = 0
 
     def start(self, *, total: int, done: int) -> None:
-        self._task = self._progress.add_task("trials", total=total, completed=done)
+        self.done = done
+        self._update(done)
         if done:
-            err.print(f"resuming: {done} of {total} trials already done")
+            err.print(f"resuming: {done} of {total} trials already done", soft_wrap=True)
 
     def advance(self, outcome: TrialOutcome) -> None:
         if outcome.error is not None:
@@ -206,8 +209,8 @@ class _ProgressBar:
                 markup=False,
                 soft_wrap=True,
             )
-        if self._task is not None:
-            self._progress.advance(self._task)
+        self.done += 1
+        self._update(self.done)
 
 
 def _backend(jobs: int | None, cluster: str | None) -> Backend:
@@ -274,19 +277,9 @@ def _sweep(
     chosen = tuple(systems) if systems is not None else _systems(modes, policies, config)
     backend = _backend(jobs, cluster)
     plan = SweepPlan(robot_counts=counts, trials=trials, systems=chosen, base_seed=seed)
-    progress = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("elapsed"),
-        TimeElapsedColumn(),
-        TextColumn("eta"),
-        TimeRemainingColumn(),
-        console=err,
-    )
-    bar = _ProgressBar(progress)
     try:
         # Refuse a plan no trial could run, before creating anything.
+        _prepare(config.workload, config.sim)  # the map and the work per step, in their words
         _note_compiling()
         preflight(plan, config)
         # Fail on an unusable directory before printing anything else (run_sweep reopens it).
@@ -297,7 +290,8 @@ def _sweep(
             f" on {backend.describe()} -> {out_dir}",
             soft_wrap=True,
         )
-        with progress:
+        with progress(err, "trials", total=len(plan.specs()), count=True) as update:
+            bar = _ProgressBar(update)
             summary = run_sweep(out_dir, plan, config, backend=backend, observer=bar, check=False)
     except PreflightError as e:
         raise CliError(str(e)) from None
@@ -322,7 +316,7 @@ def _sweep(
         soft_wrap=True,
     )
     for p in summary.tables.all():
-        err.print(f"  wrote {p}")
+        _wrote("  wrote", p)
     if summary.failures:
         raise CliError(_failure_message(summary), FAILURE_EXIT)
     return summary, plan
@@ -379,9 +373,9 @@ def _report(results: Path, report_dir: Path | None, plan: SweepPlan | None = Non
     err.print(paths.coverage.summary(), soft_wrap=True, markup=False)
     for w in paths.coverage.warnings():
         err.print(f"warning: {w.replace('**', '')}", soft_wrap=True, markup=False)
-    err.print(f"report: {paths.markdown}")
+    _wrote("report:", paths.markdown)
     for p in paths.figures:
-        err.print(f"  figure {p}")
+        _wrote("  figure", p)
 
 
 def _version(value: bool) -> None:
@@ -446,7 +440,7 @@ def run(
     cell_size: int | None = typer.Option(None, "--cell-size", min=1, help=_CELL_SIZE_HELP),
     lifelong: bool = typer.Option(False, "--lifelong", help=_LIFELONG_HELP),
     duration: float | None = typer.Option(
-        None, "--duration", min=0.0, help=_DURATION_HELP, show_default=False
+        None, "--duration", help=_DURATION_HELP, show_default=False
     ),
     tasks_csv: Path | None = typer.Option(None, "--tasks", help=_TASKS_HELP, show_default=False),
     robot_diameter: float | None = typer.Option(
@@ -499,18 +493,31 @@ def run(
         scenario = ready.scenario(work, robots, seed, task_source)
     except ValueError as e:
         raise CliError(str(e)) from None
+    if gif_path is not None:
+        total_s = ready.sim.timeout if work.duration is None else work.duration
+        frames = math.ceil(total_s / ready.sim.dt / every)
+        if frames > MAX_GIF_FRAMES:
+            raise CliError(
+                f"--gif: {total_s:g} s at one frame every {every} steps of {ready.sim.dt:g} s"
+                f" is up to {frames:,} frames, more than {MAX_GIF_FRAMES:,}; raise --every to"
+                f" {math.ceil(total_s / ready.sim.dt / MAX_GIF_FRAMES)} or more"
+            )
     snap = SnapshotRecorder(SNAPSHOT_TIMES) if snap_path else None
     anim = AnimationRecorder(every) if gif_path else None
     recorder = _mcap_recorder(record_path) if record_path else None
     observers: list[StepObserver] = [o for o in (snap, anim, recorder) if o is not None]
     _note_compiling()
+    total = ready.sim.timeout if work.duration is None else work.duration
     try:
         if task_source is not None:
-            sim = ready.simulation(work, scenario, task_source, mode, coordinator=cfg.coordinator)
+            with progress(err, "preparing", total=None, unit=" s"):
+                # A* for every robot's first task: seconds for hundreds of robots
+                sim = ready.simulation(
+                    work, scenario, task_source, mode, coordinator=cfg.coordinator
+                )
             for o in observers:
                 o.observe(sim)
-            total = ready.sim.timeout if work.duration is None else work.duration
-            with _sim_progress(total) as advance:
+            with progress(err, "simulated", total=total, unit=" s") as advance:
                 while not sim.done:
                     sim.step()
                     advance(sim.t)
@@ -519,7 +526,9 @@ def run(
             life = lifelong_result(sim)
             result = life.trial
         else:
-            result = run_observed(scenario, mode, cfg, observers)
+            with progress(err, "simulated", total=total, unit=" s") as advance:
+                clock = _SimClock(advance)
+                result = run_observed(scenario, mode, cfg, [*observers, clock])
     finally:
         if recorder is not None:
             recorder.close()  # a valid file up to where an interrupted trial got
@@ -540,8 +549,11 @@ def run(
     if as_json and task_source is not None:
         from fleetlight.experiments.store import TASK_COLUMNS, to_json
 
+        # A lifelong run has no "every robot reached its goal": the one-trip metrics
+        # (success rate 0, makespan null) would mislead; tasks_completed says it.
+        one_trip = ("success_rate", "makespan")
         doc = {
-            **life.summary(),
+            **{k: v for k, v in life.summary().items() if k not in one_trip},
             "system": system.name,
             "policy": system.policy,
             "map": scenario.world.name if work.map is None else work.map,
@@ -560,7 +572,7 @@ def run(
     if task_source is not None:
         _print_lifelong(life.summary(), system.name)
         for p in written:
-            err.print(f"wrote {p}")
+            _wrote("wrote", p)
         return
     if as_json:
         from fleetlight.experiments.store import to_json
@@ -581,26 +593,17 @@ def run(
         return
     _print_trial(result, scenario.config.dt, system.name)
     for p in written:
-        err.print(f"wrote {p}")
+        _wrote("wrote", p)
 
 
-@contextlib.contextmanager
-def _sim_progress(duration: float | None) -> Iterator[Callable[[float], None]]:
-    """A progress bar of simulated seconds on a terminal's stderr (a lifelong run of
-    hundreds of robots takes minutes); nothing when stderr is not a terminal."""
-    if duration is None or not err.is_terminal:
-        yield lambda t: None
-        return
-    with Progress(
-        TextColumn("[bold]simulated"),
-        BarColumn(),
-        TextColumn("{task.completed:.0f} / {task.total:.0f} s"),
-        TimeRemainingColumn(),
-        console=err,
-        transient=True,
-    ) as bar:
-        task = bar.add_task("sim", total=duration)
-        yield lambda t: bar.update(task, completed=t)
+class _SimClock:
+    """A step observer passing the simulated time to a progress update."""
+
+    def __init__(self, update: Callable[[float], None]) -> None:
+        self._update = update
+
+    def observe(self, sim: Any) -> None:
+        self._update(sim.t)
 
 
 def _workload(
@@ -630,18 +633,54 @@ def _workload(
     try:
         return dataclasses.replace(base, **changes)
     except ValueError as e:
-        message = str(e)
+        message = str(e).replace(" or None", "")
         for name, flag in _WORKLOAD_FLAGS.items():
             message = message.replace(f"Workload.{name}", flag)
         raise CliError(message) from None
 
 
 def _prepare(work: Workload, sim: SimConfig) -> Prepared:
-    """The workload's map loaded (CliError naming the file and line of a bad map)."""
+    """The workload's map loaded and its config scaled (CliError naming the file and line
+    of a bad map), after the pre-flight check of every simulating command: a map too large
+    to build is refused before it is built, a config asking too much work per step (or too
+    many steps) once it is scaled to the robot (:func:`fleetlight.configfile.work_problems`)."""
+    from fleetlight.configfile import grid_problem, work_problems
+    from fleetlight.sim.maps import BUILTIN_MAPS, MapError, builtin_map, read_map
+
+    if work.map is not None:
+        path = Path(work.map)
+        if not path.exists() and work.map in BUILTIN_MAPS:
+            path = builtin_map(work.map)
+        try:
+            world = read_map(path).world  # at one cell per map cell: the file's own size
+        except MapError as e:
+            raise CliError(f"--map {e}") from None
+        k = work.cell_size
+        problem = grid_problem(
+            world.width * k, world.height * k, f"--map {work.map} at --cell-size {k}"
+        )
+        if problem is not None:
+            raise CliError(f"{problem}; use a smaller --cell-size")
+        meant = BUILTIN_CELL_SIZES.get(work.map)
+        if meant is not None and k < meant and work.robot_diameter is None:
+            err.print(
+                f"warning: --map {work.map} is drawn for --cell-size {meant} or more; at"
+                f" {k} its aisles are narrower than the robot ({sim.robot.diameter:g} cells)"
+                " and its figures mean little",
+                soft_wrap=True,
+                markup=False,
+            )
     try:
-        return work.prepare(sim)
+        ready = work.prepare(sim)
     except ValueError as e:
         raise CliError(f"--map {e}") from None
+    seconds = ready.sim.timeout if work.duration is None else work.duration
+    problems = work_problems(ready.sim, seconds=seconds)
+    if problems:
+        scaled = " (the config scaled to --robot-diameter/--robot-speed)"
+        where = scaled if ready.sim != sim else ""
+        raise CliError(f"{problems[0]}{where}")
+    return ready
 
 
 def _print_lifelong(summary: dict[str, Any], system: str) -> None:
@@ -763,7 +802,7 @@ def experiment(
     cell_size: int | None = typer.Option(None, "--cell-size", min=1, help=_CELL_SIZE_HELP),
     lifelong: bool = typer.Option(False, "--lifelong", help=_LIFELONG_HELP),
     duration: float | None = typer.Option(
-        None, "--duration", min=0.0, help=_DURATION_HELP, show_default=False
+        None, "--duration", help=_DURATION_HELP, show_default=False
     ),
     tasks_csv: Path | None = typer.Option(None, "--tasks", help=_TASKS_HELP, show_default=False),
     robot_diameter: float | None = typer.Option(
@@ -913,4 +952,8 @@ def main(argv: Sequence[str] | None = None) -> NoReturn:
 
 
 if __name__ == "__main__":
-    main()
+    # `python -m fleetlight.cli` runs this file as __main__: enter through the package's
+    # module, so that the commands' CliError (fleetlight.cli.CliError) is the one caught.
+    from fleetlight import cli as _cli
+
+    _cli.main()

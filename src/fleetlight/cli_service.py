@@ -45,37 +45,70 @@ class ServiceFile:
 
     service: ServiceConfig
     coordinator: CoordinatorConfig
-    ros2: Ros2Config
+    ros2: Ros2Config | None
+    """The ``[ros2]`` table; None when the ``ros2`` extra is not installed (then the table
+    is kept as written in ``ros2_table``, and only ``--ros2`` needs it)."""
     vda5050: dict[str, Any] = field(default_factory=dict)
     """The ``[vda5050]`` table as written (the VDA 5050 transport parses it)."""
+    ros2_table: dict[str, Any] = field(default_factory=dict)
 
 
 def parse_service_file(data: dict[str, Any]) -> ServiceFile:
-    """A service config from its parsed tables; ConfigError naming the key on any problem."""
-    from fleetlight.adapters.ros2.fleet import Ros2Fleet
-    from fleetlight.adapters.ros2.transport import Ros2Config
-    from fleetlight.configfile import ConfigError, build
+    """A service config from its parsed tables; ConfigError naming the key on any problem.
+
+    The ``[ros2]`` table is checked only when the ``ros2`` extra is installed (its types
+    live in the ROS 2 adapter): VDA 5050 alone needs no ROS 2 packages."""
+    from fleetlight.configfile import ConfigError, build, check_coordinator
     from fleetlight.core.config import CoordinatorConfig
     from fleetlight.service import ServiceConfig
 
     unknown = sorted(set(data) - set(_TABLES))
     if unknown:
         raise ConfigError(f"unknown table '{unknown[0]}' (known: {', '.join(_TABLES)})")
-    ros2 = dict(data.get("ros2") or {})
+    table = data.get("ros2") or {}
+    if not isinstance(table, dict):
+        raise ConfigError("'ros2' must be a table of keys")
+    vda = data.get("vda5050") or {}
+    if not isinstance(vda, dict):
+        raise ConfigError("'vda5050' must be a table of keys")
+    coordinator = build(CoordinatorConfig, data.get("coordinator") or {}, "coordinator")
+    check_coordinator(coordinator)
+    return ServiceFile(
+        service=build(ServiceConfig, data.get("service") or {}, "service"),
+        coordinator=coordinator,
+        ros2=_ros2_config(table) if _has_ros2() else None,
+        vda5050=vda,
+        ros2_table=dict(table),
+    )
+
+
+def _has_ros2() -> bool:
+    try:
+        import fleetlight.adapters.ros2  # noqa: F401  (checks the extra, imports nothing)
+    except ImportError:
+        return False
+    return True
+
+
+def _ros2_config(table: dict[str, Any]) -> Ros2Config:
+    from fleetlight.adapters.ros2.fleet import Ros2Fleet
+    from fleetlight.adapters.ros2.transport import Ros2Config
+    from fleetlight.configfile import ConfigError, build
+
+    ros2 = dict(table)
     fleet_keys = {f.name for f in dataclasses.fields(Ros2Fleet)}
     fleet = {k: ros2.pop(k) for k in list(ros2) if k in fleet_keys}
     if "fleet" in ros2:
         raise ConfigError("'ros2.fleet': write the fleet's keys in [ros2] itself")
-    ros2_cfg = build(Ros2Config, ros2, "ros2")
-    ros2_cfg = dataclasses.replace(ros2_cfg, fleet=build(Ros2Fleet, fleet, "ros2"))
-    vda = data.get("vda5050") or {}
-    if not isinstance(vda, dict):
-        raise ConfigError("'vda5050' must be a table of keys")
-    return ServiceFile(
-        service=build(ServiceConfig, data.get("service") or {}, "service"),
-        coordinator=build(CoordinatorConfig, data.get("coordinator") or {}, "coordinator"),
-        ros2=ros2_cfg,
-        vda5050=vda,
+    ros2_cfg: Ros2Config = build(Ros2Config, ros2, "ros2")
+    return dataclasses.replace(ros2_cfg, fleet=build(Ros2Fleet, fleet, "ros2"))
+
+
+def _needs_extra(option: str, extra: str, error: ImportError) -> Exception:
+    """The one line for a missing extra: the option, the pip command, the missing module."""
+    missing = f"; no module {error.name!r}" if error.name else ""
+    return _cli_error(
+        f"{option} needs the {extra} extra: pip install 'fleetlight[{extra}]'{missing}"
     )
 
 
@@ -134,7 +167,7 @@ def serve(
     config: Path | None = typer.Option(None, "--config", "-c", help="TOML or YAML config."),
     record: Path | None = typer.Option(None, "--record", help="Write the session as MCAP."),
     duration: float | None = typer.Option(
-        None, "--duration", min=0.0, help="Stop after this many seconds [default: run until]."
+        None, "--duration", help="Stop after this many seconds, > 0 [default: until stopped]."
     ),
     log_format: str = typer.Option("text", "--log-format", help="text or json log lines."),
     status_every: float | None = typer.Option(
@@ -151,6 +184,14 @@ def serve(
 
     if not ros2 and vda5050 is None:
         raise _cli_error("choose a transport: --ros2 and/or --vda5050 URL")
+    from fleetlight.configfile import LIMITS
+
+    if rate is not None and not LIMITS["service.rate_hz"].holds(rate):
+        raise _cli_error(f"--rate must be {LIMITS['service.rate_hz'].text()} Hz, got {rate:g}")
+    if duration is not None and not duration > 0:
+        raise _cli_error(
+            f"--duration must be > 0 seconds (omit it to run until stopped), got {duration:g}"
+        )
     try:
         setup_logging(log_format)
     except ValueError as e:
@@ -159,6 +200,12 @@ def serve(
         file = load_service_file(config)
     except ConfigError as e:
         raise _cli_error(str(e)) from None
+    if (ros2 or record is not None) and file.ros2 is None:
+        option = "--ros2" if ros2 else "--record"
+        try:
+            import fleetlight.adapters.ros2  # noqa: F401  (raises the extra's ImportError)
+        except ImportError as e:
+            raise _needs_extra(option, "ros2", e) from None
     try:
         svc = file.service
         if rate is not None:
@@ -170,37 +217,26 @@ def serve(
             (name,) = parse_policies(policy)
             coord = dataclasses.replace(coord, policy=name)
         r2 = file.ros2
-        over: dict[str, Any] = {
-            k: v
-            for k, v in (("connect", connect), ("domain_id", domain_id), ("distro", distro))
-            if v is not None
-        }
-        r2 = dataclasses.replace(r2, **over)
-        fleet = r2.fleet
-        fover: dict[str, Any] = {k: v for k, v in (("pose", pose), ("frame", frame)) if v}
-        if robot:
-            fover["robots"] = tuple(dict.fromkeys((*fleet.robots, *robot)))
-        spec = {
-            k: v
-            for k, v in (("radius", radius), ("max_speed", max_speed), ("max_decel", max_decel))
-            if v is not None
-        }
-        if spec:
-            fover["defaults"] = dataclasses.replace(fleet.defaults, **spec)
-            fover["robot"] = {ns: dataclasses.replace(s, **spec) for ns, s in fleet.robot.items()}
-        r2 = dataclasses.replace(r2, fleet=dataclasses.replace(fleet, **fover))
+        if r2 is not None:
+            r2 = _ros2_overrides(
+                r2, connect=connect, domain_id=domain_id, distro=distro, pose=pose,
+                frame=frame, robot=robot, radius=radius, max_speed=max_speed,
+                max_decel=max_decel,
+            )  # fmt: skip
     except ValueError as e:
-        raise _cli_error(str(e)) from None
+        raise _cli_error(_in_option_words(str(e))) from None
 
     transports: list[Transport] = []
     if ros2:
         from fleetlight.adapters.ros2.transport import Ros2Transport
 
+        assert r2 is not None  # checked above
         transports.append(Ros2Transport(r2))
     if vda5050 is not None:
         transports.append(_vda5050_transport(vda5050, file.vda5050))
     recorder = None
     if record is not None:
+        assert r2 is not None  # checked above
         recorder = _recorder(record, r2)
     loop = ServiceLoop(Coordinator(coord), transports, config=svc, recorder=recorder)
     stop = threading.Event()
@@ -216,6 +252,8 @@ def serve(
         "serving %s: policy %s, %.0f Hz", names, coord.policy, svc.rate_hz,
         extra={"policy": coord.policy, "rate_hz": svc.rate_hz},
     )  # fmt: skip
+    if vda5050 is not None:
+        _warn_while_no_broker(transports[-1], vda5050, stop)
     try:
         loop.run(stop)
     finally:
@@ -225,11 +263,90 @@ def serve(
     log.info("stopped: %s", stats.line(), extra={"status": stats})
 
 
+_OPTION_WORDS = {
+    "ServiceConfig.rate_hz": "--rate",
+    "ServiceConfig.status_every": "--status-every",
+    "Ros2Config.connect": "--connect",
+    "Ros2Config.domain_id": "--domain-id",
+    "Ros2Config.distro": "--distro",
+    "Ros2Fleet.pose": "--pose",
+    "Ros2Fleet.frame": "--frame",
+    "RobotSpec.radius": "--radius",
+    "RobotSpec.max_speed": "--max-speed",
+    "RobotSpec.max_decel": "--max-decel",
+    "CoordinatorConfig.policy": "--policy",
+}
+"""A config type's field, as its command-line option (errors speak the user's words)."""
+
+
+def _in_option_words(message: str) -> str:
+    for inner, option in _OPTION_WORDS.items():
+        if inner in message:
+            return message.replace(inner, option).replace(" or None", "")
+    return message
+
+
+def _ros2_overrides(
+    r2: Ros2Config,
+    *,
+    connect: str | None,
+    domain_id: int | None,
+    distro: str | None,
+    pose: str | None,
+    frame: str | None,
+    robot: list[str] | None,
+    radius: float | None,
+    max_speed: float | None,
+    max_decel: float | None,
+) -> Ros2Config:
+    """The file's ROS 2 config with the command line's options on top (ValueError if bad)."""
+    over: dict[str, Any] = {
+        k: v
+        for k, v in (("connect", connect), ("domain_id", domain_id), ("distro", distro))
+        if v is not None
+    }
+    r2 = dataclasses.replace(r2, **over)
+    fleet = r2.fleet
+    fover: dict[str, Any] = {k: v for k, v in (("pose", pose), ("frame", frame)) if v}
+    if robot:
+        fover["robots"] = tuple(dict.fromkeys((*fleet.robots, *robot)))
+    spec = {
+        k: v
+        for k, v in (("radius", radius), ("max_speed", max_speed), ("max_decel", max_decel))
+        if v is not None
+    }
+    if spec:
+        fover["defaults"] = dataclasses.replace(fleet.defaults, **spec)
+        fover["robot"] = {ns: dataclasses.replace(s, **spec) for ns, s in fleet.robot.items()}
+    return dataclasses.replace(r2, fleet=dataclasses.replace(fleet, **fover))
+
+
+BROKER_WAIT = 3.0
+"""Seconds ``serve --vda5050`` waits for the broker before it says it is still retrying."""
+
+
+def _warn_while_no_broker(transport: Transport, url: str, stop: threading.Event) -> None:
+    """Say so, once, when the MQTT broker has not answered after :data:`BROKER_WAIT` seconds
+    (paho retries in silence), as the ROS 2 side does for a missing router."""
+    connected = getattr(transport, "connected", None)
+    if not isinstance(connected, threading.Event):
+        return
+
+    def watch() -> None:
+        if not connected.wait(BROKER_WAIT) and not stop.is_set():
+            log.warning(
+                "no MQTT broker answers at %s yet; retrying (is it running? e.g. mosquitto -p"
+                " PORT)", url,
+            )  # fmt: skip
+
+    threading.Thread(target=watch, name="broker-watch", daemon=True).start()
+
+
 def _vda5050_transport(url: str, table: dict[str, Any]) -> Transport:
     try:
         from fleetlight.adapters import vda5050 as vda
     except ImportError as e:
-        raise _cli_error(f"--vda5050 needs the vda5050 extra ({e})") from None
+        raise _needs_extra("--vda5050", "vda5050", e) from None
     from fleetlight.configfile import ConfigError
 
     try:

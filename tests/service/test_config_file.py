@@ -40,7 +40,7 @@ def test_no_file_is_every_default():
         ({"ros2": {"robot": {"r1": {"speed": 1}}}}, "unknown key 'ros2.robot.r1.speed'"),
         ({"ros2": {"robots": "robot1"}}, "'ros2.robots' must be a list"),
         ({"ros2": {"pose": "tf"}}, "'ros2.pose'"),
-        ({"service": {"rate_hz": 0}}, "'service.rate_hz' must be > 0"),
+        ({"service": {"rate_hz": 0}}, "'service.rate_hz' must be in (0, 1000]"),
         ({"coordinator": {"policy": "fifo"}}, "coordinator.policy"),
     ],
 )

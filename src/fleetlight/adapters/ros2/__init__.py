@@ -5,3 +5,15 @@ no ROS installation. :mod:`~fleetlight.adapters.ros2.wire` (key expressions,
 attachments) and :mod:`~fleetlight.adapters.ros2.messages` (message conversions) are
 pure; :mod:`~fleetlight.adapters.ros2.transport` is the Zenoh shell.
 """
+
+import importlib.util as _util
+
+# One clear line instead of a traceback from deep inside when the extra is missing (also for
+# ``python -m fleetlight.adapters.ros2.router``, which runpy reports as one line).
+_MISSING = [m for m in ("zenoh", "rosbags", "mcap") if _util.find_spec(m) is None]
+if _MISSING:
+    raise ModuleNotFoundError(
+        f"fleetlight's ROS 2 adapter needs the ros2 extra (no module {_MISSING[0]!r}):"
+        " pip install 'fleetlight[ros2]'",
+        name=_MISSING[0],
+    )

@@ -9,10 +9,21 @@ service loop's transport, ``fleetlight serve --vda5050 URL``) and :mod:`.agv` (t
 simulator's robots as AGVs, ``fleetlight sim --vda5050 URL``).
 """
 
-from fleetlight.adapters.vda5050.agv import run_agvs
-from fleetlight.adapters.vda5050.config import Vda5050Config, load_vda5050_config
-from fleetlight.adapters.vda5050.messages import report_from_state
-from fleetlight.adapters.vda5050.transport import Vda5050Transport, make_transport
+import importlib.util as _util
+
+# One clear line instead of a traceback from deep inside when the extra is missing.
+_MISSING = [m for m in ("paho", "fastjsonschema") if _util.find_spec(m) is None]
+if _MISSING:
+    raise ModuleNotFoundError(
+        f"fleetlight's VDA 5050 adapter needs the vda5050 extra (no module {_MISSING[0]!r}):"
+        " pip install 'fleetlight[vda5050]'",
+        name=_MISSING[0],
+    )
+
+from fleetlight.adapters.vda5050.agv import run_agvs  # noqa: E402
+from fleetlight.adapters.vda5050.config import Vda5050Config, load_vda5050_config  # noqa: E402
+from fleetlight.adapters.vda5050.messages import report_from_state  # noqa: E402
+from fleetlight.adapters.vda5050.transport import Vda5050Transport, make_transport  # noqa: E402
 
 __all__ = [
     "Vda5050Config",
