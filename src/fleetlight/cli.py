@@ -713,7 +713,9 @@ def _mcap_recorder(path: Path) -> McapRecorder:
     return McapRecorder(path)
 
 
-def _print_trial(result: TrialResult, dt: float, system: str) -> None:
+def _print_trial(result: TrialResult, dt: float, system: str, *, wire: bool = False) -> None:
+    """The per-robot table and the summary line. ``wire``: the coordinator ran in another
+    process (``sim``), so its own figures (zones, its deadlocks) are in that one's log."""
     coordinated = result.mode is Mode.HYBRID
     table = Table(
         title=f"{system}, {result.n_robots} robots, seed {result.seed}",
@@ -754,6 +756,8 @@ def _print_trial(result: TrialResult, dt: float, system: str) -> None:
     coordinator = (
         f", requested replans {result.requested_replans}, coordinator deadlocks"
         f" {result.coordinator_deadlocks}, largest zone {result.max_zone_robots} robots"
+        if coordinated and not wire
+        else f", requested replans {result.requested_replans} (zones: see serve's log)"
         if coordinated
         else ""
     )
@@ -763,7 +767,8 @@ def _print_trial(result: TrialResult, dt: float, system: str) -> None:
         f" {result.obstacle_collisions} robot-obstacle), patience replans {result.replans}"
         f"{coordinator}, mean speed {100 * result.mean_speed:.1f} (cells/step x100),"
         f" makespan {makespan}, deadlock events {result.deadlocks}, {result.steps} steps of"
-        f" {dt:g} s ({result.sim_time:.1f} s simulated, {result.wall_time:.2f} s wall)"
+        f" {dt:g} s ({result.sim_time:.1f} s simulated, {result.wall_time:.2f} s wall)",
+        soft_wrap=True,
     )
 
 
@@ -852,7 +857,9 @@ def experiment(
 
 @app.command()
 def report(
-    results: Path = typer.Argument(..., help="A results directory written by 'experiment'."),
+    results: Path = typer.Argument(
+        ..., metavar="DIR", help="A results directory written by 'experiment'.", show_default=False
+    ),
     out_dir: Path | None = typer.Option(
         None, "--out", "-o", help="Report directory [default: DIR/report].", show_default=False
     ),

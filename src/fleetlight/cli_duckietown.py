@@ -25,6 +25,11 @@ import typer
 
 __all__ = ["duckietown"]
 
+DEFAULT_FPS = 10.0
+DEFAULT_DICTIONARY = "DICT_4X4_50"
+MAX_DURATION = 86_400.0
+"""Simulated seconds of one demo run at most (a day)."""
+
 
 def _error(message: str) -> Exception:
     from fleetlight.cli import CliError
@@ -74,7 +79,9 @@ def duckietown(
     ),
     robots: int = typer.Option(6, "--robots", "-n", min=1, max=50, help="Number of Duckiebots."),
     seed: int = typer.Option(0, "--seed", "-s", min=0, help="Trial seed."),
-    duration: float = typer.Option(120.0, "--duration", min=0.1, help="Simulated seconds."),
+    duration: float = typer.Option(
+        120.0, "--duration", min=0.1, max=MAX_DURATION, help="Simulated seconds."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
     gif: Path | None = typer.Option(
         None, "--gif", help="Write the camera view with zones and decisions as a GIF."
@@ -85,16 +92,23 @@ def duckietown(
     frames: Path | None = typer.Option(
         None, "--frames", help="Run on real frames: a folder of images or a video file."
     ),
-    fps: float = typer.Option(10.0, "--fps", min=0.1, help="--frames: frames per second."),
+    fps: float = typer.Option(
+        DEFAULT_FPS, "--fps", min=0.1, max=1000.0, help="--frames: frames per second."
+    ),
     markers: str | None = typer.Option(
-        None, "--markers", help="Marker id -> robot, '10:duckie1,11:duckie2' [default: 10+i]."
+        None,
+        "--markers",
+        help="--frames: marker id -> robot, '10:duckie1,11:duckie2' [default: 10+i].",
     ),
     anchors: str | None = typer.Option(
         None,
         "--anchors",
-        help="Anchor id -> floor x/y (m), '0:0/0,1:4.095/0,...' [default: the map's corners].",
+        help="--frames: anchor id -> floor x/y (m), '0:0/0,1:4.095/0,...' [default: the"
+        " map's corners].",
     ),
-    dictionary: str = typer.Option("DICT_4X4_50", "--dictionary", help="ArUco dictionary."),
+    dictionary: str = typer.Option(
+        DEFAULT_DICTIONARY, "--dictionary", help="--frames: the ArUco dictionary."
+    ),
     compatible: bool = typer.Option(
         False, "--compatible", help="Movements whose lanes never touch may cross together."
     ),
@@ -118,19 +132,42 @@ def duckietown(
     if frames is not None:
         _on_frames(town, frames, fps, markers, anchors, dictionary, robots, gif, as_json)
         return
+    given = [
+        option
+        for option, value in (
+            ("--markers", markers),
+            ("--anchors", anchors),
+            ("--fps", None if fps == DEFAULT_FPS else fps),
+            ("--dictionary", None if dictionary == DEFAULT_DICTIONARY else dictionary),
+        )
+        if value is not None
+    ]
+    if given:
+        # Rendered frames carry the shipped markers (10 + i, anchors at the corners).
+        raise _error(f"{given[0]} applies to --frames (real camera frames) only")
+    from fleetlight.cli import err
+    from fleetlight.cli_progress import progress
+
     if camera or gif is not None:
         try:
             from fleetlight.duckietown.loop import run_rendered
         except ImportError:
             raise _error("--camera/--gif need OpenCV: pip install 'fleetlight[camera]'") from None
-        run = run_rendered(town, robots=robots, seed=seed, duration=duration, gif=gif)
+        with progress(err, "simulated", total=duration, unit=" s") as update:
+            run = run_rendered(
+                town, robots=robots, seed=seed, duration=duration, gif=gif, on_step=update
+            )
         result = run.result
         extra: dict[str, Any] = {"camera_frames": run.frames, "missed_detections": run.missed}
     else:
         from fleetlight.duckietown.sim import run_town
 
         try:
-            result = run_town(town, robots=robots, seed=seed, duration=duration)
+            with progress(err, "simulated", total=duration, unit=" s") as update:
+                result = run_town(
+                    town, robots=robots, seed=seed, duration=duration,
+                    on_step=lambda sim: update(sim.t),
+                )  # fmt: skip
         except ValueError as e:
             raise _error(str(e)) from None
         extra = {}
@@ -161,6 +198,9 @@ def _on_frames(
     gif: Path | None,
     as_json: bool,
 ) -> None:
+    from fleetlight.cli import err
+    from fleetlight.cli_progress import progress
+
     try:
         from fleetlight.adapters.camera import Localizer
         from fleetlight.duckietown.loop import run_frames
@@ -174,7 +214,8 @@ def _on_frames(
             robots=_markers(markers, robots),
             dictionary=dictionary,
         )
-        steps = run_frames(town, frames, loc, fps=fps, gif=gif)
+        with progress(err, "frames", total=None) as update:
+            steps = run_frames(town, frames, loc, fps=fps, gif=gif, on_frame=update)
     except ValueError as e:
         raise _error(f"--frames: {e}") from None
     rows: list[dict[str, Any]] = [

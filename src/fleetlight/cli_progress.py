@@ -79,7 +79,11 @@ class PlainLine:
         elapsed = self._clock() - self._start
         ago = f"{duration_text(elapsed)} elapsed"
         if self.total is None:
-            return f"{self.label}: {ago}"
+            return (
+                f"{self.label} {self.done:,.0f}{self.unit}, {ago}"
+                if self.done
+                else f"{self.label}: {ago}"
+            )
         frac = self.done / self.total if self.total > 0 else 1.0
         head = (
             f"{self.label} {self.done:,.0f} / {self.total:,.0f}{self.unit}"

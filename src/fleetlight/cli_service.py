@@ -21,6 +21,8 @@ import logging
 import signal
 import sys
 import threading
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -384,13 +386,25 @@ def sim(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
 ) -> None:
     """Run one trial of the paper's world in real time, its robots talking to a
-    coordinator in another process (``fleetlight serve``)."""
-    from fleetlight.cli import _config, _note_compiling, err
+    coordinator in another process (fleetlight serve)."""
+    from fleetlight.cli import _config, _note_compiling, _prepare, err
+    from fleetlight.cli_progress import progress
     from fleetlight.sim.scenario import Scenario
 
     if ros2 == (vda5050 is not None):
         raise _cli_error("choose one wire: --ros2 or --vda5050 URL")
     cfg = _config(config)
+    _prepare(cfg.workload, cfg.sim)  # the pre-flight check of run and experiment
+    if ros2:
+        try:
+            from fleetlight.adapters.ros2.robots import SimulatedRos2Robots
+        except ImportError as e:
+            raise _needs_extra("--ros2", "ros2", e) from None
+    else:
+        try:
+            from fleetlight.adapters import vda5050 as vda
+        except ImportError as e:
+            raise _needs_extra("--vda5050", "vda5050", e) from None
     try:
         scenario = Scenario.paper(robots, seed, config=cfg.sim)
     except ValueError as e:
@@ -398,32 +412,64 @@ def sim(
     _note_compiling()
     stop = threading.Event()
     _stop_on_signals(stop.set)
+    started = time.monotonic()
+    timeout = scenario.config.timeout
     if ros2:
-        from fleetlight.adapters.ros2.robots import SimulatedRos2Robots
-
         try:
             fleet = SimulatedRos2Robots(
                 scenario, connect=connect, domain_id=domain_id, distro=distro, pose=pose,
                 time_scale=time_scale,
             )  # fmt: skip
         except ValueError as e:
-            raise _cli_error(str(e)) from None
-        err.print(f"serve these robots with: fleetlight serve --ros2 {fleet.serve_hint()}")
-        try:
-            result = fleet.run(stop)
-        except TimeoutError as e:
-            raise _cli_error(str(e)) from None
+            raise _cli_error(_in_option_words(str(e).replace("pose must", "--pose must"))) from None
+        err.print(
+            f"serve these robots with: fleetlight serve --ros2 {fleet.serve_hint()}",
+            soft_wrap=True,
+            markup=False,
+        )
+        with progress(err, "simulated", total=timeout, unit=" s") as update:
+            watch = threading.Thread(
+                target=_follow, args=(lambda: fleet.sim.t, update, stop), daemon=True
+            )
+            watch.start()
+            try:
+                result = fleet.run(stop)
+            except TimeoutError as e:
+                raise _cli_error(str(e)) from None
+            finally:
+                stop.set()
     else:
-        try:
-            from fleetlight.adapters import vda5050 as vda
-        except ImportError as e:
-            raise _cli_error(f"--vda5050 needs the vda5050 extra ({e})") from None
         assert vda5050 is not None
-        result = vda.run_agvs(vda5050, scenario, stop=stop, time_scale=time_scale)
+        with progress(err, "simulated", total=timeout, unit=" s") as update:
+            result = vda.run_agvs(
+                vda5050, scenario, stop=stop, time_scale=time_scale,
+                on_step=lambda sim, _agvs: update(sim.t),
+            )  # fmt: skip
+    # The simulator's own wall_time counts its computing only; a wire run is paced in real
+    # time, so the time it took is the elapsed time.
+    result = dataclasses.replace(result, wall_time=time.monotonic() - started)
     summary = {**result.summary(), "wire": "ros2" if ros2 else "vda5050"}
+    for k in WIRE_UNKNOWN:  # the coordinator's, in the serve process: see its log
+        summary.pop(k, None)
     if as_json:
         sys.stdout.write(json.dumps(summary, default=str) + "\n")
     else:
         from fleetlight.cli import _print_trial
 
-        _print_trial(result, scenario.config.dt, "hybrid over " + summary["wire"])
+        _print_trial(result, scenario.config.dt, "hybrid over " + summary["wire"], wire=True)
+
+
+WIRE_UNKNOWN = ("max_zone_robots", "coordinator_deadlocks")
+"""Figures only the coordinator knows; over a wire it runs in ``fleetlight serve``, which
+logs them (zones, deadlocks), and the simulator side would print 0."""
+
+
+def _follow(
+    now: Callable[[], float],
+    update: Callable[[float], None],
+    stop: threading.Event,
+    every: float = 0.5,
+) -> None:
+    """Pass ``now()`` to ``update`` every ``every`` s until ``stop`` (a wire run's clock)."""
+    while not stop.wait(every):
+        update(now())

@@ -16,8 +16,9 @@ pipeline over a folder of images or a video.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -138,10 +139,12 @@ class CameraLoop:
         self._seq = 0
 
     def step(
-        self, image: np.ndarray, now: float, intents: Mapping[str, str] | None = None
+        self, image: np.ndarray | None, now: float, intents: Mapping[str, str] | None = None
     ) -> LoopStep:
         """Take one frame taken at ``now`` seconds; ``intents`` optionally gives robots'
-        movement labels (``"<side>:<turn>"``) for zones with compatible movements."""
+        movement labels (``"<side>:<turn>"``) for zones with compatible movements. A frame
+        that could not be read (None) or that OpenCV fails on sees no robot: robots keep
+        their last pose until stale, and the step's problems say why."""
         tracked = self.tracker.update(image, now)
         return self.decide(
             tracked.poses, tracked.stamps, now, tracked.stale, tracked.problems, intents
@@ -284,10 +287,12 @@ def run_rendered(
     gif: str | Path | None = None,
     gif_fps: float = 5.0,
     gif_width: int = 640,
+    on_step: Callable[[float], None] | None = None,
 ) -> RenderedRun:
     """A :func:`~fleetlight.duckietown.sim.run_town` trial whose coordinator sees the robots
     only through rendered camera frames and the ArUco pipeline (one frame per coordinator
-    update), optionally written to ``gif`` with zones and decisions drawn on it."""
+    update), optionally written to ``gif`` with zones and decisions drawn on it.
+    ``on_step(t)`` after every step, with the simulated seconds (progress)."""
     cam = camera or CameraSpec(blur=0.7, noise=1.0)
     renderer = TownRenderer(town, camera=cam)
     ids = marker_ids(robots)
@@ -332,6 +337,8 @@ def run_rendered(
             scale = gif_width / shot.shape[1]
             shots.append(cv2.resize(shot, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA))
             frames.clear()
+        if on_step is not None:
+            on_step(sim.t)
     if gif is not None:
         write_gif(gif, shots, gif_fps)
     return RenderedRun(
@@ -342,17 +349,15 @@ def run_rendered(
     )
 
 
-def _read_frames(source: str | Path, fps: float) -> Iterator[tuple[float, np.ndarray]]:
+def _read_frames(source: str | Path, fps: float) -> Iterator[tuple[float, np.ndarray | None, str]]:
+    """(time, image or None if it cannot be read, its name) of every frame."""
     p = Path(source)
     if p.is_dir():
         files = sorted(f for f in p.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES)
         if not files:
             raise ValueError(f"{p}: no image files ({', '.join(IMAGE_SUFFIXES)})")
         for i, f in enumerate(files):
-            img = cv2.imread(str(f), cv2.IMREAD_COLOR)
-            if img is None:
-                raise ValueError(f"{f}: cannot read the image")
-            yield i / fps, img
+            yield i / fps, cv2.imread(str(f), cv2.IMREAD_COLOR), f.name
         return
     cap = cv2.VideoCapture(str(p))
     if not cap.isOpened():
@@ -364,7 +369,7 @@ def _read_frames(source: str | Path, fps: float) -> Iterator[tuple[float, np.nda
             ok, img = cap.read()
             if not ok:
                 break
-            yield i / rate, img
+            yield i / rate, img, f"frame {i}"
             i += 1
     finally:
         cap.release()
@@ -379,20 +384,35 @@ def run_frames(
     gif: str | Path | None = None,
     gif_every: int = 1,
     gif_width: int = 640,
+    on_frame: Callable[[int], None] | None = None,
 ) -> list[LoopStep]:
     """The loop over a folder of images (sorted by name, ``fps`` frames per second) or a
-    video file; optionally a GIF of the frames with zones and decisions drawn on."""
+    video file; optionally a GIF of the frames with zones and decisions drawn on. A frame
+    that cannot be read or processed is a frame with nothing seen, its problem named with
+    the file (or frame number): the run goes on. ``on_frame(i)`` after each frame."""
     loop = CameraLoop(town, localizer)
     steps: list[LoopStep] = []
     shots: list[np.ndarray] = []
-    for i, (t, img) in enumerate(_read_frames(source, fps)):
+    for i, (t, img, name) in enumerate(_read_frames(source, fps)):
         st = loop.step(img, t)
+        if img is None or any(p.startswith("OpenCV") for p in st.problems):
+            named = tuple(
+                f"{name}: {p}" if p.startswith(("OpenCV", "the frame")) else p for p in st.problems
+            )
+            st = dataclasses.replace(st, problems=named)
         steps.append(st)
         hom = loop.tracker.homography
-        if gif is not None and i % gif_every == 0 and hom is not None:
-            shot = draw_overlay(img, town, st, np.linalg.inv(hom))
-            scale = gif_width / shot.shape[1]
-            shots.append(cv2.resize(shot, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA))
+        if gif is not None and img is not None and i % gif_every == 0 and hom is not None:
+            try:
+                shot = draw_overlay(img, town, st, np.linalg.inv(hom))
+                scale = gif_width / shot.shape[1]
+                shot = cv2.resize(shot, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+            except cv2.error:  # a frame OpenCV cannot draw on: left out of the GIF
+                pass
+            else:
+                shots.append(shot)
+        if on_frame is not None:
+            on_frame(i + 1)
     if gif is not None:
         if not shots:
             raise ValueError("no frame showed enough anchors to draw the GIF")

@@ -37,6 +37,7 @@ __all__ = [
     "PoseTracker",
     "Tracked",
     "homography_from_anchors",
+    "opencv_reason",
 ]
 
 Pose = tuple[float, float, float]
@@ -58,7 +59,10 @@ def homography_from_anchors(
         raise ValueError(f"need 4 anchors to fit the floor homography, saw {len(ids)}: {ids}")
     src = np.array([image_points[i] for i in ids], dtype=np.float64)
     dst = np.array([floor_points[i] for i in ids], dtype=np.float64)
-    h, _ = cv2.findHomography(src, dst, 0)
+    try:
+        h, _ = cv2.findHomography(src, dst, 0)
+    except cv2.error:  # degenerate points OpenCV refuses outright
+        h = None
     if h is None or not np.isfinite(h).all() or abs(np.linalg.det(h)) < 1e-18:
         raise ValueError(f"anchors {ids} do not fix a homography (three on a line?)")
     return np.asarray(h, dtype=np.float64)
@@ -84,6 +88,17 @@ class Detection:
     """Marker ids seen more than once in the image (not used)."""
     missing: tuple[str, ...]
     """Robots whose marker was not seen (or not usable) in this image."""
+    error: str | None = None
+    """Why no marker could be looked for (the frame could not be read, or OpenCV failed
+    on it): the frame is then a frame with nothing seen, and the run goes on."""
+
+
+def opencv_reason(e: Exception) -> str:
+    """OpenCV's error in one line: its assertion (``nContours.size() >= 2 ...``), without
+    the source file and function it names first."""
+    text = " ".join(str(e).split())
+    err = getattr(e, "err", None)
+    return str(err) if isinstance(err, str) and err else text
 
 
 _DICTS = {
@@ -168,10 +183,21 @@ class Localizer:
             int(i) for i in ids.ravel()
         ]
 
-    def detect(self, image: np.ndarray, homography: FloatArray | None = None) -> Detection:
+    def detect(self, image: np.ndarray | None, homography: FloatArray | None = None) -> Detection:
         """Everything one image shows; ``homography`` is a fallback used only when the
-        image has too few anchors (the tracker passes the last good one)."""
-        corners, ids = self.markers(image)
+        image has too few anchors (the tracker passes the last good one). An image that
+        could not be read (None) or that OpenCV fails on shows nothing, with ``error``
+        saying why: one bad frame must not end a run."""
+        error = None
+        corners: list[FloatArray] = []
+        ids: list[int] = []
+        if image is None:
+            error = "the frame could not be read"
+        else:
+            try:
+                corners, ids = self.markers(image)
+            except cv2.error as e:  # e.g. contour refinement's nContours.size() >= 2
+                error = f"OpenCV could not process the frame: {opencv_reason(e)}"
         counts: dict[int, int] = {}
         for i in ids:
             counts[i] = counts.get(i, 0) + 1
@@ -198,6 +224,7 @@ class Localizer:
             unknown=unknown,
             duplicates=dup,
             missing=missing,
+            error=error,
         )
 
     def _pose(self, h: FloatArray, corners: FloatArray) -> Pose:
@@ -214,7 +241,7 @@ class Localizer:
         v = e + np.array([-side[1], side[0]])
         return float(centre[0]), float(centre[1]), math.atan2(float(v[1]), float(v[0]))
 
-    def locate(self, image: np.ndarray) -> dict[str, Pose]:
+    def locate(self, image: np.ndarray | None) -> dict[str, Pose]:
         """{robot id: (x, y, heading)} in metres and radians from one BGR or grey image.
 
         Robots not seen are absent; unknown and duplicate marker ids are in
@@ -266,7 +293,7 @@ class PoseTracker:
         """The last good image-to-floor homography (px -> m), if any."""
         return self._h
 
-    def update(self, image: np.ndarray, now: float) -> Tracked:
+    def update(self, image: np.ndarray | None, now: float) -> Tracked:
         d = self.localizer.detect(image, homography=self._h)
         if d.homography is not None:
             self._h = d.homography
@@ -275,6 +302,8 @@ class PoseTracker:
             self._stamps[rid] = now
         fresh = {r for r, t in self._stamps.items() if now - t <= self.stale_after}
         problems = []
+        if d.error is not None:
+            problems.append(d.error)
         if d.duplicates:
             problems.append(f"marker ids seen more than once (not used): {list(d.duplicates)}")
         if d.unknown:
