@@ -57,6 +57,9 @@ def test_lifelong_json_has_the_contract_keys(
     assert doc["tasks_completed"] + doc["tasks_in_progress"] == doc["tasks_started"]
     assert len(doc["tasks"]) == doc["tasks_started"]
     assert doc["scenario"]["seed"] == 1
+    # one-trip metrics would mislead here (a success rate of 0, no makespan)
+    assert "success_rate" not in doc
+    assert "makespan" not in doc
 
 
 @pytest.mark.slow
