@@ -370,12 +370,52 @@ def _report(results: Path, report_dir: Path | None, plan: SweepPlan | None = Non
                 f"[{colour.get(v, 'white')}]{v}[/]",
             )
         err.print(table)
+    summary_csv = paths.out_dir / "summary.csv"
+    if any(p == summary_csv for p in paths.tables):
+        _print_systems(pd.read_csv(summary_csv))
     err.print(paths.coverage.summary(), soft_wrap=True, markup=False)
     for w in paths.coverage.warnings():
         err.print(f"warning: {w.replace('**', '')}", soft_wrap=True, markup=False)
     _wrote("report:", paths.markdown)
     for p in paths.figures:
         _wrote("  figure", p)
+
+
+SYSTEM_ROWS = (
+    ("success %", "success_rate_mean", "{:.1f}"),
+    ("speed (cells/step x 100)", "speed_mean", "{:.1f}"),
+    ("STOP s per robot", "stop_time_mean", "{:.1f}"),
+    ("robot-robot contacts", "robot_collisions", "{:.0f}"),
+)
+"""The rows of the systems' comparison: label, summary.csv column, format."""
+
+
+def _print_systems(summary: Any) -> None:
+    """The systems side by side at the three largest robot counts (the README's table; the
+    precedence policy beside the paper's two systems), when the sweep has several."""
+    columns = {"system", "n_robots"} | {c for _, c, _ in SYSTEM_ROWS}
+    if not columns <= set(summary.columns) or summary["system"].nunique() < 2:
+        return
+    counts = sorted(summary["n_robots"].unique())[-3:]
+    systems = sorted(summary["system"].unique(), key=lambda n: (n == "decentralized", n))
+    table = Table(
+        title=f"The systems at {' / '.join(str(n) for n in counts)} robots",
+        show_lines=False,
+    )
+    table.add_column("")
+    for name in systems:
+        table.add_column(name, overflow="fold")
+    for label, column, fmt in SYSTEM_ROWS:
+        cells = []
+        for name in systems:
+            if column == "stop_time_mean" and name == "decentralized":
+                cells.append("-")  # no coordinator, no STOP
+                continue
+            rows = summary[summary["system"] == name].set_index("n_robots")[column]
+            values = [rows.get(n) for n in counts]
+            cells.append(" / ".join("-" if v is None or v != v else fmt.format(v) for v in values))
+        table.add_row(label, *cells)
+    err.print(table)
 
 
 def _version(value: bool) -> None:
