@@ -147,6 +147,11 @@ VDA5050 = ("paho", "fastjsonschema")
             ["sim", "--vda5050", "mqtt://127.0.0.1:1"],
             "--vda5050 needs the vda5050 extra: pip install 'fleetlight[vda5050]'",
         ),
+        (
+            ("dask", "distributed"),
+            ["experiment", "--cluster", "tcp://127.0.0.1:1", "--out", "results"],
+            "--cluster needs the cluster extra: pip install 'fleetlight[cluster]'",
+        ),
     ],
 )
 def test_a_missing_extra_is_one_line_naming_pip_install(
@@ -160,6 +165,7 @@ def test_a_missing_extra_is_one_line_naming_pip_install(
     proc = run_without(hidden, f"from fleetlight.cli import main\nmain({args!r})")
     line = one_line(proc.returncode, proc.stderr)
     assert message in line
+    assert not (tmp_path / "results").exists()  # said before creating anything
 
 
 def test_the_ros2_router_without_the_extra_names_pip_install() -> None:

@@ -221,6 +221,14 @@ def _backend(jobs: int | None, cluster: str | None) -> Backend:
             raise CliError(
                 "--jobs and --cluster exclude each other (the cluster has its own workers)"
             )
+        import importlib.util
+
+        try:
+            have_dask = importlib.util.find_spec("distributed") is not None
+        except ValueError:  # a module hidden as None in sys.modules
+            have_dask = False
+        if not have_dask:  # say so before creating the results directory
+            raise CliError("--cluster needs the cluster extra: pip install 'fleetlight[cluster]'")
         return DaskBackend(address=cluster)
     n = _default_jobs() if jobs is None else jobs
     if n < 1:
@@ -344,7 +352,8 @@ def _report(results: Path, report_dir: Path | None, plan: SweepPlan | None = Non
     from fleetlight.experiments.store import StoreError
 
     try:
-        paths = write_report(results, report_dir, plan=plan)
+        with progress(err, "writing the report", total=None):  # figures: seconds each
+            paths = write_report(results, report_dir, plan=plan)
     except (StoreError, ReportError) as e:
         raise CliError(str(e)) from None
     import pandas as pd

@@ -108,7 +108,8 @@ def _ros2_config(table: dict[str, Any]) -> Ros2Config:
 
 def _needs_extra(option: str, extra: str, error: ImportError) -> Exception:
     """The one line for a missing extra: the option, the pip command, the missing module."""
-    missing = f"; no module {error.name!r}" if error.name else ""
+    name = error.name or ""
+    missing = f"; no module {name!r}" if name and not name.startswith("fleetlight") else ""
     return _cli_error(
         f"{option} needs the {extra} extra: pip install 'fleetlight[{extra}]'{missing}"
     )

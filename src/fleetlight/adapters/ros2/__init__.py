@@ -15,5 +15,7 @@ if _MISSING:
     raise ModuleNotFoundError(
         f"fleetlight's ROS 2 adapter needs the ros2 extra (no module {_MISSING[0]!r}):"
         " pip install 'fleetlight[ros2]'",
-        name=_MISSING[0],
+        # named for this package: `python -m` of a module in it (the ROS 2 router) then
+        # prints this as one line, not a traceback (runpy's rule for a missing parent)
+        name=__name__,
     )

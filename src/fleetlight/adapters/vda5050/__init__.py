@@ -17,7 +17,9 @@ if _MISSING:
     raise ModuleNotFoundError(
         f"fleetlight's VDA 5050 adapter needs the vda5050 extra (no module {_MISSING[0]!r}):"
         " pip install 'fleetlight[vda5050]'",
-        name=_MISSING[0],
+        # named for this package: `python -m` of a module in it (the ROS 2 router) then
+        # prints this as one line, not a traceback (runpy's rule for a missing parent)
+        name=__name__,
     )
 
 from fleetlight.adapters.vda5050.agv import run_agvs  # noqa: E402
