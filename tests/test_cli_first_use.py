@@ -209,3 +209,27 @@ def test_written_paths_stay_on_one_line_at_40_columns(tmp_path: Path) -> None:
     assert len(str(snap)) > 200
     assert f"wrote {snap}" in proc.stderr.splitlines()
     assert snap.stat().st_size > 0
+
+
+# -- the report's console output leads with what the README leads with -----------------------
+
+
+def test_the_report_sets_the_systems_side_by_side_as_the_readme_does(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import pandas as pd
+
+    from fleetlight.cli import _print_systems
+
+    _print_systems(pd.read_csv(ROOT / "docs" / "results" / "paper-protocol" / "summary.csv"))
+    err = capsys.readouterr().err
+    readme = (ROOT / "README.md").read_text()
+    # the README's table at 8 / 9 / 10 robots, hybrid-precedence's column
+    for ours, theirs in [
+        ("98.5/99.1/99.2", "98.5 / 99.1 / 99.2"),
+        ("17.2/16.5/16.0", "17.2 / 16.5 / 16.0"),
+        ("5.2/7.0/8.3", "5.2 / 7.0 / 8.3"),
+    ]:
+        assert ours in err
+        assert theirs in readme
+    assert "The systems at 8/9/10 robots" in err

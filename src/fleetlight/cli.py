@@ -392,9 +392,9 @@ def _report(results: Path, report_dir: Path | None, plan: SweepPlan | None = Non
 
 SYSTEM_ROWS = (
     ("success %", "success_rate_mean", "{:.1f}"),
-    ("speed (cells/step x 100)", "speed_mean", "{:.1f}"),
-    ("STOP s per robot", "stop_time_mean", "{:.1f}"),
-    ("robot-robot contacts", "robot_collisions", "{:.0f}"),
+    ("speed x100", "speed_mean", "{:.1f}"),
+    ("STOP s", "stop_time_mean", "{:.1f}"),
+    ("contacts", "robot_collisions", "{:.0f}"),
 )
 """The rows of the systems' comparison: label, summary.csv column, format."""
 
@@ -408,12 +408,13 @@ def _print_systems(summary: Any) -> None:
     counts = sorted(summary["n_robots"].unique())[-3:]
     systems = sorted(summary["system"].unique(), key=lambda n: (n == "decentralized", n))
     table = Table(
-        title=f"The systems at {' / '.join(str(n) for n in counts)} robots",
-        show_lines=False,
+        title=f"The systems at {'/'.join(str(n) for n in counts)} robots",
+        caption="speed: cells/step x 100; STOP: s per robot; contacts: robot-robot, all runs",
+        box=box.SIMPLE_HEAD,
     )
     table.add_column("")
     for name in systems:
-        table.add_column(name, overflow="fold")
+        table.add_column(name, no_wrap=True)
     for label, column, fmt in SYSTEM_ROWS:
         cells = []
         for name in systems:
@@ -422,7 +423,7 @@ def _print_systems(summary: Any) -> None:
                 continue
             rows = summary[summary["system"] == name].set_index("n_robots")[column]
             values = [rows.get(n) for n in counts]
-            cells.append(" / ".join("-" if v is None or v != v else fmt.format(v) for v in values))
+            cells.append("/".join("-" if v is None or v != v else fmt.format(v) for v in values))
         table.add_row(label, *cells)
     err.print(table)
 
