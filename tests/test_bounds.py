@@ -170,3 +170,24 @@ def test_limits_of_the_coordinator_and_the_service_name_their_key() -> None:
     with pytest.raises(ConfigError, match=r"^'coordinator.max_segment' must be >= 0.01"):
         parse_config({"coordinator": {"max_segment": 1e-9}})
     assert set(LIMITS).isdisjoint(RULES)
+
+
+def test_the_sweeps_preflight_refuses_a_config_built_in_code_before_allocating() -> None:
+    """A config made in Python skips the file's checks; the pre-flight check still runs."""
+    import dataclasses
+
+    from fleetlight.configfile import RunConfig
+    from fleetlight.experiments.plan import STUDY_SYSTEMS, SweepPlan
+    from fleetlight.experiments.runner import PreflightError, preflight
+    from fleetlight.sim.config import WorldConfig
+
+    plan = SweepPlan(robot_counts=(1,), trials=1, systems=STUDY_SYSTEMS, base_seed=0)
+    huge = RunConfig(sim=SimConfig(world=WorldConfig(size=100_000)))
+    with pytest.raises(PreflightError, match=r"'world\.size' = 100000 is a map of"):
+        preflight(plan, huge)
+    fine = SimConfig()
+    slow = RunConfig(
+        sim=dataclasses.replace(fine, dwa=dataclasses.replace(fine.dwa, predict_time=1e6))
+    )
+    with pytest.raises(PreflightError, match=r"'dwa\.predict_time': DWA would score"):
+        preflight(plan, slow)

@@ -94,16 +94,25 @@ def simulate(spec: TrialSpec, config: RunConfig) -> TrialResult | LifelongResult
 def preflight(plan: SweepPlan, config: RunConfig) -> None:
     """Check that the plan can run with ``config`` before starting it; PreflightError if not.
 
-    Loads the workload's map, draws the scenario of the largest robot count's first trial and
-    steps it once under every system: a config no trial could run with (a map that cannot be
-    read, robots that cannot be placed, a policy that fails) stops the sweep here, not in
-    every trial.
+    Checks the work the config asks for (:func:`fleetlight.configfile.work_problems`: a map,
+    DWA step or trial too large to run), loads the workload's map, draws the scenario of the
+    largest robot count's first trial and steps it once under every system: a config no
+    trial could run with (a map that cannot be read, robots that cannot be placed, a policy
+    that fails) stops the sweep here, not in every trial.
     """
+    from fleetlight.configfile import grid_problem, work_problems
+
     n = max(plan.robot_counts)
     seed = trial_seed(plan.base_seed, n, 0)
     work = config.workload
+    size = config.sim.world.size
+    if work.map is None and (problem := grid_problem(size, size, f"'world.size' = {size}")):
+        raise PreflightError(f"the config cannot run: {problem}")  # before allocating it
     try:
         ready = work.prepare(config.sim)
+        seconds = ready.sim.timeout if work.duration is None else work.duration
+        for problem in work_problems(ready.sim, seconds=seconds)[:1]:
+            raise ValueError(problem)
         tasks = ready.task_source(work, seed)
         scenario = ready.scenario(work, n, seed, tasks)
     except ValueError as e:
