@@ -14,6 +14,10 @@ the key (``'robot.max_speed' must be > 0, got -2.0``): numbers must be finite, e
 field lies in its range (:data:`RULES`), related fields agree (``patience_max >=
 patience_min``, a timeout of at least one step, pillars that fit the map), and the
 coordinator's own checks (``CoordinatorConfig``) are reported under ``coordinator.<key>``.
+No accepted config can hang or exhaust memory: products of keys are bounded too
+(:func:`work_problems`: map cells, DWA rollouts per robot and step, steps per trial, and a
+robot moving at most its diameter per step), checked again by every simulating command on
+the config as scaled to the workload's robot.
 
 >>> cfg = parse_config({"timeout": 20, "dwa": {"heading_weight": 0.3}})
 >>> cfg.sim.timeout, cfg.sim.dwa.heading_weight, cfg.coordinator.arrival_threshold
@@ -253,7 +257,9 @@ def parse_config(data: Any) -> RunConfig:
     coord = _build(CoordinatorConfig, coordinator, "coordinator")
     work = _build(Workload, workload, "workload")
     _check_relations(sim)
-    check_work(sim, seconds=sim.timeout if work.duration is None else work.duration)
+    if work.robot_diameter is None and work.robot_speed is None:
+        # else the config is scaled to the robot first: the commands check it scaled
+        check_work(sim, seconds=sim.timeout if work.duration is None else work.duration)
     return RunConfig(sim=sim, coordinator=coord, workload=work)
 
 
