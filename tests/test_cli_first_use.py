@@ -3,14 +3,27 @@ the user's words, paths print whole at any width, figures that would mislead are
 
 from __future__ import annotations
 
+import logging
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from tests.test_cli import TINY_TOML, cli
+
+
+@pytest.fixture(autouse=True)
+def _restore_fleetlight_logging() -> Iterator[None]:
+    """``serve`` sets up the "fleetlight" logger for the process (its own handler, no
+    propagation); put it back, so that later tests' caplog still sees its records."""
+    logger = logging.getLogger("fleetlight")
+    saved = (logger.handlers[:], logger.level, logger.propagate)
+    yield
+    logger.handlers[:], logger.level, logger.propagate = saved[0], saved[1], saved[2]
+
 
 ROOT = Path(__file__).resolve().parents[1]
 

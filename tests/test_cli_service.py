@@ -2,11 +2,23 @@
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from tests.test_cli import cli
+
+
+@pytest.fixture(autouse=True)
+def _restore_fleetlight_logging() -> Iterator[None]:
+    """``serve`` sets up the "fleetlight" logger for the process (its own handler, no
+    propagation); put it back, so that later tests' caplog still sees its records."""
+    logger = logging.getLogger("fleetlight")
+    saved = (logger.handlers[:], logger.level, logger.propagate)
+    yield
+    logger.handlers[:], logger.level, logger.propagate = saved[0], saved[1], saved[2]
 
 
 @pytest.mark.parametrize("command", [["serve"], ["sim"]])
