@@ -8,3 +8,17 @@ their token strings), :mod:`~fleetlight.adapters.ros2.rosbag2` (rosbag2's metada
 :mod:`~fleetlight.adapters.ros2.session` and :mod:`~fleetlight.adapters.ros2.transport`
 are the Zenoh shell.
 """
+
+import importlib.util as _util
+
+# One clear line instead of a traceback from deep inside when the extra is missing (also for
+# ``python -m fleetlight.adapters.ros2.router``, which runpy reports as one line).
+_MISSING = [m for m in ("zenoh", "rosbags", "mcap") if _util.find_spec(m) is None]
+if _MISSING:
+    raise ModuleNotFoundError(
+        f"fleetlight's ROS 2 adapter needs the ros2 extra (no module {_MISSING[0]!r}):"
+        " pip install 'fleetlight[ros2]'",
+        # named for this package: `python -m` of a module in it (the ROS 2 router) then
+        # prints this as one line, not a traceback (runpy's rule for a missing parent)
+        name=__name__,
+    )
