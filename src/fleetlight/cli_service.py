@@ -196,74 +196,78 @@ def serve(
             f"--duration must be > 0 seconds (omit it to run until stopped), got {duration:g}"
         )
     try:
-        setup_logging(log_format)
+        restore_logging = setup_logging(log_format)
     except ValueError as e:
         raise _cli_error(f"--log-format: {e}") from None
+    # logging goes back as it was when serve returns (it may run inside a larger program)
     try:
-        file = load_service_file(config)
-    except ConfigError as e:
-        raise _cli_error(str(e)) from None
-    if (ros2 or record is not None) and file.ros2 is None:
-        option = "--ros2" if ros2 else "--record"
         try:
-            import fleetlight.adapters.ros2  # noqa: F401  (raises the extra's ImportError)
-        except ImportError as e:
-            raise _needs_extra(option, "ros2", e) from None
-    try:
-        svc = file.service
-        if rate is not None:
-            svc = dataclasses.replace(svc, rate_hz=rate)
-        if status_every is not None:
-            svc = dataclasses.replace(svc, status_every=status_every)
-        coord = file.coordinator
-        if policy is not None:
-            (name,) = parse_policies(policy)
-            coord = dataclasses.replace(coord, policy=name)
-        r2 = file.ros2
-        if r2 is not None:
-            r2 = _ros2_overrides(
-                r2, connect=connect, domain_id=domain_id, distro=distro, pose=pose,
-                frame=frame, robot=robot, radius=radius, max_speed=max_speed,
-                max_decel=max_decel,
-            )  # fmt: skip
-    except ValueError as e:
-        raise _cli_error(_in_option_words(str(e))) from None
+            file = load_service_file(config)
+        except ConfigError as e:
+            raise _cli_error(str(e)) from None
+        if (ros2 or record is not None) and file.ros2 is None:
+            option = "--ros2" if ros2 else "--record"
+            try:
+                import fleetlight.adapters.ros2  # noqa: F401  (raises the extra's ImportError)
+            except ImportError as e:
+                raise _needs_extra(option, "ros2", e) from None
+        try:
+            svc = file.service
+            if rate is not None:
+                svc = dataclasses.replace(svc, rate_hz=rate)
+            if status_every is not None:
+                svc = dataclasses.replace(svc, status_every=status_every)
+            coord = file.coordinator
+            if policy is not None:
+                (name,) = parse_policies(policy)
+                coord = dataclasses.replace(coord, policy=name)
+            r2 = file.ros2
+            if r2 is not None:
+                r2 = _ros2_overrides(
+                    r2, connect=connect, domain_id=domain_id, distro=distro, pose=pose,
+                    frame=frame, robot=robot, radius=radius, max_speed=max_speed,
+                    max_decel=max_decel,
+                )  # fmt: skip
+        except ValueError as e:
+            raise _cli_error(_in_option_words(str(e))) from None
 
-    transports: list[Transport] = []
-    if ros2:
-        from fleetlight.adapters.ros2.transport import Ros2Transport
+        transports: list[Transport] = []
+        if ros2:
+            from fleetlight.adapters.ros2.transport import Ros2Transport
 
-        assert r2 is not None  # checked above
-        transports.append(Ros2Transport(r2))
-    if vda5050 is not None:
-        transports.append(_vda5050_transport(vda5050, file.vda5050))
-    recorder = None
-    if record is not None:
-        assert r2 is not None  # checked above
-        recorder = _recorder(record, r2)
-    loop = ServiceLoop(Coordinator(coord), transports, config=svc, recorder=recorder)
-    stop = threading.Event()
-    stopper = loop.stop_on(stop)
-    _stop_on_signals(stopper)
-    timer = None
-    if duration is not None:
-        timer = threading.Timer(duration, stopper)
-        timer.daemon = True
-        timer.start()
-    names = ", ".join(t.name for t in transports)
-    log.info(
-        "serving %s: policy %s, %.0f Hz", names, coord.policy, svc.rate_hz,
-        extra={"policy": coord.policy, "rate_hz": svc.rate_hz},
-    )  # fmt: skip
-    if vda5050 is not None:
-        _warn_while_no_broker(transports[-1], vda5050, stop)
-    try:
-        loop.run(stop)
+            assert r2 is not None  # checked above
+            transports.append(Ros2Transport(r2))
+        if vda5050 is not None:
+            transports.append(_vda5050_transport(vda5050, file.vda5050))
+        recorder = None
+        if record is not None:
+            assert r2 is not None  # checked above
+            recorder = _recorder(record, r2)
+        loop = ServiceLoop(Coordinator(coord), transports, config=svc, recorder=recorder)
+        stop = threading.Event()
+        stopper = loop.stop_on(stop)
+        _stop_on_signals(stopper)
+        timer = None
+        if duration is not None:
+            timer = threading.Timer(duration, stopper)
+            timer.daemon = True
+            timer.start()
+        names = ", ".join(t.name for t in transports)
+        log.info(
+            "serving %s: policy %s, %.0f Hz", names, coord.policy, svc.rate_hz,
+            extra={"policy": coord.policy, "rate_hz": svc.rate_hz},
+        )  # fmt: skip
+        if vda5050 is not None:
+            _warn_while_no_broker(transports[-1], vda5050, stop)
+        try:
+            loop.run(stop)
+        finally:
+            if timer is not None:
+                timer.cancel()
+        stats = loop.stats()
+        log.info("stopped: %s", stats.line(), extra={"status": stats})
     finally:
-        if timer is not None:
-            timer.cancel()
-    stats = loop.stats()
-    log.info("stopped: %s", stats.line(), extra={"status": stats})
+        restore_logging()
 
 
 _OPTION_WORDS = {

@@ -16,6 +16,7 @@ import json
 import logging
 import math
 import sys
+from collections.abc import Callable
 from typing import Any
 
 __all__ = ["JsonFormatter", "setup_logging"]
@@ -58,8 +59,9 @@ def _finite(value: Any) -> Any:
     return value
 
 
-def setup_logging(fmt: str = "text", level: int = logging.INFO) -> None:
-    """Send fleetlight's logs to stderr, as ``text`` or ``json`` lines."""
+def setup_logging(fmt: str = "text", level: int = logging.INFO) -> Callable[[], None]:
+    """Send fleetlight's logs to stderr, as ``text`` or ``json`` lines; returns a function
+    that puts the ``fleetlight`` logger back as it was (handlers, level, propagation)."""
     handler = logging.StreamHandler(sys.stderr)
     if fmt == "json":
         handler.setFormatter(JsonFormatter())
@@ -70,6 +72,13 @@ def setup_logging(fmt: str = "text", level: int = logging.INFO) -> None:
     else:
         raise ValueError(f"log format must be 'text' or 'json', got {fmt!r}")
     root = logging.getLogger("fleetlight")
+    before = (list(root.handlers), root.level, root.propagate)
     root.handlers[:] = [handler]
     root.setLevel(level)
     root.propagate = False
+
+    def restore() -> None:
+        root.handlers[:], level_, root.propagate = before[0], before[1], before[2]
+        root.setLevel(level_)
+
+    return restore

@@ -75,11 +75,14 @@ class LoopStats:
     latency_p50_ms: float
     latency_p99_ms: float
     latency_max_ms: float
+    disobeying: int = 0
+    """Robots told STOP that are not seen obeying it (their partners are held)."""
 
     def line(self) -> str:
+        alarm = f" | NOT OBEYING STOP {self.disobeying}" if self.disobeying else ""
         return (
             f"robots {self.robots} (stale {self.stale}, refused {self.refused})"
-            f" | zones {self.zones} | STOP {self.stopped} | updates {self.updates}"
+            f" | zones {self.zones} | STOP {self.stopped}{alarm} | updates {self.updates}"
             f" | latency p50 {self.latency_p50_ms:.1f} ms p99 {self.latency_p99_ms:.1f} ms"
         )
 
@@ -195,8 +198,10 @@ class ServiceLoop:
             if isinstance(item, Refusal):
                 self._refused[item.robot_id] = item.problem
                 inputs.append(item.problem)
-                log.warning(
-                    "refused input from %s: %s",
+                log.log(
+                    logging.INFO if item.expected else logging.WARNING,
+                    "%s from %s: %s",
+                    "held" if item.expected else "refused input",
                     item.source,
                     item.problem,
                     extra={"robot_id": item.robot_id, "field": item.problem.field},
@@ -263,6 +268,7 @@ class ServiceLoop:
             latency_p50_ms=p50,
             latency_p99_ms=p99,
             latency_max_ms=top,
+            disobeying=0 if tick is None else len(tick.result.disobeying),
         )
 
     # -- helpers -------------------------------------------------------------------------

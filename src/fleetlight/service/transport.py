@@ -39,6 +39,9 @@ class Refusal:
     """Names the robot and the field, with the reason."""
     received: float
     source: str
+    expected: bool = False
+    """Not a fault but a state the robot announced (a VDA 5050 AGV that went OFFLINE
+    cleanly): it is held all the same, and logged as information, not as a warning."""
 
     @property
     def robot_id(self) -> str:

@@ -569,6 +569,7 @@ class Vda5050Transport:
                     f"{state}: held as an occupant at its last position",
                 ),
                 received,
+                expected=state == "OFFLINE",  # a clean disconnect; a broken link is a fault
             )
 
     def _on_factsheet(self, inbox: Inbox, t: Topic, data: Any, received: float) -> None:
@@ -600,7 +601,9 @@ class Vda5050Transport:
         log.info("zone set %s: %d RELEASE zones", zs["zoneSetId"], len(zones))
 
     # -- helpers -------------------------------------------------------------------------
-    def _refuse(self, inbox: Inbox, problem: InvalidReport, received: float) -> None:
+    def _refuse(
+        self, inbox: Inbox, problem: InvalidReport, received: float, *, expected: bool = False
+    ) -> None:
         self.refused += 1
         # the loop logs what it consumes as a warning; a refusal that a newer message of
         # the same robot replaces in the inbox before the next update is logged here
@@ -614,7 +617,7 @@ class Vda5050Transport:
             robot = self._robots.get(problem.robot_id)
             if robot is not None:
                 robot.refused_input = True
-        inbox.post(Refusal(problem=problem, received=received, source=self.name))
+        inbox.post(Refusal(problem=problem, received=received, source=self.name, expected=expected))
 
     def _offset(self, map_id: str) -> tuple[float, float]:
         k = self._maps.setdefault(map_id, len(self._maps))
