@@ -661,6 +661,23 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     return args
 
 
+YARDSTICK_REFERENCE_MS = 7.4
+"""The yardstick on the machine the issue's targets were set on (issue 18)."""
+
+
+def yardstick_ms(repeats: int = 9) -> float:
+    """Median wall time of a numpy sort of a million floats: divides out how fast the
+    machine happens to be (the same 2-core machine varies about 2x from day to day)."""
+    x = np.random.default_rng(0).random(1_000_000)
+    times = []
+    for _ in range(repeats):
+        y = x.copy()
+        t0 = time.perf_counter()
+        y.sort()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     budget = args.max_seconds if args.max_seconds > 0 else None
@@ -674,6 +691,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(
         f"seed {args.seed}, {args.updates} updates (+{args.warmup} warm-up), dt {DT} s; "
         f"Coordinator(timing=True): {'yes' if timing else 'not available'}"
+    )
+    stick0 = yardstick_ms()
+    print(
+        f"yardstick (numpy sort of 1M floats): {stick0:.1f} ms"
+        f" ({YARDSTICK_REFERENCE_MS} ms where the targets were set)"
     )
     plan = [(w, n, p) for w in args.workloads for n in args.size_list for p in args.policy_list]
     figs: list[dict[str, Any]] = []
@@ -705,6 +727,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             _progress(f"{label}: skipped")
             continue
         report_config(fig)
+        fig["yardsticks"] = fig["median_ms"] / stick0
+        print(
+            f"   median = {fig['yardsticks']:.2f} yardsticks"
+            f" (= {fig['yardsticks'] * YARDSTICK_REFERENCE_MS:.1f} ms on the targets' machine)"
+        )
         sys.stdout.flush()
         figs.append(fig)
         _progress(
@@ -721,7 +748,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     n_checked = sum(len(f["targets"]) for f in figs) + sum(g["ok"] is not None for g in ratios)
     print(f"targets: {n_checked - len(missed)} of {n_checked} met")
     load1 = os.getloadavg() if hasattr(os, "getloadavg") else None
-    print(f"load average at the end {load1}")
+    stick1 = yardstick_ms()
+    print(f"load average at the end {load1}; yardstick at the end {stick1:.1f} ms")
     if args.json:
         doc = {
             "benchmark": "bench/bench_core.py",
@@ -754,6 +782,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "cpus": os.cpu_count(),
                 "load_average_start": load0,
                 "load_average_end": load1,
+                "yardstick_ms_start": stick0,
+                "yardstick_ms_end": stick1,
             },
             "figures": figs,
             "growth": ratios,

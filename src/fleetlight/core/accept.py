@@ -16,13 +16,12 @@ previous geometry (:class:`PathChange`).
 from __future__ import annotations
 
 import logging
+import math
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Any
-
-import numpy as np
 
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.types import InvalidReport, RobotReport
@@ -69,8 +68,11 @@ def accept(
     ``trim_tolerance`` (length): how far a trimmed path's first point may lie from the
     previous path and still count as a trim (a fraction of the radius).
     """
+    # robots not reported this time keep their report, and their path is now the same
     out = {
-        rid: replace(t, change=PathChange.SAME) if t.change is not PathChange.SAME else t
+        rid: t
+        if t.change is PathChange.SAME
+        else Tracked(report=t.report, failed=t.failed, basis=t.basis, change=PathChange.SAME)
         for rid, t in tracked.items()
     }
     problems: list[InvalidReport] = []
@@ -156,8 +158,13 @@ def path_change(
         return PathChange.NEW
     if basis[-k:].tobytes() != p[1:].tobytes():
         return PathChange.NEW
-    a, b = basis[-k - 1], basis[-k]
-    ab = b - a
-    t = float(np.clip(np.dot(p[0] - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
-    gap = float(np.hypot(*(p[0] - (a + t * ab))))
+    # the first point's distance to that segment, in plain floats (numpy's scalar calls
+    # cost more than the arithmetic)
+    ax, ay = basis[-k - 1].tolist()
+    bx, by = basis[-k].tolist()
+    px, py = p[0].tolist()
+    abx, aby = bx - ax, by - ay
+    t = ((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-12)
+    t = min(max(t, 0.0), 1.0)
+    gap = math.hypot(px - (ax + t * abx), py - (ay + t * aby))
     return PathChange.TRIMMED if gap <= tolerance else PathChange.NEW
