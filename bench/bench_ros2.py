@@ -15,7 +15,8 @@ latencies``). It includes decoding, queueing behind other reports, the coordinat
 update and publishing. Also printed: updates per second, reports per update, the
 coordinator update's own median, and the CPU load of this process.
 
-Target: 100 robots, p99 <= 20 ms on the 2-core machine.
+Target: 100 robots, p99 <= 10 ms on the 2-core machine, in each of three runs (issue 18;
+issue 9 set 20 ms).
 
     python bench/bench_ros2.py                  # 100 robots, 20 s measured
     python bench/bench_ros2.py --robots 50,100,200 --seconds 10 --json out.json
@@ -36,7 +37,8 @@ import time
 import numpy as np
 
 TARGET_ROBOTS = 100
-TARGET_P99_MS = 20.0
+TARGET_P99_MS = 10.0
+"""Issue 18: p99 <= 10 ms at 100 robots, in each of three runs."""
 SPEED = 0.5
 SPACING = 4.0
 

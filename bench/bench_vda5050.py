@@ -64,6 +64,11 @@ import numpy as np
 
 MANUFACTURER = "bench"
 TARGET_P99_MS = 50.0
+"""p99 target at rates without one of their own (issue 18: 10 Hz)."""
+TARGET_P99_BY_RATE = {1.0: 30.0, 10.0: 50.0}
+"""Issue 18: 200 AGVs, p99 <= 30 ms at 1 Hz; at 10 Hz p99 <= 50 ms."""
+TARGET_CONSUMED = 0.999
+"""Issue 18: at 10 Hz at least 99.9% of the states are consumed."""
 WARMUP = 2.0
 """Seconds of publishing before the measurement starts (connections, first plans)."""
 
@@ -315,7 +320,12 @@ def run(
         "updates_per_s": updates / seconds,
         "service_cpu_share": cpu / seconds,
         "fleet": "obedient" if obedient else "contrarian",
-        "target_p99_ok": bool(pct(loop_lat if obedient else lat, 99) <= TARGET_P99_MS),
+        "target_p99_ms": TARGET_P99_BY_RATE.get(float(rate), TARGET_P99_MS),
+        "target_p99_ok": bool(
+            pct(loop_lat if obedient else lat, 99)
+            <= TARGET_P99_BY_RATE.get(float(rate), TARGET_P99_MS)
+        ),
+        "target_consumed_ok": bool(consumed >= TARGET_CONSUMED),
     }
 
 
@@ -367,12 +377,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                     f"policy {f['policy']}, {f['fleet']} fleet: "
                     f"state->command median {f['e2e_median_ms']:.1f} ms, "
                     f"p99 {f['e2e_p99_ms']:.1f} ms (max {f['e2e_max_ms']:.1f}) "
-                    f"[target p99 <= {TARGET_P99_MS:g} ms: "
+                    f"[target p99 <= {f['target_p99_ms']:g} ms: "
                     f"{'ok' if f['target_p99_ok'] else 'MISSED'}]; "
                     f"loop median {f['loop_median_ms']:.2f} ms, p99 {f['loop_p99_ms']:.2f} ms; "
                     f"answered {100 * f['answered']:.1f}% of {f['states_answerable']} answerable "
                     f"of {f['states_sent']} states, "
-                    f"loop consumed {100 * f['consumed']:.1f}% of the states, "
+                    f"loop consumed {100 * f['consumed']:.2f}% of the states "
+                    f"[target >= {100 * TARGET_CONSUMED:g}%: "
+                    f"{'ok' if f['target_consumed_ok'] else 'MISSED'}], "
                     f"{f['updates_per_s']:.0f} updates/s, service CPU "
                     f"{100 * f['service_cpu_share']:.0f}% of a core; "
                     f"keeps up: {'yes' if f['keeps_up'] else 'NO'}"

@@ -55,6 +55,11 @@ class ServiceFile:
     ros2_table: dict[str, Any] = field(default_factory=dict)
 
 
+SERVE_DEFAULT_POLICY = "precedence"
+"""``fleetlight serve``'s policy unless ``--policy`` or ``[coordinator] policy`` says
+otherwise (the simulator's and the study's default stays ``paper``)."""
+
+
 def parse_service_file(data: dict[str, Any]) -> ServiceFile:
     """A service config from its parsed tables; ConfigError naming the key on any problem.
 
@@ -73,7 +78,12 @@ def parse_service_file(data: dict[str, Any]) -> ServiceFile:
     vda = data.get("vda5050") or {}
     if not isinstance(vda, dict):
         raise ConfigError("'vda5050' must be a table of keys")
-    coordinator = build(CoordinatorConfig, data.get("coordinator") or {}, "coordinator")
+    table_c = data.get("coordinator") or {}
+    if not isinstance(table_c, dict):
+        raise ConfigError("'coordinator' must be a table of keys")
+    # a service defaults to the best policy for a real fleet; the study keeps the paper's
+    table_c = {"policy": SERVE_DEFAULT_POLICY, **table_c}
+    coordinator = build(CoordinatorConfig, table_c, "coordinator")
     check_coordinator(coordinator)
     return ServiceFile(
         service=build(ServiceConfig, data.get("service") or {}, "service"),
@@ -163,7 +173,12 @@ def serve(
     vda5050: str | None = typer.Option(
         None, "--vda5050", help="Serve VDA 5050 AGVs on this MQTT broker (mqtt://host:1883)."
     ),
-    policy: str | None = typer.Option(None, "--policy", "-p", help="paper or precedence."),
+    policy: str | None = typer.Option(
+        None,
+        "--policy",
+        "-p",
+        help="paper or precedence [default: the config's, else precedence].",
+    ),
     rate: float | None = typer.Option(
         None, "--rate", help="Minimum update and republish rate, Hz [default: 10]."
     ),

@@ -238,6 +238,24 @@ def test_stats_line(rig):
     assert "latency p50" in s.line()
 
 
+def test_the_stats_count_stop_episodes_and_short_pulses(rig):
+    loop, t, clock = rig
+    t.report("a", 0.0, 0.0, EAST, at=clock.t)
+    t.report("b", 2.0, -2.0, None, at=clock.t)  # parked off a's path: both GO
+    assert set(loop.cycle().signals.values()) == {Signal.GO}
+    clock.t += 0.2
+    t.report("a", 1.2, 0.0, EAST, at=clock.t)
+    t.report("b", 2.0, -0.8, NORTH, at=clock.t)  # b sets off: one of them is held
+    (held,) = [r for r, s in loop.cycle().signals.items() if s is Signal.STOP]
+    other = "b" if held == "a" else "a"
+    clock.t += 0.3
+    t.report(other, 10.0, 10.0, None, at=clock.t)  # the other one is gone: released
+    assert loop.cycle().signals[held] is Signal.GO
+    s = loop.stats()
+    assert (s.stop_episodes, s.short_stops, s.signal_changes) == (1, 1, 2)
+    assert "STOP episodes 1 (1 under 1 s), changes 2" in s.line()
+
+
 def test_bad_service_configs_are_refused():
     with pytest.raises(ValueError, match="rate_hz"):
         ServiceConfig(rate_hz=0)

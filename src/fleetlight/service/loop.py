@@ -24,6 +24,7 @@ import numpy as np
 
 from fleetlight.core.coordinator import Coordinator
 from fleetlight.core.types import InvalidReport, RobotReport, Signal, SignalMap
+from fleetlight.service.episodes import SignalEpisodes
 from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick, Transport
 
 __all__ = ["LoopStats", "Recorder", "ServiceConfig", "ServiceLoop"]
@@ -77,12 +78,20 @@ class LoopStats:
     latency_max_ms: float
     disobeying: int = 0
     """Robots told STOP that are not seen obeying it (their partners are held)."""
+    signal_changes: int = 0
+    """Signal changes sent so far, all robots."""
+    stop_episodes: int = 0
+    """STOP episodes so far (a STOP after a GO), all robots."""
+    short_stops: int = 0
+    """STOP episodes that ended within a second (pulses)."""
 
     def line(self) -> str:
         alarm = f" | NOT OBEYING STOP {self.disobeying}" if self.disobeying else ""
         return (
             f"robots {self.robots} (stale {self.stale}, refused {self.refused})"
-            f" | zones {self.zones} | STOP {self.stopped}{alarm} | updates {self.updates}"
+            f" | zones {self.zones} | STOP {self.stopped}{alarm}"
+            f" | STOP episodes {self.stop_episodes} ({self.short_stops} under 1 s),"
+            f" changes {self.signal_changes} | updates {self.updates}"
             f" | latency p50 {self.latency_p50_ms:.1f} ms p99 {self.latency_p99_ms:.1f} ms"
         )
 
@@ -119,6 +128,8 @@ class ServiceLoop:
         self.last: Tick | None = None
         self._refused: dict[str, InvalidReport] = {}
         self._signals: dict[str, Signal] = {}
+        self.episodes = SignalEpisodes()
+        """Signal changes, STOP episodes and short STOP pulses per robot, as sent."""
         self._opened = False
 
     # -- lifecycle --------------------------------------------------------------------
@@ -229,6 +240,7 @@ class ServiceLoop:
             reasons.setdefault(rid, "stale: no report for longer than stale_after")
         changed = frozenset(rid for rid, s in signals.items() if self._signals.get(rid) is not s)
         self._signals = signals
+        self.episodes.observe({rid: signals[rid] for rid in changed}, now)
         tick = Tick(
             now=now,
             signals=signals,
@@ -269,6 +281,9 @@ class ServiceLoop:
             latency_p99_ms=p99,
             latency_max_ms=top,
             disobeying=0 if tick is None else len(tick.result.disobeying),
+            signal_changes=self.episodes.total_changes,
+            stop_episodes=self.episodes.total_episodes,
+            short_stops=self.episodes.total_short,
         )
 
     # -- helpers -------------------------------------------------------------------------

@@ -26,7 +26,7 @@ def test_six_robots_over_the_wire_reach_what_they_reach_in_process(start_serve, 
     # in process first: it also compiles the navigation kernels into numba's disk cache,
     # so that the sim process does not stall its first step compiling them
     local = run(Scenario.paper(6, 0), "hybrid").summary()
-    serve = start_serve(*ROBOTS)
+    serve = start_serve(*ROBOTS, "--policy", "paper")  # the same policy as in process
     serve.wait_for("serving ros2")
     sim = Proc(
         [sys.executable, "-m", "fleetlight", "sim", "--robots", "6", "--seed", "0", "--ros2",
