@@ -55,9 +55,11 @@ class ServiceFile:
     ros2_table: dict[str, Any] = field(default_factory=dict)
 
 
-SERVE_DEFAULT_POLICY = "precedence"
-"""``fleetlight serve``'s policy unless ``--policy`` or ``[coordinator] policy`` says
-otherwise (the simulator's and the study's default stays ``paper``)."""
+SERVE_DEFAULTS: dict[str, Any] = {"policy": "precedence", "release_time": 1.0}
+"""``fleetlight serve``'s ``[coordinator]`` defaults where the config file and the command
+line say nothing: the ``precedence`` policy, and a held robot released only with a second
+of driving ahead of it (``CoordinatorConfig.release_time``). The simulator's and the
+study's defaults stay the paper's policy and no hysteresis."""
 
 
 def parse_service_file(data: dict[str, Any]) -> ServiceFile:
@@ -81,8 +83,9 @@ def parse_service_file(data: dict[str, Any]) -> ServiceFile:
     table_c = data.get("coordinator") or {}
     if not isinstance(table_c, dict):
         raise ConfigError("'coordinator' must be a table of keys")
-    # a service defaults to the best policy for a real fleet; the study keeps the paper's
-    table_c = {"policy": SERVE_DEFAULT_POLICY, **table_c}
+    # a service defaults to the best policy for a real fleet, and to signals that do not
+    # pulse (release hysteresis); the study keeps the paper's policy and no hysteresis
+    table_c = {**SERVE_DEFAULTS, **table_c}
     coordinator = build(CoordinatorConfig, table_c, "coordinator")
     check_coordinator(coordinator)
     return ServiceFile(

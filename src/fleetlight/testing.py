@@ -146,11 +146,17 @@ def drive(
     contacts: bool = False,
     standstill: int = 30,
     label: str = "",
+    disobey: Sequence[str] = (),
 ) -> Coordinator:
     """Drive ``followers`` under ``policy`` for ``updates`` steps of ``dt`` seconds and
     check the invariants (module docstring) at every update; raise
     :class:`PolicyViolation` naming ``label``, the update and the robots on the first
-    broken one. Returns the coordinator (for further checks)."""
+    broken one. Returns the coordinator (for further checks).
+
+    ``disobey``: robots that ignore STOP (they drive on at their nominal speed). Once the
+    coordinator sees one (``SignalMap.disobeying``), every robot in a conflict with it
+    must be held; the two-GOs invariant is not checked for their pairs (a disobeying
+    robot is never truly GO or STOP)."""
     coord = _policy_coordinator(policy, config)
     n = len(followers)
     cums = [cumulative_length(f.path) for f in followers]
@@ -177,8 +183,10 @@ def drive(
             if dict(again) != dict(signals):
                 raise PolicyViolation(f"{where}: decisions depend on the order of reports")
         by_id = {r.robot_id: r for r in reports}
-        moving = [r.robot_id for r in reports if r.path is not None]
-        if moving and all(signals[r] is Signal.STOP for r in moving):
+        rebels = set(disobey)
+        moving = [r.robot_id for r in reports if r.path is not None and r.robot_id not in rebels]
+        # robots held for a disobeying one wait for it to pass: not a policy-made standstill
+        if moving and not signals.held_for and all(signals[r] is Signal.STOP for r in moving):
             still += 1
             repaired = repaired or bool(signals.replans)
             if still >= standstill and not repaired:
@@ -190,6 +198,17 @@ def drive(
             still, repaired = 0, False
         for c in coord.conflicts:
             a, b = c.robot_ids
+            seen_rebel = [r for r in (a, b) if r in signals.disobeying]
+            if seen_rebel:
+                other = b if seen_rebel[0] == a else a
+                if other not in signals.disobeying and signals[other] is not Signal.STOP:
+                    raise PolicyViolation(
+                        f"{where}: {other} told GO in a conflict with {seen_rebel[0]},"
+                        " which is seen not obeying its STOP"
+                    )
+                continue
+            if a in rebels or b in rebels:
+                continue  # not seen yet: it may still be braking as far as anyone knows
             if signals[a] is not Signal.GO or signals[b] is not Signal.GO:
                 continue
             ok = [
@@ -207,7 +226,7 @@ def drive(
             if s[i] >= total:
                 v[i] = 0.0
                 continue
-            go = signals[f.robot_id] is Signal.GO
+            go = signals[f.robot_id] is Signal.GO or f.robot_id in rebels
             v[i] = min(f.max_speed, v[i] + f.decel * dt) if go else max(0.0, v[i] - f.decel * dt)
             s[i] = min(total, s[i] + v[i] * dt)
         if contacts:
@@ -266,10 +285,13 @@ def check_policy(
     updates: int = 150,
     config: CoordinatorConfig | None = None,
     contacts: bool = False,
+    disobeying: bool = False,
 ) -> None:
     """Run ``policy`` (a name, ``"paper"`` or ``"precedence"``, or your own policy
     object) on ``cases`` random fleets of 2-8 ideal followers for ``updates`` updates
-    each, checking the invariants of the module docstring at every update.
+    each, checking the invariants of the module docstring at every update. With
+    ``disobeying``, each case runs again with its first robot ignoring STOP, and every
+    robot in conflict with it must be held once it is seen (:func:`drive`).
 
     Raises :class:`PolicyViolation` naming the case, the update and the broken invariant.
     """
@@ -284,3 +306,12 @@ def check_policy(
             contacts=contacts,
             label=f"case {case}: ",
         )
+        if disobeying:
+            drive(
+                policy,
+                followers,
+                updates=updates,
+                config=config,
+                label=f"case {case}, {followers[0].robot_id} disobeying: ",
+                disobey=(followers[0].robot_id,),
+            )

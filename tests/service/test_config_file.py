@@ -23,10 +23,13 @@ def test_the_readmes_fleet_file_parses(tmp_path):
     assert (fleet.spec("robot2").radius, fleet.spec("robot2").max_decel) == (0.6, 1.0)
 
 
-def test_a_service_defaults_to_precedence_and_a_config_chooses():
-    assert parse_service_file({}).coordinator.policy == "precedence"
-    chosen = parse_service_file({"coordinator": {"policy": "paper"}})
-    assert chosen.coordinator.policy == "paper"
+def test_a_service_defaults_to_precedence_without_pulses_and_a_config_chooses():
+    default = parse_service_file({}).coordinator
+    assert (default.policy, default.release_time) == ("precedence", 1.0)
+    chosen = parse_service_file(
+        {"coordinator": {"policy": "paper", "release_time": "none"}}
+    ).coordinator
+    assert (chosen.policy, chosen.release_time) == ("paper", None)
 
 
 def test_no_file_is_every_default():

@@ -10,7 +10,7 @@ from typing import Any
 POLICIES = ("paper", "precedence")
 """Names of the built-in resolution policies."""
 
-LATER_FIELDS: dict[str, Any] = {"stop_grace": 0.3}
+LATER_FIELDS: dict[str, Any] = {"stop_grace": 0.3, "release_time": None}
 """Fields added after the committed studies, with their defaults (see ``to_dict``)."""
 
 
@@ -78,6 +78,13 @@ class CoordinatorConfig:
     replan_retry: float = 3.0
     """Seconds: a replan request that is still needed is repeated after this long (the
     robot's new path may still conflict)."""
+    release_time: float | None = None
+    """``precedence``: a follower held at its critical point is released only when it
+    could drive this many seconds at its nominal speed before it would have to stop
+    again (hysteresis: without it a follower behind a leader on a shared stretch is
+    released and stopped again every few tenths of a second as the leader moves on).
+    ``None``: released as soon as it is outside its hold distance, as in the committed
+    studies; ``fleetlight serve`` uses 1.0."""
     stop_grace: float | None = 0.3
     """Seconds after a STOP, on top of ``reaction_time``, within which a robot must be
     seen braking (its reported speed falling, its travel within its stopping distance;
@@ -117,7 +124,14 @@ class CoordinatorConfig:
             raise ValueError(
                 f"CoordinatorConfig.clearance must be >= 0 or None, got {self.clearance}"
             )
-        for name in ("stop_margin", "max_segment", "detour_after", "lookahead", "stop_grace"):
+        for name in (
+            "stop_margin",
+            "max_segment",
+            "detour_after",
+            "lookahead",
+            "stop_grace",
+            "release_time",
+        ):
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise ValueError(f"CoordinatorConfig.{name} must be > 0 or None, got {v}")

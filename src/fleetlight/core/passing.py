@@ -41,6 +41,10 @@ class Motion:
     position: FloatArray
     """(n, 2) centres, for the footprints a replanning robot must go around."""
     radius: FloatArray
+    release_distance: FloatArray | None = None
+    """A follower held at the last update stays held until its stop is farther than this
+    (>= ``hold_distance``: hysteresis, ``CoordinatorConfig.release_time``); None: it is
+    released beyond ``hold_distance`` like any other."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -232,7 +236,8 @@ def holds(
     stop. A follower stops before the region of its nearest leader, and never inside a
     region it leads (it would stand in its own follower's way, the seed of a gridlock):
     if that stop lies inside one, it stops before that region instead. It is held once
-    within its hold distance of that stop, or if one of its pairs is jammed.
+    within its hold distance of that stop (``Motion.release_distance`` for one held at
+    the last update), or if one of its pairs is jammed.
 
     The work runs in ``_kernels.holds``; :func:`holds_reference` is the same in Python."""
     n_pairs = len(t.a)
@@ -250,7 +255,7 @@ def holds(
         np.ascontiguousarray(c.regions),
         np.ascontiguousarray(c.region_ends),
         m.progress,
-        m.hold_distance,
+        m.hold_distance if m.release_distance is None else m.release_distance,
         m.occupant,
         jam,
     )
@@ -276,7 +281,8 @@ def holds_reference(
     t: PairTable, leader_of: Mapping[int, int], jammed: Sequence[int]
 ) -> tuple[set[int], dict[int, list[int]], dict[int, float]]:
     """:func:`holds` in plain Python (the reference its kernel is tested against)."""
-    occ, hold = t.motion.occupant, t.motion.hold_distance
+    occ, m = t.motion.occupant, t.motion
+    hold = m.hold_distance if m.release_distance is None else m.release_distance
     regions, ends = t.conflicts.regions, t.conflicts.region_ends
     jam_set = set(jammed)
     follows: dict[int, list[int]] = {}

@@ -183,16 +183,22 @@ class Precedence:
         )
         zones = precedence_zones(local, zone_ids, fleet, config)
         zoned()
+        hold = fleet.brake_reach + fleet.stop_buffer
+        release = None
+        if config.release_time is not None:
+            was_held = np.array([nm in state.held_followers for nm in names], dtype=bool)
+            release = np.where(was_held, hold + config.release_time * fleet.max_speed, hold)
         motion = Motion(
             names=tuple(names),
             progress=fleet.progress,
             speed=fleet.speed,
             max_speed=fleet.max_speed,
             stop_distance=stop_distance(fleet.speed, fleet.decel, 0.0, config.reaction_time),
-            hold_distance=fleet.brake_reach + fleet.stop_buffer,
+            hold_distance=hold,
             occupant=fleet.segments.occupant,
             position=fleet.position,
             radius=fleet.segments.radius,
+            release_distance=release,
         )
         # only pairs still in conflict keep their order
         live_pairs = {
@@ -216,6 +222,7 @@ class Precedence:
         )
         state.orders = decision.orders
         state.pinned = decision.pinned
+        state.held_followers = decision.stop
         return Outcome(
             zones=zones,
             stop=set(decision.stop),

@@ -80,6 +80,8 @@ class CoordinatorState:
     """``precedence``: the leader of every pair still in conflict."""
     pinned: frozenset[Pair] = frozenset()
     """``precedence``: pairs whose order was reversed to break a deadlock."""
+    held_followers: frozenset[str] = frozenset()
+    """``precedence``: robots the policy held at the last update (release hysteresis)."""
     still_since: dict[str, float] = field(default_factory=dict)
     """Since when each robot told GO has stood still (stall detection)."""
     now: float = 0.0
