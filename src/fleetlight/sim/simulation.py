@@ -28,7 +28,7 @@ import dataclasses
 import functools
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -192,6 +192,7 @@ class Simulation:
         signals: SignalSource | None = None,
         tasks: TaskSource | None = None,
         duration: float | None = None,
+        disobey: Collection[str] = (),
     ) -> None:
         wall0 = time.perf_counter()
         if duration is not None and tasks is None:
@@ -226,6 +227,12 @@ class Simulation:
         )
         self._ids = tuple(f"r{i:03d}" for i in range(n))  # zero-padded: id order = index order
         self._index_of = {rid: i for i, rid in enumerate(self._ids)}
+        unknown = sorted(set(disobey) - set(self._ids))
+        if unknown:
+            raise ValueError(f"disobey: no robot {unknown[0]!r} (robots are r000 ... r{n - 1:03d})")
+        self._disobey = np.array([rid in disobey for rid in self._ids], dtype=bool)
+        """Robots that ignore STOP (they drive on as if told GO): for tests of what the
+        coordinator does about a robot that does not obey."""
         self._others = tuple(np.delete(np.arange(n), i) for i in range(n))
         self._boxes = np.array(scenario.world.boxes, dtype=np.float64)  # writable: see nav.dwa
         self._static = _static_layer(scenario.world, self._dwa.reach) if cfg.static_layer else None
@@ -403,7 +410,9 @@ class Simulation:
             answer = self._source(self)
             self._signals = {rid: answer.get(rid, Signal.STOP) for rid in self._ids}
             self._held = (
-                np.array([self._signals[rid] is Signal.STOP for rid in self._ids]) & ~self._reached
+                np.array([self._signals[rid] is Signal.STOP for rid in self._ids])
+                & ~self._reached
+                & ~self._disobey
             )
             self._held_steps += self._held
             self._views = None  # they carry the signals
@@ -440,7 +449,9 @@ class Simulation:
                 self._replan(i, avoid=req.avoid)
                 self._requested_replans[i] += 1
         self._held = (
-            np.array([self._signals.get(rid) is Signal.STOP for rid in self._ids]) & ~self._reached
+            np.array([self._signals.get(rid) is Signal.STOP for rid in self._ids])
+            & ~self._reached
+            & ~self._disobey
         )
         self._held_steps += self._held
         if clock:
@@ -633,10 +644,15 @@ def run(
     *,
     policy: str | None = None,
     coordinator_config: CoordinatorConfig | None = None,
+    disobey: Collection[str] = (),
 ) -> TrialResult:
     """Simulate one whole trial of ``scenario`` under ``mode`` and return its metrics.
 
     ``policy`` (``"paper"`` or ``"precedence"``) overrides ``coordinator_config.policy``
-    (default ``"paper"``); it has no effect in decentralized mode.
+    (default ``"paper"``); it has no effect in decentralized mode. ``disobey``: robot ids
+    (``"r000"``, ``"r001"``, ...) that ignore STOP, for tests of what the coordinator does
+    about a robot that does not obey.
     """
-    return Simulation(scenario, mode, coordinator_config=coordinator_config, policy=policy).run()
+    return Simulation(
+        scenario, mode, coordinator_config=coordinator_config, policy=policy, disobey=disobey
+    ).run()
