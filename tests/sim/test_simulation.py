@@ -310,7 +310,7 @@ def test_result_records_the_configs_and_the_scenario() -> None:
     result = hybrid.result()
     expected = dataclasses.asdict(SimConfig())
     assert {k: v for k, v in result.config.items() if k != "coordinator"} == expected
-    assert result.config["coordinator"] == dataclasses.asdict(cc)
+    assert result.config["coordinator"] == cc.to_dict()
     assert result.scenario == sc.to_dict()
     assert (result.mode, result.n_robots, result.seed) == (Mode.HYBRID, 2, 0)
     decentral = Simulation(sc, Mode.DECENTRALIZED).result()
