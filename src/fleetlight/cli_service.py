@@ -191,6 +191,12 @@ def serve(
     status_every: float | None = typer.Option(
         None, "--status-every", min=0.0, help="Seconds between status lines [default: 5]."
     ),
+    metrics: str | None = typer.Option(
+        None,
+        "--metrics",
+        help="Serve /metrics, /healthz and /readyz on [HOST:]PORT, or off"
+        " [default: the config's, else 127.0.0.1:9464].",
+    ),
 ) -> None:
     """Run the coordinator as a node: robots report over ROS 2 or VDA 5050, it answers
     STOP or GO, until SIGINT or SIGTERM."""
@@ -232,6 +238,8 @@ def serve(
                 svc = dataclasses.replace(svc, rate_hz=rate)
             if status_every is not None:
                 svc = dataclasses.replace(svc, status_every=status_every)
+            if metrics is not None:
+                svc = dataclasses.replace(svc, metrics=metrics)
             coord = file.coordinator
             if policy is not None:
                 (name,) = parse_policies(policy)
@@ -258,7 +266,16 @@ def serve(
         if record is not None:
             assert r2 is not None  # checked above
             recorder = _recorder(record, r2)
-        loop = ServiceLoop(Coordinator(coord), transports, config=svc, recorder=recorder)
+        from fleetlight.service.notify import SystemdNotifier
+
+        loop = ServiceLoop(
+            Coordinator(coord),
+            transports,
+            config=svc,
+            recorder=recorder,
+            notifier=SystemdNotifier.from_env(),
+        )
+        server = _metrics_server(loop, svc.metrics)
         stop = threading.Event()
         stopper = loop.stop_on(stop)
         _stop_on_signals(stopper)
@@ -279,6 +296,8 @@ def serve(
         finally:
             if timer is not None:
                 timer.cancel()
+            if server is not None:
+                server.close()
         stats = loop.stats()
         log.info("stopped: %s", stats.line(), extra={"status": stats})
     finally:
@@ -288,6 +307,7 @@ def serve(
 _OPTION_WORDS = {
     "ServiceConfig.rate_hz": "--rate",
     "ServiceConfig.status_every": "--status-every",
+    "ServiceConfig.metrics": "--metrics",
     "Ros2Config.connect": "--connect",
     "Ros2Config.domain_id": "--domain-id",
     "Ros2Config.distro": "--distro",
@@ -341,6 +361,32 @@ def _ros2_overrides(
         fover["defaults"] = dataclasses.replace(fleet.defaults, **spec)
         fover["robot"] = {ns: dataclasses.replace(s, **spec) for ns, s in fleet.robot.items()}
     return dataclasses.replace(r2, fleet=dataclasses.replace(fleet, **fover))
+
+
+def _metrics_server(loop: Any, where: str) -> Any:
+    """Start ``/metrics``, ``/healthz`` and ``/readyz`` at ``where`` (None when ``off``);
+    a taken port is the one line of a CLI error."""
+    from fleetlight.service.health import parse_metrics_address
+    from fleetlight.service.metrics import MetricsServer
+
+    address = parse_metrics_address(where)  # checked by ServiceConfig
+    if address is None:
+        return None
+    server = MetricsServer(loop, address)
+    try:
+        server.start()
+    except OSError as e:
+        loop.close()
+        raise _cli_error(
+            f"--metrics {where}: cannot listen there ({e.strerror or e});"
+            " choose another [HOST:]PORT, or --metrics off"
+        ) from None
+    log.info(
+        "metrics on %s (probes %s, %s)", server.address.url("/metrics"),
+        server.address.url("/healthz"), server.address.url("/readyz"),
+        extra={"metrics": server.address.url()},
+    )  # fmt: skip
+    return server
 
 
 BROKER_WAIT = 3.0

@@ -6,11 +6,12 @@
 {}
 """
 
-from fleetlight.service.loop import LoopStats, Recorder, ServiceConfig, ServiceLoop
+from fleetlight.service.loop import CycleObserver, LoopStats, Recorder, ServiceConfig, ServiceLoop
 from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick, Transport
 
 __all__ = [
     "Arrival",
+    "CycleObserver",
     "Inbox",
     "LoopStats",
     "Recorder",

@@ -25,9 +25,11 @@ import numpy as np
 from fleetlight.core.coordinator import Coordinator
 from fleetlight.core.types import InvalidReport, RobotReport, Signal, SignalMap
 from fleetlight.service.episodes import SignalEpisodes
+from fleetlight.service.health import DEFAULT_METRICS, parse_metrics_address
+from fleetlight.service.notify import SystemdNotifier
 from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick, Transport
 
-__all__ = ["LoopStats", "Recorder", "ServiceConfig", "ServiceLoop"]
+__all__ = ["CycleObserver", "LoopStats", "Recorder", "ServiceConfig", "ServiceLoop"]
 
 log = logging.getLogger("fleetlight.service")
 
@@ -43,6 +45,15 @@ class ServiceConfig:
     """Seconds between status lines in the log (0: none)."""
     latency_window: int = 10_000
     """How many recent report-to-signal latencies the statistics keep."""
+    metrics: str = DEFAULT_METRICS
+    """Where ``serve`` serves ``/metrics``, ``/healthz`` and ``/readyz``: ``[HOST:]PORT``,
+    or ``off``."""
+    ready_within: float = 1.0
+    """Ready only if the last update finished at most this many seconds ago (at least
+    two periods are allowed, whatever the rate)."""
+    alive_within: float = 10.0
+    """Alive only if the last update finished at most this many seconds ago (a loop
+    stuck longer is dead: the probe fails and the supervisor restarts it)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -53,6 +64,22 @@ class ServiceConfig:
             raise ValueError(
                 f"ServiceConfig.latency_window must be >= 1, got {self.latency_window}"
             )
+        try:
+            parse_metrics_address(self.metrics)
+        except ValueError as e:
+            raise ValueError(f"ServiceConfig.metrics: {e}") from None
+        for name in ("ready_within", "alive_within"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"ServiceConfig.{name} must be > 0 seconds, got {value}")
+
+    def ready_bound(self) -> float:
+        """Seconds since the last update within which the service is ready."""
+        return max(self.ready_within, 2.0 / self.rate_hz)
+
+    def alive_bound(self) -> float:
+        """Seconds since the last update within which the loop is alive."""
+        return max(self.alive_within, 2.0 / self.rate_hz, self.ready_bound())
 
 
 class Recorder(Protocol):
@@ -61,6 +88,22 @@ class Recorder(Protocol):
     def record(self, tick: Tick, arrivals: Sequence[Arrival]) -> None: ...
 
     def close(self) -> None: ...
+
+
+class CycleObserver(Protocol):
+    """Something that takes every cycle's outcome as it happens (the metrics).
+
+    Called on the loop's thread after the tick went out: it must be cheap."""
+
+    def observe(
+        self,
+        tick: Tick,
+        refusals: Sequence[Refusal],
+        latencies: Sequence[float],
+        duration: float,
+    ) -> None:
+        """``latencies``: this cycle's report-to-signal seconds; ``duration``: the cycle's
+        wall seconds (drain, update, publication)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -112,6 +155,8 @@ class ServiceLoop:
         config: ServiceConfig | None = None,
         clock: Callable[[], float] = time.monotonic,
         recorder: Recorder | None = None,
+        observer: CycleObserver | None = None,
+        notifier: SystemdNotifier | None = None,
     ) -> None:
         self.coordinator = coordinator
         self.transports: tuple[Transport, ...] = tuple(transports)
@@ -131,6 +176,19 @@ class ServiceLoop:
         self.episodes = SignalEpisodes()
         """Signal changes, STOP episodes and short STOP pulses per robot, as sent."""
         self._opened = False
+        self.observer = observer
+        """Takes each cycle's outcome (:class:`~fleetlight.service.metrics.LoopMetrics`)."""
+        self.notifier = notifier
+        """systemd's notify socket: READY, WATCHDOG (after updates), STATUS, STOPPING."""
+        self.running = False
+        """:meth:`run` is cycling (the liveness probe's first question)."""
+        self.last_update: float | None = None
+        """When the last cycle finished, on the loop's clock (s)."""
+
+    @property
+    def refused_robots(self) -> frozenset[str]:
+        """Robots held at STOP because their last input was refused (safe from any thread)."""
+        return frozenset(self._refused)
 
     # -- lifecycle --------------------------------------------------------------------
     def open(self) -> None:
@@ -172,6 +230,13 @@ class ServiceLoop:
         period = 1.0 / self.config.rate_hz
         next_full = self.clock()
         next_status = next_full + self.config.status_every
+        notifier = self.notifier
+        every = notifier.watchdog_interval if notifier is not None else None
+        next_watchdog = next_full
+        if notifier is not None:
+            names = ", ".join(t.name for t in self.transports)
+            notifier.ready(f"serving {names} at {self.config.rate_hz:g} Hz")
+        self.running = True
         try:
             while not stop.is_set():
                 self.inbox.wait(max(0.0, next_full - self.clock()))
@@ -182,11 +247,20 @@ class ServiceLoop:
                 if full:
                     next_full = max(next_full + period, now + 0.5 * period)
                 self.cycle(full=full)
+                if every is not None and now >= next_watchdog:
+                    assert notifier is not None
+                    next_watchdog = now + every
+                    notifier.watchdog()
                 if self.config.status_every and now >= next_status:
                     next_status = now + self.config.status_every
                     stats = self.stats()
                     log.info("status: %s", stats.line(), extra={"status": stats})
+                    if notifier is not None:
+                        notifier.status(stats.line())
         finally:
+            self.running = False
+            if notifier is not None:
+                notifier.stopping()
             self.close()
 
     def stop_on(self, stop: threading.Event) -> Callable[[], None]:
@@ -201,12 +275,15 @@ class ServiceLoop:
     # -- one update ---------------------------------------------------------------------
     def cycle(self, *, full: bool = False) -> Tick:
         """Drain the inbox, update the coordinator once, publish and record the tick."""
+        started = time.perf_counter()
         items = self.inbox.drain()
         now = self.clock()
         arrivals: list[Arrival] = []
         inputs: list[RobotReport | InvalidReport] = []
+        refusals: list[Refusal] = []
         for item in items:
             if isinstance(item, Refusal):
+                refusals.append(item)
                 self._refused[item.robot_id] = item.problem
                 inputs.append(item.problem)
                 log.log(
@@ -253,11 +330,19 @@ class ServiceLoop:
         )
         self._send(tick)
         sent = self.clock()
-        self.latencies.extend(sent - a.received for a in arrivals)
+        latencies = [sent - a.received for a in arrivals]
+        self.latencies.extend(latencies)
         if self.recorder is not None:
             self.recorder.record(tick, arrivals)
         self.updates += 1
         self.last = tick
+        self.last_update = self.clock()
+        if self.observer is not None:
+            try:
+                self.observer.observe(tick, refusals, latencies, time.perf_counter() - started)
+            except Exception:  # the metrics must not take the service down
+                log.exception("the cycle observer failed; metrics are switched off")
+                self.observer = None
         return tick
 
     def stats(self) -> LoopStats:

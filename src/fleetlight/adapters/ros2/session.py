@@ -207,6 +207,17 @@ class RosSession:
     def connected(self) -> bool:
         return self._session is not None
 
+    def routers(self) -> int:
+        """Zenoh routers this session is linked to now (0 when the router is away, or
+        before the session opened): a read-only look, for health and metrics."""
+        session = self._session
+        if session is None:
+            return 0
+        try:
+            return sum(1 for _ in session.info.routers_zid())
+        except zenoh.ZError:
+            return 0
+
     def close(self) -> None:
         self._closed.set()
         with self._lock:

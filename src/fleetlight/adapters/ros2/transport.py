@@ -58,6 +58,7 @@ from fleetlight.adapters.ros2.wire import (
     type_hash,
 )
 from fleetlight.core.types import InvalidReport, RobotReport, Signal
+from fleetlight.service.health import LinkState
 from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick
 
 __all__ = ["Ros2Config", "Ros2Transport"]
@@ -108,6 +109,8 @@ class Ros2Transport:
         self._announced: set[str] = set()
         self.received = 0
         """Samples received so far (all topics)."""
+        self._link_up = False
+        self._connects = 0
 
     # -- Transport ----------------------------------------------------------------------------
     def open(self, inbox: Inbox) -> None:
@@ -150,6 +153,19 @@ class Ros2Transport:
 
     def close(self) -> None:
         self._session.close()
+
+    def link(self) -> LinkState:
+        """The router link now (:class:`~fleetlight.service.health.LinkReporting`).
+
+        Zenoh reconnects on its own and says nothing, so connections are counted by
+        the calls that see the link come up (the metrics server looks every 0.25 s)."""
+        up = self._session.routers() > 0
+        with self._lock:
+            if up and not self._link_up:
+                self._connects += 1
+            self._link_up = up
+            connects = self._connects
+        return LinkState(connected=up, connects=connects, endpoint=self.config.connect)
 
     # -- input ----------------------------------------------------------------------------------
     def _subscribe(self, session: RosSession) -> None:

@@ -70,6 +70,7 @@ from fleetlight.adapters.vda5050.topics import Topic, TopicError, subscription, 
 from fleetlight.adapters.vda5050.validate import problem_field, validate
 from fleetlight.adapters.vda5050.zones import ZoneBook, answer_requests, release_zones
 from fleetlight.core.types import InvalidReport, RobotReport, Signal
+from fleetlight.service.health import CommandCounts, LinkState
 from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick
 
 __all__ = ["Vda5050Transport", "make_transport"]
@@ -142,6 +143,10 @@ class Vda5050Transport:
         self.refused = 0
         self.commands_sent = 0
         self.resends = 0
+        self.confirmed = 0
+        """Pause commands the robots confirmed so far."""
+        self.stops_refused = 0
+        """STOPs the robots refused so far (each :class:`~.commands.StopRefusal` once)."""
 
     # -- the Transport protocol ---------------------------------------------------------
     def attach(self, inbox: Inbox) -> None:
@@ -249,6 +254,8 @@ class Vda5050Transport:
     def _judge(self, rid: str, robot: _Robot, now: float) -> None:
         """Log a refused STOP loudly when it starts, while it lasts, and when it ends."""
         fault = robot.pause.refused
+        if fault is not None and fault != robot.fault_logged:
+            self.stops_refused += 1
         if fault is not None and (
             fault != robot.fault_logged or now - robot.fault_logged_at >= REPEAT_FAULT_EVERY
         ):
@@ -304,6 +311,24 @@ class Vda5050Transport:
             self.connected.clear()
 
     # -- diagnostics --------------------------------------------------------------------
+    def link(self) -> LinkState:
+        """The broker link now (:class:`~fleetlight.service.health.LinkReporting`)."""
+        scheme = "mqtts" if self.url.tls else "mqtt"
+        return LinkState(
+            connected=self.connected.is_set(),
+            connects=self.connects,
+            endpoint=f"{scheme}://{self.url.host}:{self.url.port}",
+        )
+
+    def command_counts(self) -> CommandCounts:
+        """Pause commands so far (:class:`~fleetlight.service.health.CommandCounting`)."""
+        return CommandCounts(
+            sent=self.commands_sent,
+            resent=self.resends,
+            confirmed=self.confirmed,
+            refused=self.stops_refused,
+        )
+
     def faults(self) -> dict[str, commands.StopRefusal]:
         """The robots refusing their STOP now, with why."""
         with self._lock:
@@ -439,12 +464,15 @@ class Vda5050Transport:
                 robot.info = info
                 robot.state_received = received
                 robot.refused_input = False
+                was_confirmed = robot.pause.confirmed
                 robot.pause = commands.observe(
                     robot.pause,
                     paused=info.paused,
                     action_states=info.action_states,
                     errors=info.errors,
                 )
+                if robot.pause.confirmed and not was_confirmed and robot.pause.sent:
+                    self.confirmed += 1
                 self._errors_about_us(t.robot_id, robot, info)
                 self._judge(t.robot_id, robot, received)
                 report = dataclasses.replace(info.report, stop_refused=robot.pause.stop_refused)
