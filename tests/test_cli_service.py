@@ -70,6 +70,8 @@ def test_serve_names_the_bad_key_of_its_config(
         (["--policy", "fifo"], "fifo"),
         (["--record", "x.bag"], "must end in .mcap"),
         (["--radius", "-1"], "radius"),
+        (["--metrics", "nine"], "--metrics: expected [HOST:]PORT or off, got 'nine'"),
+        (["--metrics", "1:99999"], "--metrics: the port must be in 0..65535"),
     ],
 )
 def test_serve_refuses_bad_options_in_one_line(
@@ -78,4 +80,22 @@ def test_serve_refuses_bad_options_in_one_line(
     code, _, err = cli(capsys, "serve", "--ros2", *args)
     assert code == 2
     assert message in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_serve_says_in_one_line_when_its_metrics_port_is_taken(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        code, _, err = cli(
+            capsys, "serve", "--ros2", "--connect", "tcp/127.0.0.1:1", "--metrics", str(port)
+        )
+    assert code == 2
+    assert f"--metrics {port}: cannot listen there" in err
+    assert "--metrics off" in err
     assert len(err.strip().splitlines()) == 1
