@@ -76,9 +76,7 @@ def test_readiness_names_the_transport_that_is_not_connected() -> None:
     alive = liveness(running=True, last_update=10.0, now=10.0, within=5.0)
     up = LinkState(connected=True, connects=1, endpoint="tcp/127.0.0.1:7447")
     down = LinkState(connected=False, connects=2, endpoint="mqtt://127.0.0.1:1883")
-    probe = readiness(
-        alive, {"ros2": up, "vda5050": down}, last_update=10.0, now=10.0, within=1.0
-    )
+    probe = readiness(alive, {"ros2": up, "vda5050": down}, last_update=10.0, now=10.0, within=1.0)
     assert probe.line() == "fail: vda5050 is not connected to mqtt://127.0.0.1:1883"
     late = readiness(alive, {"ros2": up}, last_update=8.5, now=10.0, within=1.0)
     assert late.line() == "fail: the last update finished 1.5 s ago (limit 1 s)"

@@ -27,7 +27,7 @@ from fleetlight.service.metrics import (
     _Buckets,
 )
 from tests.service.test_health import LinkedTransport
-from tests.service.test_loop import EAST, NORTH, Clock, MemoryTransport
+from tests.service.test_loop import EAST, NORTH, Clock
 
 ANY_PORT = MetricsAddress(host="127.0.0.1", port=0)
 
@@ -113,9 +113,12 @@ def test_the_probes_follow_the_loop_and_the_link(served) -> None:  # type: ignor
     assert get(server.address.url("/healthz"))[0] == 200  # a lost link is not a dead loop
     t.up, t.connects = True, 2
     assert get(server.address.url("/readyz"))[0] == 200
-    assert samples(get(server.address.url("/metrics"))[1])[
-        ("fleetlight_transport_reconnects_total", (("transport", "memory"),))
-    ] == 1
+    assert (
+        samples(get(server.address.url("/metrics"))[1])[
+            ("fleetlight_transport_reconnects_total", (("transport", "memory"),))
+        ]
+        == 1
+    )
     clock.t += 1.5  # no update for longer than ready_within (1 s)
     code, line = get(server.address.url("/readyz"))
     assert (code, line) == (503, "fail: the last update finished 1.5 s ago (limit 1 s)\n")
