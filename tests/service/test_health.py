@@ -217,3 +217,28 @@ def test_an_abstract_notify_socket_is_reached() -> None:
         notifier.close()
     finally:
         sock.close()
+
+
+def test_a_supervisor_that_does_not_read_never_blocks_the_loop(
+    notify_socket: socket.socket,
+) -> None:
+    """Its socket's queue fills up; the loop goes on (messages are lost, said once)."""
+    notifier = SystemdNotifier(notify_socket.getsockname(), watchdog_interval=0.001)
+    t = MemoryTransport()
+    loop = ServiceLoop(
+        Coordinator(), [t], config=ServiceConfig(rate_hz=500, status_every=0), notifier=notifier
+    )
+    stop = threading.Event()
+    runner = threading.Thread(target=loop.run, args=(stop,))
+    runner.start()
+    try:
+        # far more datagrams than a unix socket queues (max_dgram_qlen, 512 at most)
+        deadline = time.monotonic() + 20
+        while loop.updates < 2000 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert loop.updates >= 2000, f"the loop stalled at {loop.updates} updates"
+    finally:
+        loop.stop_on(stop)()
+        runner.join(10)
+    assert not runner.is_alive()
+    notifier.close()

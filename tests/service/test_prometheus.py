@@ -7,12 +7,15 @@ must be ready again after the reconnection."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import multiprocessing as mp
 import shutil
+import socket
 import subprocess
 import sys
+import threading
 import time
 import urllib.error
 import urllib.parse
@@ -262,12 +265,30 @@ def test_prometheus_scrapes_serve_during_a_200_agv_vda5050_run(
     port = free_port()
     metrics = f"http://127.0.0.1:{port}"
     prom = start_prometheus(f"127.0.0.1:{port}")
-    serve = Proc([*serve_args(port), "--vda5050", broker.url])
+    # systemd's side of Type=notify and WatchdogSec=: a socket of the test's
+    notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    notify.bind(str(tmp_path / "notify"))
+    notify.settimeout(0.2)
+    heard: list[str] = []
+    listening = threading.Event()
+    listening.set()
+
+    def listen() -> None:  # as systemd does: read every message as it comes
+        while listening.is_set():
+            with contextlib.suppress(TimeoutError):
+                heard.append(notify.recv(4096).decode())
+
+    listener = threading.Thread(target=listen, daemon=True)
+    listener.start()
+    env = {"NOTIFY_SOCKET": str(tmp_path / "notify"), "WATCHDOG_USEC": "2000000"}
+    serve = Proc([*serve_args(port), "--vda5050", broker.url], env=env)
     sys.path.insert(0, str(BENCH))
     try:
         import bench_vda5050
 
         serve.wait_for("connected to")
+        assert wait_until(lambda: "WATCHDOG=1" in heard, 10.0), heard
+        assert heard[0].startswith("READY=1\nSTATUS=serving vda5050"), heard
         assert wait_until(lambda: prom.value('up{job="fleetlight"}') == 1, 15.0, 0.2)
         check_rules_loaded(prom)
         ctx = mp.get_context("spawn")
@@ -294,10 +315,16 @@ def test_prometheus_scrapes_serve_during_a_200_agv_vda5050_run(
         assert (prom.value('fleetlight_commands_confirmed_total{transport="vda5050"}') or 0) > 0
         figures |= check_outage(prom, metrics, "vda5050", broker.stop, broker.start)
         print(f"VDA 5050, 200 AGVs: {figures}")
+        assert serve.stop() == 0, serve.output[-3000:]
+        assert wait_until(lambda: heard[-1].startswith("STOPPING=1"), 5.0), heard[-3:]
+        assert sum(m == "WATCHDOG=1" for m in heard) >= 5  # fed all along (every 1 s)
     finally:
         sys.path.remove(str(BENCH))
         assert serve.stop() == 0, serve.output[-3000:]
         broker.stop()
+        listening.clear()
+        listener.join(5)
+        notify.close()
 
 
 def test_prometheus_scrapes_serve_during_a_100_robot_ros2_run(

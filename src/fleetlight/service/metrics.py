@@ -73,7 +73,7 @@ log = logging.getLogger("fleetlight.service")
 
 LATENCY_BUCKETS = (
     0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.05, 0.075,
-    0.1, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 5.0,
+    0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.75, 1.0, 2.0, 5.0,
 )  # fmt: skip
 """Upper bounds (s) of the report-to-signal latency histogram: fine around the targets
 (10 ms over ROS 2, 30-50 ms over VDA 5050), so that its p99 is close to the status line's."""

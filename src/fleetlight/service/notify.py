@@ -26,8 +26,9 @@ log = logging.getLogger("fleetlight.service")
 
 
 class SystemdNotifier:
-    """Sends notify messages to ``address`` (as in ``NOTIFY_SOCKET``); errors are logged
-    once and otherwise ignored: a supervisor's socket must not take the service down."""
+    """Sends notify messages to ``address`` (as in ``NOTIFY_SOCKET``) without ever
+    blocking; errors (a full queue, a missing socket) are logged once and otherwise
+    ignored: a supervisor's socket must not take the service down."""
 
     def __init__(self, address: str, *, watchdog_interval: float | None = None) -> None:
         self.address = "\0" + address[1:] if address.startswith("@") else address
@@ -35,6 +36,9 @@ class SystemdNotifier:
         """Seconds between the ``WATCHDOG=1`` the loop must send (half of
         ``WATCHDOG_USEC``), or None when systemd watches no deadline."""
         self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        # never block the loop: a supervisor that does not read its socket (its queue
+        # full) loses messages instead of stopping the fleet's traffic lights
+        self._sock.setblocking(False)
         self._failed = False
 
     @classmethod
