@@ -4,8 +4,9 @@ One run, side by side: the service loop (``ServiceLoop`` + ``Vda5050Transport``,
 ``fleetlight serve --vda5050`` runs it) serves bench_vda5050's fleet (obedient AGVs) on a
 local mosquitto, with a :class:`~fleetlight.service.metrics.MetricsServer` on loopback.
 The run alternates phases *off* (no observer, no scrapes) and *on* (the observer counts
-every cycle; a scraper fetches ``/metrics`` and ``/readyz`` every ``--scrape`` seconds,
-ten times the shipped config's rate), so that the machine's other load falls on both.
+every cycle; a scraper process fetches ``/metrics`` and ``/readyz`` every ``--scrape``
+seconds, ten times the shipped config's rate) in the order off, on, on, off, ..., so that
+the machine's other load and the fleet's drift fall on both.
 
 Figures:
 
@@ -58,6 +59,18 @@ class Timed:
                     self.seconds += dt
 
         return timed
+
+
+def scrape_main(base: str, every: float, scraping: Any, done: Any, count: Any) -> None:
+    """The scraper's process: GET /metrics and /readyz every ``every`` s while told."""
+    while not done.is_set():
+        if scraping.is_set():
+            for path in ("/metrics", "/readyz"):
+                with urllib.request.urlopen(base + path, timeout=5) as r:
+                    r.read()
+            with count.get_lock():
+                count.value += 1
+        done.wait(every)
 
 
 def main() -> int:
@@ -113,27 +126,24 @@ def main() -> int:
             ready.wait(30)
             time.sleep(bench_vda5050.WARMUP + 1.0)  # connections, first plans, JIT
 
-            scraping = threading.Event()
-            scrapes = [0]
-
-            def scraper() -> None:
-                base = server.address.url()
-                while not stop.is_set():
-                    if scraping.is_set():
-                        for path in ("/metrics", "/readyz"):
-                            with urllib.request.urlopen(base + path, timeout=5) as r:
-                                r.read()
-                        scrapes[0] += 1
-                    stop.wait(args.scrape)
-
-            threading.Thread(target=scraper, daemon=True).start()
+            # the scraper is another process, as Prometheus is: only the server's side of
+            # a scrape runs in the service's process
+            scraping, done = ctx.Event(), ctx.Event()
+            scrapes = ctx.Value("i", 0)
+            scraper = ctx.Process(
+                target=scrape_main,
+                args=(server.address.url(), args.scrape, scraping, done, scrapes),
+            )
+            scraper.start()
             rows: dict[str, dict[str, float]] = {
                 k: {"loop_cpu": 0.0, "process_cpu": 0.0, "updates": 0.0, "seconds": 0.0}
                 for k in ("off", "on")
             }
             on_metrics_cpu = 0.0
-            for _ in range(args.phases):
-                for phase in ("off", "on"):
+            # off, on, on, off, ...: a load that drifts during the run (the fleet's
+            # conflicts grow and shrink) falls on both equally
+            for k in range(args.phases):
+                for phase in ("off", "on") if k % 2 == 0 else ("on", "off"):
                     loop.observer = metrics if phase == "on" else None
                     (scraping.set if phase == "on" else scraping.clear)()
                     m0 = timed.seconds
@@ -148,6 +158,8 @@ def main() -> int:
                     if phase == "on":
                         on_metrics_cpu += timed.seconds - m0
             scraping.clear()
+            done.set()
+            scraper.join(10)
             loop.stop_on(stop)()
             runner.join(10)
             server.close()
@@ -164,7 +176,7 @@ def main() -> int:
         "robots": args.robots,
         "rate_hz": args.rate,
         "scrape_every_s": args.scrape,
-        "scrapes": scrapes[0],
+        "scrapes": scrapes.value,
         "metrics_cpu_s": on_metrics_cpu,
         "loop_cpu_on_s": on["loop_cpu"],
         "direct_share": share,
@@ -178,7 +190,7 @@ def main() -> int:
     verdict = "ok" if share <= TARGET_SHARE else "MISSED"
     print(
         f"{args.robots} AGVs at {args.rate:g} Hz, scrapes every {args.scrape:g} s"
-        f" ({scrapes[0]} scrapes):\n"
+        f" ({scrapes.value} scrapes):\n"
         f"  metrics CPU {on_metrics_cpu * 1e3:.1f} ms of the loop's"
         f" {on['loop_cpu'] * 1e3:.0f} ms = {share:.2%} (target <= {TARGET_SHARE:.0%}: {verdict})"
         f"\n  side by side, off / on: loop CPU per update {per_update['off']:.3f} /"
