@@ -134,41 +134,53 @@ def zone_queues(
         adj.setdefault(j, set()).add(i)
     starts = np.searchsorted(owner, cand)
     ends = np.searchsorted(owner, cand, side="right")
-    cin_box = in_box[in_stop]
-    cdist = dist[in_stop]
+    # every candidate's values as Python objects once (numpy scalar indexing per field
+    # and candidate cost more than the rest of the loop)
+    cand_l: list[int] = cand.tolist()
+    cname = [str(names[k]) for k in cand_l]
+    cdist_l: list[float] = dist[in_stop].tolist()
+    cin_l: list[bool] = in_box[in_stop].tolist()
+    cocc_l: list[bool] = seg.occupant[cand].tolist()
+    crad_l: list[float] = seg.radius[cand].tolist()
+    cpos_l: list[list[float]] = pos[cand].tolist()
+    seg_len = (ends - starts).tolist()
+    boxes_l: list[list[float]] = boxes.tolist()
+    stops_l: list[list[float]] = stops.tolist()
+    occupied_l: list[bool] = occupied.tolist()
     zones: list[Zone] = []
     queues: list[ZoneQueue] = []
     for c in range(nc):
-        b, st = boxes[c], stops[c]
+        b, st = boxes_l[c], stops_l[c]
         zones.append(
             Zone(
                 zone_id=zone_ids[c],
-                box=(float(b[0]), float(b[1]), float(b[2]), float(b[3])),
-                stop_area=(float(st[0]), float(st[1]), float(st[2]), float(st[3])),
+                box=(b[0], b[1], b[2], b[3]),
+                stop_area=(st[0], st[1], st[2], st[3]),
                 robot_ids=member_ids[c],
-                occupied=bool(occupied[c]),
+                occupied=occupied_l[c],
             )
         )
-        idx = sorted(per[c], key=lambda i: str(names[int(cand[i])]))
+        idx = sorted(per[c], key=cname.__getitem__)
         local = {g: li for li, g in enumerate(idx)}
         before = cleared_before.get(zone_ids[c], frozenset())
         cands = tuple(
             Candidate(
-                robot_id=(rid := str(names[int(cand[i])])),
-                distance=float(cdist[i]),
-                inside_box=bool(cin_box[i]),
-                occupant=bool(seg.occupant[cand[i]]),
-                committed=rid in before,
-                radius=float(seg.radius[cand[i]]),
-                position=(float(pos[cand[i], 0]), float(pos[cand[i], 1])),
+                robot_id=cname[i],
+                distance=cdist_l[i],
+                inside_box=cin_l[i],
+                occupant=cocc_l[i],
+                committed=cname[i] in before,
+                radius=crad_l[i],
+                position=(cpos_l[i][0], cpos_l[i][1]),
             )
             for i in idx
         )
         neighbours = tuple(frozenset(local[j] for j in adj.get(i, ()) if j in local) for i in idx)
-        seg_idx = [np.arange(starts[i], ends[i]) for i in idx]
+        lengths = np.array([seg_len[i] for i in idx], dtype=np.int64)
         bounds: IntArray = np.zeros(len(idx) + 1, dtype=np.int64)
-        bounds[1:] = np.cumsum([len(x) for x in seg_idx])
-        take = np.concatenate(seg_idx) if seg_idx else np.zeros(0, dtype=np.int64)
+        bounds[1:] = np.cumsum(lengths)
+        first = starts[idx] if idx else np.zeros(0, dtype=np.int64)
+        take = np.repeat(first - bounds[:-1], lengths) + np.arange(int(bounds[-1]))
         queues.append(
             ZoneQueue(
                 candidates=cands, neighbours=neighbours, segments=(p0[take], p1[take], bounds)

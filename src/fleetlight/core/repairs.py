@@ -199,14 +199,17 @@ def _find_cycle(
 ) -> list[tuple[int, int]] | None:
     """A cycle of held robots each waiting for the next, as (follower, pair) edges; the
     one through the smallest slots first, so that repairs are deterministic."""
+    edges = [
+        (f, lead, k)
+        for f, ks in waits.items()
+        for k in ks
+        if (lead := leader_of[k]) in held and f != lead
+    ]
+    if not edges or not _has_cycle(edges):
+        return None  # the usual case: no graph to build
     graph = nx.DiGraph()
-    for f, ks in waits.items():
-        for k in ks:
-            lead = leader_of[k]
-            if lead in held and f != lead:
-                graph.add_edge(f, lead, pair=k)
-    if graph.number_of_edges() == 0:
-        return None
+    for f, lead, k in edges:
+        graph.add_edge(f, lead, pair=k)
     for comp in sorted(nx.strongly_connected_components(graph), key=min):
         if len(comp) < 2:
             continue
@@ -214,6 +217,27 @@ def _find_cycle(
         edges = nx.find_cycle(sub, source=min(comp))
         return [(int(u), int(sub.edges[u, v]["pair"])) for u, v in edges]
     return None
+
+
+def _has_cycle(edges: Sequence[tuple[int, int, int]]) -> bool:
+    """Whether the directed graph of ``edges`` (u, v, _) has a cycle: peel off nodes that
+    nothing points at (Kahn); what cannot be peeled lies on or behind a cycle."""
+    indegree: dict[int, int] = {}
+    succ: dict[int, list[int]] = {}
+    for u, v, _ in edges:
+        succ.setdefault(u, []).append(v)
+        indegree[v] = indegree.get(v, 0) + 1
+        indegree.setdefault(u, 0)
+    free = [n for n, d in indegree.items() if d == 0]
+    left = len(indegree)
+    while free:
+        n = free.pop()
+        left -= 1
+        for m in succ.get(n, ()):
+            indegree[m] -= 1
+            if indegree[m] == 0:
+                free.append(m)
+    return left > 0
 
 
 def _pick(
