@@ -176,13 +176,16 @@ def test_standing_agvs_with_a_state_every_30_s_and_no_visualization_are_not_stal
 
 
 FOUR = [
-    {"serial": "a1", "route": [[-6.0, -0.6], [6.0, -0.6]], "speed": SPEED},
-    {"serial": "a2", "route": [[0.6, -6.0], [0.6, 6.0]], "speed": SPEED},
-    {"serial": "a3", "route": [[6.0, 0.6], [-6.0, 0.6]], "speed": SPEED},
-    {"serial": "a4", "route": [[-0.6, 6.0], [-0.6, -6.0]], "speed": SPEED},
+    {"serial": "a1", "route": [[-6.0, -0.8], [6.0, -0.8]], "speed": SPEED},
+    {"serial": "a2", "route": [[0.8, -6.0], [0.8, 6.0]], "speed": SPEED},
+    {"serial": "a3", "route": [[6.0, 0.8], [-6.0, 0.8]], "speed": SPEED},
+    {"serial": "a4", "route": [[-0.8, 6.0], [-0.8, -6.0]], "speed": SPEED},
 ]
-"""Four AGVs from four sides at equal arrival, on lanes 1.2 m apart (right-hand traffic):
-a square of four crossings, each AGV through two of them."""
+"""Four AGVs from four sides at equal arrival, on lanes 1.6 m apart (right-hand traffic):
+a square of four crossings, each AGV through two of them. (At 1.2 m, with 1 m AGVs, the
+precedence policy's clearance of a quarter diameter makes the two opposite lanes one
+long head-on conflict, which only a replan undoes, and vda-5050-lib takes no replan
+action: serve's default policy then holds all four.)"""
 
 
 def test_four_agvs_through_four_crossings(site: Site) -> None:
