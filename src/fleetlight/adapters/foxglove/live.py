@@ -1,0 +1,315 @@
+"""The live view: a ``foxglove-sdk`` WebSocket server showing the coordinator's scene.
+
+A thin shell around :mod:`~fleetlight.adapters.foxglove.scene` (what to show) and
+:mod:`~fleetlight.adapters.foxglove.entities` (as Foxglove messages). It only reads: as
+a step observer of the simulator (:meth:`LiveView.observe`) or a recorder of the service
+loop (:meth:`LiveView.record`), so a run with a live view decides exactly what it decides
+without one. Scenes are rate-limited on the wall clock (``rate_hz``, 10 by default) and
+built only while a client is subscribed; the events of skipped updates are kept for the
+next scene.
+
+Channels: ``/fleetlight/scene`` (``foxglove.SceneUpdate``), ``/fleetlight/map``
+(``foxglove.Grid``, sent again whenever a client subscribes), ``/fleetlight/status``
+(JSON, :data:`~fleetlight.adapters.foxglove.entities.STATUS_SCHEMA`); the coordinator's
+config as read-only parameters.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import foxglove
+import numpy as np
+from foxglove.channels import GridChannel, SceneUpdateChannel
+from foxglove.websocket import Capability, ChannelView, Client, ServerListener
+
+from fleetlight.adapters.foxglove.entities import (
+    STATUS_SCHEMA,
+    map_grid,
+    parameter_values,
+    scene_update,
+)
+from fleetlight.adapters.foxglove.scene import EventBuffer, RateLimit, RobotPose, Scene, build_scene
+from fleetlight.core.types import Signal, Zone
+from fleetlight.service.transport import Arrival, Tick
+
+if TYPE_CHECKING:
+    from fleetlight.service.loop import LoopStats, Recorder
+    from fleetlight.sim.simulation import Simulation
+
+__all__ = [
+    "DEFAULT_ADDRESS",
+    "MAP_TOPIC",
+    "SCENE_TOPIC",
+    "STATUS_TOPIC",
+    "Address",
+    "LiveView",
+    "Recorders",
+    "sim_poses",
+]
+
+SCENE_TOPIC = "/fleetlight/scene"
+MAP_TOPIC = "/fleetlight/map"
+STATUS_TOPIC = "/fleetlight/status"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Address:
+    """Where the live server listens: loopback unless a host is named."""
+
+    host: str = "127.0.0.1"
+    port: int = 8765
+
+    @classmethod
+    def parse(cls, text: str) -> Address:
+        """``PORT`` or ``HOST:PORT`` (``[::1]:PORT`` for IPv6); port 0 takes a free one.
+
+        >>> Address.parse("9000"), Address.parse("0.0.0.0:8765").host
+        (Address(host='127.0.0.1', port=9000), '0.0.0.0')
+        """
+        host, sep, port = text.rpartition(":")
+        if not sep:
+            host, port = "127.0.0.1", text
+        host = host.strip("[]") or "127.0.0.1"
+        try:
+            p = int(port)
+        except ValueError:
+            raise ValueError(f"expected [HOST:]PORT, got {text!r}") from None
+        if not 0 <= p <= 65535:
+            raise ValueError(f"port must be 0 to 65535, got {p}")
+        return cls(host=host, port=p)
+
+
+DEFAULT_ADDRESS = Address()
+
+
+def sim_poses(sim: Simulation) -> list[RobotPose]:
+    """The simulation's robots as the view sees them (finished robots have no path)."""
+    return [
+        RobotPose(
+            robot_id=r.robot_id,
+            x=r.x,
+            y=r.y,
+            heading=r.theta,
+            radius=r.radius,
+            path=None if r.reached else r.path,
+        )
+        for r in sim.robots
+    ]
+
+
+class _Listener(ServerListener):
+    """The server's callbacks: counts subscribers, serves the config read-only."""
+
+    def __init__(self, view: LiveView) -> None:
+        self._view = view
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        self._view._subscribed(channel.topic, +1)
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        self._view._subscribed(channel.topic, -1)
+
+    def on_get_parameters(
+        self, client: Client, param_names: list[str], request_id: str | None = None
+    ) -> list[foxglove.Parameter]:
+        return self._view._parameters(param_names)
+
+    def on_set_parameters(
+        self,
+        client: Client,
+        parameters: list[foxglove.Parameter],
+        request_id: str | None = None,
+    ) -> list[foxglove.Parameter]:
+        # read-only: answer with the values as they are, whatever was asked
+        return self._view._parameters([p.name for p in parameters])
+
+
+class Recorders:
+    """Several service-loop recorders as one (an MCAP file and a live view)."""
+
+    def __init__(self, *recorders: Recorder) -> None:
+        self.recorders = recorders
+
+    def record(self, tick: Tick, arrivals: Sequence[Arrival]) -> None:
+        for r in self.recorders:
+            r.record(tick, arrivals)
+
+    def close(self) -> None:
+        for r in self.recorders:
+            r.close()
+
+
+class LiveView:
+    """A live Foxglove server for one run or session; a context manager.
+
+    ``config``: shown as read-only parameters (``coordinator.policy`` ...). ``occupied``:
+    the map's occupancy grid (``[row, col]``, cells of ``cell`` units). ``frame``: the
+    fixed frame. ``clock``: the wall clock the rate limit runs on.
+    """
+
+    def __init__(
+        self,
+        address: Address = DEFAULT_ADDRESS,
+        *,
+        config: Mapping[str, Any] | None = None,
+        occupied: np.ndarray | None = None,
+        cell: float = 1.0,
+        frame: str = "map",
+        rate_hz: float = 10.0,
+        name: str = "fleetlight",
+        clock: Callable[[], float] = time.monotonic,
+        stats: Callable[[], LoopStats] | None = None,
+    ) -> None:
+        if not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+        self.frame = frame
+        self.clock = clock
+        self.stats = stats
+        """The service loop's statistics (latency), when the view records a loop."""
+        self._limit = RateLimit(1.0 / rate_hz)
+        self._events = EventBuffer()
+        self._params = parameter_values(config or {})
+        self._occupied = occupied
+        self._cell = cell
+        self._lock = threading.Lock()
+        self._subscribers: dict[str, int] = {}
+        self._map_due = threading.Event()
+        self._ids: frozenset[str] = frozenset()
+        self._poses: dict[str, RobotPose] = {}
+        self.scenes = 0
+        """Scenes sent so far."""
+        self.last: Scene | None = None
+        """The last scene sent."""
+        self._ctx = foxglove.Context()
+        self._scene = SceneUpdateChannel(SCENE_TOPIC, context=self._ctx)
+        self._map = GridChannel(MAP_TOPIC, context=self._ctx)
+        self._status = foxglove.Channel(STATUS_TOPIC, schema=STATUS_SCHEMA, context=self._ctx)
+        self._server = foxglove.start_server(
+            name=name,
+            host=address.host,
+            port=address.port,
+            context=self._ctx,
+            capabilities=[Capability.Parameters],
+            server_listener=_Listener(self),
+        )
+        self.address = Address(host=address.host, port=self._server.port)
+        """Where it listens (the port it got, if asked for 0)."""
+        self._closed = False
+
+    # -- the two sources ---------------------------------------------------------------
+    def observe(self, sim: Simulation) -> None:
+        """A step observer: the simulation's robots, signals and zones (sim seconds as
+        ``t``, from the epoch 0). Reads only."""
+        self._events.add(sim.signals)
+        if not self._due():
+            return
+        self.publish(
+            t=sim.t,
+            robots=sim_poses(sim),
+            signals=sim.signals,
+            zones=sim.zones,
+            now=self.clock(),
+        )
+
+    def record(self, tick: Tick, arrivals: Sequence[Arrival]) -> None:
+        """A service-loop recorder: each robot's last report, the tick's signals and
+        zones (Unix seconds as ``t``). Reads only."""
+        for a in arrivals:
+            r = a.report
+            self._poses[r.robot_id] = RobotPose(
+                robot_id=r.robot_id,
+                x=r.position[0],
+                y=r.position[1],
+                heading=r.heading,
+                radius=r.radius,
+                path=r.path,
+            )
+        self._events.add(tick.result)
+        if not (self._due() or tick.final):
+            return
+        refused = frozenset(rid for rid, why in tick.reasons.items() if why.startswith("input"))
+        stats = self.stats() if self.stats is not None else None
+        signals: Mapping[str, Signal] = tick.result
+        if tick.final or set(tick.signals) != set(tick.result):
+            signals = tick.signals  # the service's own STOPs (refused, incomplete, final)
+        self.publish(
+            t=time.time(),
+            robots=[self._poses[k] for k in sorted(self._poses)],
+            signals=signals,
+            zones=tick.zones,
+            refused=refused,
+            latency_ms=None if stats is None else (stats.latency_p50_ms, stats.latency_p99_ms),
+            now=self.clock(),
+        )
+
+    def publish(
+        self,
+        *,
+        t: float,
+        robots: Sequence[RobotPose],
+        signals: Mapping[str, Signal],
+        zones: Sequence[Zone],
+        refused: frozenset[str] = frozenset(),
+        latency_ms: tuple[float, float] | None = None,
+        now: float | None = None,
+    ) -> Scene:
+        """Build and send one scene now (no rate limit): entities, status, map if due."""
+        scene = build_scene(
+            t=t,
+            frame=self.frame,
+            robots=robots,
+            signals=signals,
+            zones=zones,
+            events=self._events,
+            refused=refused,
+            latency_ms=latency_ms,
+        )
+        ns = round(t * 1e9)
+        if self._map_due.is_set() and self._occupied is not None:
+            self._map_due.clear()
+            self._map.log(
+                map_grid(self._occupied, t=t, frame=self.frame, cell=self._cell), log_time=ns
+            )
+        update, self._ids = scene_update(scene, self._ids)
+        self._scene.log(update, log_time=ns)
+        self._status.log(scene.status.to_json(), log_time=ns)
+        self.scenes += 1
+        self.last = scene
+        return scene
+
+    # -- lifecycle ------------------------------------------------------------------------
+    def close(self) -> None:
+        """Stop the server; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._server.stop()
+
+    def __enter__(self) -> LiveView:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- helpers ----------------------------------------------------------------------------
+    def _due(self) -> bool:
+        with self._lock:
+            anyone = any(n > 0 for n in self._subscribers.values())
+        # nobody looking: nothing to build (the events are still collected)
+        return anyone and self._limit.due(self.clock())
+
+    def _subscribed(self, topic: str, delta: int) -> None:
+        with self._lock:
+            self._subscribers[topic] = max(0, self._subscribers.get(topic, 0) + delta)
+        if delta > 0 and topic == MAP_TOPIC:
+            self._map_due.set()
+
+    def _parameters(self, names: list[str]) -> list[foxglove.Parameter]:
+        wanted = names or sorted(self._params)
+        return [foxglove.Parameter(n, value=self._params[n]) for n in wanted if n in self._params]
