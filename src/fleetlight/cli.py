@@ -34,6 +34,7 @@ from fleetlight.sim.results import Mode
 from fleetlight.sim.workload import Prepared, Workload
 
 if TYPE_CHECKING:
+    from fleetlight.adapters.foxglove.live import LiveView
     from fleetlight.adapters.ros2.recording import McapRecorder
     from fleetlight.experiments.plan import SweepPlan, System
     from fleetlight.experiments.runner import Backend, SweepSummary, TrialOutcome
@@ -103,6 +104,12 @@ COMPILE_NOTE = (
 
 out = Console(highlight=False)
 err = Console(stderr=True, highlight=False)
+
+FOXGLOVE_HELP = (
+    "Serve a live view for Foxglove or Lichtblick (ws://HOST:PORT; HOST defaults to"
+    " 127.0.0.1, e.g. 8765): robots by signal, paths, zones, replans, deadlocks, status"
+    " (needs the foxglove extra)."
+)
 
 
 class CliError(Exception):
@@ -485,6 +492,9 @@ def run(
         " bag: poses, plans, STOP/GO, zones, in simulated seconds (needs the ros2 extra).",
     ),
     every: int = typer.Option(5, "--every", min=1, help="GIF: one frame every this many steps."),
+    foxglove: str | None = typer.Option(
+        None, "--foxglove", metavar="[HOST:]PORT", help=FOXGLOVE_HELP, show_default=False
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
     map_file: str | None = typer.Option(None, "--map", help=_MAP_HELP, show_default=False),
     cell_size: int | None = typer.Option(None, "--cell-size", min=1, help=_CELL_SIZE_HELP),
@@ -555,7 +565,13 @@ def run(
     snap = SnapshotRecorder(SNAPSHOT_TIMES) if snap_path else None
     anim = AnimationRecorder(every) if gif_path else None
     recorder = _mcap_recorder(record_path) if record_path else None
-    observers: list[StepObserver] = [o for o in (snap, anim, recorder) if o is not None]
+    live = None
+    if foxglove is not None:
+        coordinator = cfg.coordinator.to_dict() if mode is Mode.HYBRID else {}
+        live = live_view(
+            foxglove, config={"coordinator": coordinator}, occupied=scenario.world.occupied
+        )
+    observers: list[StepObserver] = [o for o in (snap, anim, recorder, live) if o is not None]
     _note_compiling()
     total = ready.sim.timeout if work.duration is None else work.duration
     try:
@@ -582,6 +598,8 @@ def run(
     finally:
         if recorder is not None:
             recorder.close()  # a valid file up to where an interrupted trial got
+        if live is not None:
+            live.close()
     caption = f"{system.name}, {robots} robots, seed {seed}"
     written: list[Path] = []
     if snap is not None and snap_path is not None:
@@ -751,6 +769,30 @@ def _print_lifelong(summary: dict[str, Any], system: str) -> None:
     )
 
 
+def live_view(address: str, **kwargs: Any) -> LiveView:
+    """The live view of ``--foxglove [HOST:]PORT`` (``kwargs``: :class:`LiveView`'s)."""
+    try:
+        from fleetlight.adapters.foxglove.live import Address, LiveView
+    except ImportError as e:
+        raise CliError(
+            f"--foxglove: needs the foxglove extra (pip install 'fleetlight[foxglove]'): {e}"
+        ) from None
+    try:
+        where = Address.parse(address)
+    except ValueError as e:
+        raise CliError(f"--foxglove: {e}") from None
+    try:
+        view = LiveView(where, **kwargs)
+    except RuntimeError as e:  # the SDK's error for an address in use or not ours
+        raise CliError(f"--foxglove {address}: {e}") from None
+    err.print(
+        f"live view: open ws://{view.address.host}:{view.address.port} in Foxglove or Lichtblick",
+        soft_wrap=True,
+        markup=False,
+    )
+    return view
+
+
 def _mcap_recorder(path: Path) -> McapRecorder:
     """The recorder of ``run --record``: one trial (``run`` runs one system), one file; log
     times are simulated seconds from 0, lengths are cells, written as metres in ``map``."""
@@ -760,7 +802,7 @@ def _mcap_recorder(path: Path) -> McapRecorder:
         raise CliError(
             f"--record {path}: needs the ros2 extra (pip install 'fleetlight[ros2]'): {e}"
         ) from None
-    return McapRecorder(path)
+    return McapRecorder(path, scene=None)  # the live view's channels, with the extra
 
 
 def _print_trial(result: TrialResult, dt: float, system: str, *, wire: bool = False) -> None:

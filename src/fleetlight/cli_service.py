@@ -41,6 +41,12 @@ log = logging.getLogger("fleetlight.service")
 _TABLES = ("service", "coordinator", "ros2", "vda5050")
 
 
+_FOXGLOVE_HELP = (
+    "Serve a live view for Foxglove or Lichtblick (ws://HOST:PORT; HOST defaults to"
+    " 127.0.0.1): robots by signal, paths, zones, events, status (the foxglove extra)."
+)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ServiceFile:
     """A parsed service config file."""
@@ -184,6 +190,9 @@ def serve(
     ),
     config: Path | None = typer.Option(None, "--config", "-c", help="TOML or YAML config."),
     record: Path | None = typer.Option(None, "--record", help="Write the session as MCAP."),
+    foxglove: str | None = typer.Option(
+        None, "--foxglove", metavar="[HOST:]PORT", help=_FOXGLOVE_HELP
+    ),
     duration: float | None = typer.Option(
         None, "--duration", help="Stop after this many seconds, > 0 [default: until stopped]."
     ),
@@ -258,7 +267,14 @@ def serve(
         if record is not None:
             assert r2 is not None  # checked above
             recorder = _recorder(record, r2)
+        view = _live_view(foxglove, coord, r2) if foxglove is not None else None
+        if view is not None:  # beside the MCAP file, if any: both only read the ticks
+            from fleetlight.adapters.foxglove.live import Recorders
+
+            recorder = view if recorder is None else Recorders(recorder, view)
         loop = ServiceLoop(Coordinator(coord), transports, config=svc, recorder=recorder)
+        if view is not None:
+            view.stats = loop.stats  # the status channel's latency
         stop = threading.Event()
         stopper = loop.stop_on(stop)
         _stop_on_signals(stopper)
@@ -379,13 +395,23 @@ def _vda5050_transport(url: str, table: dict[str, Any]) -> Transport:
     return transport
 
 
+def _live_view(address: str, coord: Any, r2: Ros2Config | None) -> Any:
+    """``serve --foxglove``: the live view, in the robots' fixed frame."""
+    from fleetlight.cli import live_view
+
+    frame = "map" if r2 is None else r2.fleet.frame
+    return live_view(address, config={"coordinator": coord.to_dict()}, frame=frame)
+
+
 def _recorder(path: Path, r2: Ros2Config) -> Any:
     if path.suffix.lower() != ".mcap":
         raise _cli_error(f"--record: {path} must end in .mcap")
     from fleetlight.adapters.ros2.recording import McapRecorder
     from fleetlight.adapters.ros2.wire import Distro
 
-    return McapRecorder(path, frame=r2.fleet.frame, distro=Distro.parse(r2.distro))
+    return McapRecorder(
+        path, frame=r2.fleet.frame, distro=Distro.parse(r2.distro), scene=None
+    )  # with the live view's channels when the foxglove extra is installed
 
 
 def sim(
@@ -404,6 +430,9 @@ def sim(
     ),
     config: Path | None = typer.Option(None, "--config", "-c", help="TOML or YAML config file."),
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    foxglove: str | None = typer.Option(
+        None, "--foxglove", metavar="[HOST:]PORT", help=_FOXGLOVE_HELP
+    ),
 ) -> None:
     """Run one trial of the paper's world in real time, its robots talking to a
     coordinator in another process (fleetlight serve)."""
@@ -430,6 +459,11 @@ def sim(
     except ValueError as e:
         raise _cli_error(str(e)) from None
     _note_compiling()
+    view = None
+    if foxglove is not None:  # the robots' side: their signals as received, no zones
+        from fleetlight.cli import live_view
+
+        view = live_view(foxglove, occupied=scenario.world.occupied)
     stop = threading.Event()
     _stop_on_signals(stop.set)
     started = time.monotonic()
@@ -453,18 +487,29 @@ def sim(
             )
             watch.start()
             try:
-                result = fleet.run(stop)
+                result = fleet.run(stop, on_step=None if view is None else view.observe)
             except TimeoutError as e:
                 raise _cli_error(str(e)) from None
             finally:
                 stop.set()
+                if view is not None:
+                    view.close()
     else:
         assert vda5050 is not None
+
+        def on_step(sim: Any, _agvs: Any) -> None:
+            update(sim.t)
+            if view is not None:
+                view.observe(sim)
+
         with progress(err, "simulated", total=timeout, unit=" s") as update:
-            result = vda.run_agvs(
-                vda5050, scenario, stop=stop, time_scale=time_scale,
-                on_step=lambda sim, _agvs: update(sim.t),
-            )  # fmt: skip
+            try:
+                result = vda.run_agvs(
+                    vda5050, scenario, stop=stop, time_scale=time_scale, on_step=on_step
+                )
+            finally:
+                if view is not None:
+                    view.close()
     # The simulator's own wall_time counts its computing only; a wire run is paced in real
     # time, so the time it took is the elapsed time.
     result = dataclasses.replace(result, wall_time=time.monotonic() - started)

@@ -12,9 +12,9 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-import jsonschema
-from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory
 from websockets.sync.client import ClientConnection, connect
+
+from tests.adapters.foxglove.mcapdecode import json_decoder, protobuf_decoder
 
 SUBPROTOCOL = "foxglove.websocket.v1"
 SDK_SUBPROTOCOL = "foxglove.sdk.v1"
@@ -43,33 +43,7 @@ class Received:
 
 
 def _protobuf_decoder(name: str, schema_b64: str) -> Any:
-    fds = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(schema_b64))
-    pool = descriptor_pool.DescriptorPool()
-    for f in fds.file:
-        pool.Add(f)
-    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
-
-    def decode(data: bytes) -> Any:
-        msg = cls.FromString(data)
-        # every byte was understood: dropping unknown fields leaves the same size
-        msg.DiscardUnknownFields()
-        if msg.ByteSize() != len(data):  # pragma: no cover - a failure
-            raise ValueError(f"{name}: {len(data) - msg.ByteSize()} bytes not in the schema")
-        return json_format.MessageToDict(msg, preserving_proto_field_name=True)
-
-    return decode
-
-
-def _json_decoder(schema_text: str) -> Any:
-    schema = json.loads(schema_text)
-    validator = jsonschema.Draft202012Validator(schema)
-
-    def decode(data: bytes) -> Any:
-        doc = json.loads(data)
-        validator.validate(doc)
-        return doc
-
-    return decode
+    return protobuf_decoder(name, base64.b64decode(schema_b64))
 
 
 @dataclass
@@ -125,7 +99,7 @@ class FoxgloveClient:
                 if ch.encoding == "protobuf":
                     ch.decode = _protobuf_decoder(ch.schema_name, ch.schema)
                 elif ch.encoding == "json":
-                    ch.decode = _json_decoder(ch.schema)
+                    ch.decode = json_decoder(ch.schema)
                 else:  # pragma: no cover - a failure
                     raise AssertionError(f"unexpected encoding {ch.encoding}")
                 self.channels[ch.id] = ch

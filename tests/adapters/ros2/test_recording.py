@@ -29,6 +29,7 @@ from rosbags.interfaces import QosDurability, QosHistory, QosReliability
 from rosbags.rosbag2.storage_mcap import McapReader
 
 from fleetlight.adapters.ros2.recording import (
+    SCHEMA_ENCODING,
     ZONES_TOPIC,
     McapRecorder,
     ros_name,
@@ -41,6 +42,7 @@ from fleetlight.service.loop import ServiceLoop
 from fleetlight.service.transport import Arrival, Inbox, Tick
 from fleetlight.sim.scenario import Scenario
 from fleetlight.sim.simulation import Simulation
+from tests.adapters.foxglove.mcapdecode import SceneDecoderFactory
 
 STEPS = 12
 OFFSET = 1_700_000_000.0
@@ -64,9 +66,11 @@ def read(path: Path, distro: Distro = Distro.JAZZY) -> list[Message]:
     store = typestore(distro)
     out = []
     with path.open("rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        reader = make_reader(f, decoder_factories=[DecoderFactory(), SceneDecoderFactory()])
         for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
             assert schema is not None
+            if schema.encoding != SCHEMA_ENCODING:
+                continue  # the live view's channels (decoded: tests/adapters/foxglove)
             out.append(
                 Message(
                     topic=channel.topic,

@@ -15,6 +15,7 @@ import pytest
 
 from fleetlight.adapters.ros2.robots import SimulatedRos2Robots
 from fleetlight.sim import Scenario, run
+from tests.adapters.foxglove.mcapdecode import SceneDecoderFactory
 from tests.adapters.ros2.conftest import Proc, wait_until
 
 pytestmark = [pytest.mark.network, pytest.mark.slow]
@@ -95,8 +96,8 @@ def test_serve_records_the_session_as_mcap(start_serve, robots, tmp_path):
         wait_until(lambda: r.lock_count() >= 25)  # past two plans (Nav2 sends one a second)
     assert serve.stop(signal.SIGTERM) == 0
     with path.open("rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        seen = {}
+        reader = make_reader(f, decoder_factories=[DecoderFactory(), SceneDecoderFactory()])
+        seen = {}  # every message decodes, the live view's channels too
         for _schema, channel, _message, decoded in reader.iter_decoded_messages():
             seen[channel.topic] = decoded  # the last of each
     assert {"/robot1/pose", "/robot1/plan", "/robot1/pause_navigation", "/fleetlight/zones"} <= set(

@@ -237,6 +237,11 @@ def remaining_path(x: float, y: float, path: FloatArray | None) -> FloatArray:
     return out
 
 
+_SLACK = 1e-6
+"""Seconds of clock rounding forgiven: simulated steps of exactly one period, added to a
+Unix epoch, must not fall a rounding error short of the next slot."""
+
+
 @dataclass(slots=True)
 class RateLimit:
     """At most one scene per ``period`` seconds of the clock the caller passes in.
@@ -250,7 +255,7 @@ class RateLimit:
     _next: float = -math.inf
 
     def due(self, now: float) -> bool:
-        if now < self._next:
+        if now + _SLACK < self._next:
             return False
         self._next = now + self.period
         return True

@@ -7,7 +7,16 @@ messages, one channel per topic:
 - ``/<robot>/plan``, ``nav_msgs/msg/Path``: when the plan changes (compared by value);
 - ``/<robot>/pause_navigation``, ``std_msgs/msg/Bool``: every signal published or decided,
   true = STOP (the twist_mux lock of :func:`~fleetlight.adapters.ros2.messages.lock_to_ros`);
-- ``/fleetlight/zones``, ``visualization_msgs/msg/MarkerArray``: every tick or step.
+- ``/fleetlight/zones``, ``visualization_msgs/msg/MarkerArray``: every tick or step;
+
+and, beside them, when asked (``scene``; ``--record`` asks when the ``foxglove`` extra
+is installed), the live view's channels
+(:mod:`fleetlight.adapters.foxglove`), so a recording replays in Foxglove or Lichtblick as
+it looked live: ``/fleetlight/scene`` (``foxglove.SceneUpdate``, protobuf) and
+``/fleetlight/status`` (JSON with its JSON schema) at most every ``scene_period`` seconds
+of log time, and ``/fleetlight/map`` (``foxglove.Grid``) once, for a simulated trial. They
+are not ROS 2 messages and are left out of the rosbag2 metadata (``ros2 bag play
+--topics ...`` replays the ROS 2 ones).
 
 The file follows MCAP's ``ros2`` profile the way rosbag2's MCAP storage plugin
 (``rosbag2_storage_mcap``) writes it, so that Foxglove decodes it and ``ros2 bag info`` /
@@ -167,6 +176,10 @@ class McapRecorder:
     (:meth:`record`); default: ``time.time() - time.monotonic()`` at construction, right
     for :class:`~fleetlight.service.loop.ServiceLoop`'s default clock.
 
+    ``scene``: also write the live view's channels (module docstring): True needs the
+    ``foxglove`` extra, None writes them when it is installed (``--record``), False (the
+    default) writes a file of ROS 2 messages only.
+
     A :class:`~fleetlight.service.loop.Recorder` for the service loop, a step observer for
     :func:`~fleetlight.experiments.single.run_observed` (:meth:`observe`), and a context
     manager; :meth:`close` is idempotent.
@@ -181,6 +194,8 @@ class McapRecorder:
         epoch: float | None = None,
         clock_offset: float | None = None,
         chunk_size: int = 1 << 20,
+        scene: bool | None = False,
+        scene_period: float = 0.1,
     ) -> None:
         epoch = time.time() if epoch is None else epoch
         if not (math.isfinite(epoch) and epoch >= 0):
@@ -216,12 +231,24 @@ class McapRecorder:
         self._names: dict[str, str] = {}
         self._plans: dict[str, FloatArray] = {}
         self._closed = False
+        self._scene: _SceneChannels | None = None
+        if scene is None or scene:
+            try:
+                self._scene = _SceneChannels(self._writer, frame, scene_period)
+            except ImportError:
+                if scene:
+                    raise
 
     # -- reading back what was written -------------------------------------------------
     @property
     def counts(self) -> Mapping[str, int]:
         """Messages written so far, by topic."""
         return dict(self._counts)
+
+    @property
+    def scene_counts(self) -> Mapping[str, int]:
+        """The live view's messages written so far, by topic (empty without the extra)."""
+        return {} if self._scene is None else dict(self._scene.counts)
 
     @property
     def closed(self) -> bool:
@@ -247,6 +274,8 @@ class McapRecorder:
         for rid in sorted(tick.due()):
             self._signal(rid, tick.signals[rid], t, ns)
         self._zones(tick.zones, tick.signals, t, ns)
+        if self._scene is not None:
+            self._scene.record(tick, arrivals, t, ns)
 
     def record_sim(self, sim: Simulation) -> None:
         """The simulation's current state: every robot's pose (and plan if it changed), every
@@ -262,6 +291,8 @@ class McapRecorder:
         for rid in sorted(signals):
             self._signal(rid, signals[rid], t, ns)
         self._zones(sim.zones, signals, t, ns)
+        if self._scene is not None:
+            self._scene.record_sim(sim, t, ns)
 
     def observe(self, sim: Simulation) -> None:
         """:meth:`record_sim`, as a step observer (before the first step, then after each)."""
@@ -405,3 +436,122 @@ class McapRecorder:
                 metadata=metadata,
             )
         )
+
+
+class _SceneChannels:
+    """The live view's channels in a recording: the same scene, as MCAP messages."""
+
+    def __init__(self, writer: Writer, frame: str, period: float) -> None:
+        import json
+
+        from foxglove.messages import Grid, SceneUpdate
+
+        from fleetlight.adapters.foxglove import entities
+        from fleetlight.adapters.foxglove.live import MAP_TOPIC, SCENE_TOPIC, STATUS_TOPIC
+        from fleetlight.adapters.foxglove.scene import EventBuffer, RateLimit
+
+        self._writer = writer
+        self._frame = frame
+        self._entities = entities
+        self._limit = RateLimit(period)
+        self._events = EventBuffer()
+        self._ids: frozenset[str] = frozenset()
+        self._map_written = False
+        self._poses: dict[str, Any] = {}
+        """Each robot's last report (a service records arrivals only)."""
+        self.counts: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        for topic, schema_name, encoding, data, message_encoding in (
+            (SCENE_TOPIC, *_sdk_schema(SceneUpdate), "protobuf"),
+            (MAP_TOPIC, *_sdk_schema(Grid), "protobuf"),
+            (
+                STATUS_TOPIC,
+                "fleetlight.Status",
+                "jsonschema",
+                json.dumps(entities.STATUS_SCHEMA).encode(),
+                "json",
+            ),
+        ):
+            sid = writer.register_schema(name=schema_name, encoding=encoding, data=data)
+            self._channels[topic] = int(
+                writer.register_channel(
+                    topic=topic, message_encoding=message_encoding, schema_id=sid
+                )
+            )
+        self._topics = (SCENE_TOPIC, MAP_TOPIC, STATUS_TOPIC)
+
+    def record_sim(self, sim: Simulation, t: float, ns: int) -> None:
+        from fleetlight.adapters.foxglove.live import sim_poses
+
+        self._events.add(sim.signals)
+        if not self._map_written:
+            self._map_written = True
+            grid = self._entities.map_grid(sim.world.occupied, t=t, frame=self._frame)
+            self._add(self._topics[1], grid.encode(), ns)
+        if self._limit.due(t):
+            self._scene(t, ns, sim_poses(sim), sim.signals, sim.zones)
+
+    def record(self, tick: Tick, arrivals: Sequence[Arrival], t: float, ns: int) -> None:
+        from fleetlight.adapters.foxglove.scene import RobotPose
+
+        poses = self._poses
+        for a in arrivals:
+            r = a.report
+            poses[r.robot_id] = RobotPose(
+                robot_id=r.robot_id,
+                x=r.position[0],
+                y=r.position[1],
+                heading=r.heading,
+                radius=r.radius,
+                path=r.path,
+            )
+        self._events.add(tick.result)
+        if self._limit.due(t) or tick.final:
+            refused = frozenset(r for r, why in tick.reasons.items() if why.startswith("input"))
+            signals: Mapping[str, Signal] = tick.result
+            if tick.final or set(tick.signals) != set(tick.result):
+                signals = tick.signals
+            robots = [poses[k] for k in sorted(poses)]
+            self._scene(t, ns, robots, signals, tick.zones, refused)
+
+    def _scene(
+        self,
+        t: float,
+        ns: int,
+        robots: Sequence[Any],
+        signals: Mapping[str, Signal],
+        zones: Sequence[Zone],
+        refused: frozenset[str] = frozenset(),
+    ) -> None:
+        import json
+
+        from fleetlight.adapters.foxglove.scene import build_scene
+
+        scene = build_scene(
+            t=t,
+            frame=self._frame,
+            robots=robots,
+            signals=signals,
+            zones=zones,
+            events=self._events,
+            refused=refused,
+        )
+        update, self._ids = self._entities.scene_update(scene, self._ids)
+        self._add(self._topics[0], update.encode(), ns)
+        self._add(self._topics[2], json.dumps(scene.status.to_json()).encode(), ns)
+
+    def _add(self, topic: str, data: bytes, ns: int) -> None:
+        seq = self.counts.get(topic, 0)
+        self._writer.add_message(
+            channel_id=self._channels[topic],
+            log_time=ns,
+            data=data,
+            publish_time=ns,
+            sequence=seq,
+        )
+        self.counts[topic] = seq + 1
+
+
+def _sdk_schema(message: Any) -> tuple[str, str, bytes]:
+    schema = message.get_schema()
+    return str(schema.name), str(schema.encoding), bytes(schema.data)
