@@ -49,7 +49,9 @@ def test_every_light_has_its_cause() -> None:
 def test_the_remaining_path_starts_at_the_robot_and_drops_what_is_behind() -> None:
     path = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
     assert remaining_path(2.1, 0.0, path).tolist() == [[2.1, 0.0], [3.0, 0.0]]
-    assert remaining_path(-5.0, 0.0, path).tolist() == [[-5.0, 0.0], *path[1:].tolist()]
+    assert remaining_path(-5.0, 0.0, path).tolist() == [[-5.0, 0.0], [3.0, 0.0]]
+    bend = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 2.0], [2.0, 2.0]])
+    assert remaining_path(0.0, 0.0, bend).tolist() == [[0, 0], [1, 0], [1, 2], [2, 2]]
 
 
 def test_events_between_two_scenes_are_all_shown_once() -> None:

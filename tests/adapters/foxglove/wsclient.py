@@ -61,7 +61,10 @@ class FoxgloveClient:
 
     def __post_init__(self) -> None:
         self._connection = connect(
-            self.url, subprotocols=[SUBPROTOCOL, SDK_SUBPROTOCOL], open_timeout=10
+            self.url,
+            subprotocols=[SUBPROTOCOL, SDK_SUBPROTOCOL],
+            open_timeout=10,
+            max_size=None,  # a scene of hundreds of robots is past websockets' 1 MiB default
         )
         self.ws = self._connection.__enter__()
         assert self.ws.subprotocol in (SUBPROTOCOL, SDK_SUBPROTOCOL)
@@ -121,6 +124,15 @@ class FoxgloveClient:
             except TimeoutError:
                 continue
             self._handle(frame)
+
+    def read_for(self, seconds: float) -> None:
+        """Handle whatever arrives within ``seconds``."""
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            try:
+                self._handle(self.ws.recv(timeout=left))
+            except TimeoutError:
+                return
 
     def subscribe(self, *topics: str, timeout: float = 10.0) -> None:
         self.pump(lambda: all(t in self.topics() for t in topics), timeout)

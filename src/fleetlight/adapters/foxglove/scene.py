@@ -220,7 +220,7 @@ class Scene:
 
 def remaining_path(x: float, y: float, path: FloatArray | None) -> FloatArray:
     """The part of ``path`` still ahead of a robot at ``(x, y)``: from the robot, then
-    every vertex after the one nearest to it.
+    every vertex after the one nearest to it where the path turns.
 
     >>> remaining_path(1.2, 0.1, np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])).tolist()
     [[1.2, 0.1], [2.0, 0.0]]
@@ -234,7 +234,27 @@ def remaining_path(x: float, y: float, path: FloatArray | None) -> FloatArray:
     out = np.empty((len(path) - k, 2))
     out[0] = (x, y)
     out[1:] = path[k + 1 :]
-    return out
+    return _corners(out)
+
+
+def _corners(points: FloatArray) -> FloatArray:
+    """``points`` without the vertices that lie on a straight run (a grid planner's path
+    is mostly those): the same polyline, drawn with a fraction of the points.
+
+    >>> _corners(np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0]])).tolist()
+    [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0]]
+    """
+    if len(points) < 3:
+        return points
+    a = points[1:-1] - points[:-2]
+    b = points[2:] - points[1:-1]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+    scale = np.hypot(a[:, 0], a[:, 1]) * np.hypot(b[:, 0], b[:, 1])
+    # keep a vertex where the path turns (or doubles back, or repeats a point)
+    turn = (np.abs(cross) > 1e-9 * np.maximum(scale, 1e-300)) | (dot <= 0.0)
+    keep = np.concatenate(([True], turn, [True]))
+    return points[keep]
 
 
 _SLACK = 1e-6

@@ -1,0 +1,107 @@
+"""The live view's cost on a lifelong warehouse run: the step loop's wall time with and
+without ``--foxglove`` (a client subscribed to every channel, receiving without decoding,
+as a viewer on another machine would), side by side, alternating.
+
+    PYTHONPATH=src python bench/foxglove_overhead.py --robots 200 --duration 20 --pairs 3
+
+Both runs of a pair step the same trial (same seed); the script checks that they end in
+the same state (the live view only observes). Prints each pair and the medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from tests.adapters.foxglove.wsclient import FoxgloveClient
+
+from fleetlight.adapters.foxglove.live import (
+    MAP_TOPIC,
+    SCENE_TOPIC,
+    STATUS_TOPIC,
+    Address,
+    LiveView,
+)
+from fleetlight.cli import _config, _prepare, _workload
+from fleetlight.sim.results import Mode
+
+
+def trial(robots: int, duration: float, seed: int, live: bool) -> tuple[float, int, np.ndarray]:
+    cfg = _config(None)
+    work = _workload(
+        cfg.workload, map_file="warehouse-10-20-10-2-1", cell_size=6, lifelong=True,
+        duration=duration, tasks=None, robot_diameter=None, robot_speed=None,
+    )  # fmt: skip
+    ready = _prepare(work, cfg.sim)
+    tasks = ready.task_source(work, seed)
+    scenario = ready.scenario(work, robots, seed, tasks)
+    sim = ready.simulation(work, scenario, tasks, Mode.HYBRID, coordinator=cfg.coordinator)
+    view = client = None
+    stop = threading.Event()
+    if live:
+        view = LiveView(Address(port=0), occupied=scenario.world.occupied)
+        client = FoxgloveClient(f"ws://127.0.0.1:{view.address.port}")
+        client.subscribe(SCENE_TOPIC, STATUS_TOPIC, MAP_TOPIC)
+        client.pump(lambda: sum(view._subscribers.values()) == 3)
+
+        def drain() -> None:
+            while not stop.is_set():
+                try:
+                    client.ws.recv(timeout=0.2)  # receive, do not decode
+                except TimeoutError:
+                    continue
+                except Exception:
+                    return
+
+        threading.Thread(target=drain, daemon=True).start()
+        view.observe(sim)
+    t0 = time.perf_counter()
+    while not sim.done:
+        sim.step()
+        if view is not None:
+            view.observe(sim)
+    wall = time.perf_counter() - t0
+    scenes = 0 if view is None else view.scenes
+    stop.set()
+    if view is not None and client is not None:
+        client.close()
+        view.close()
+    return wall, scenes, np.array([(r.x, r.y) for r in sim.robots])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--robots", type=int, default=200)
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--pairs", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+    trial(20, 2.0, a.seed, True)  # warm-up: numba compiles, caches fill
+    plain, live = [], []
+    for k in range(a.pairs):
+        order = (False, True) if k % 2 == 0 else (True, False)
+        res = {}
+        for on in order:
+            res[on] = trial(a.robots, a.duration, a.seed, on)
+        assert np.array_equal(res[False][2], res[True][2]), "the live view changed the run"
+        plain.append(res[False][0])
+        live.append(res[True][0])
+        print(
+            f"pair {k}: without {res[False][0]:.2f} s, with {res[True][0]:.2f} s"
+            f" ({res[True][1]} scenes), +{100 * (res[True][0] / res[False][0] - 1):.1f} %",
+            flush=True,
+        )
+    p, q = statistics.median(plain), statistics.median(live)
+    print(f"median: without {p:.2f} s, with {q:.2f} s, overhead {100 * (q / p - 1):+.1f} %")
+
+
+if __name__ == "__main__":
+    main()
