@@ -1,6 +1,7 @@
 """The live view's cost on a lifelong warehouse run: the step loop's wall time with and
-without ``--foxglove`` (a client subscribed to every channel, receiving without decoding,
-as a viewer on another machine would), side by side, alternating.
+without ``--foxglove`` (a client in another process subscribed to every channel,
+receiving without decoding, as a viewer on another machine would), side by side,
+alternating.
 
     PYTHONPATH=src python bench/foxglove_overhead.py --robots 200 --duration 20 --pairs 3
 
@@ -12,8 +13,8 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -44,46 +45,68 @@ def trial(robots: int, duration: float, seed: int, live: bool) -> tuple[float, i
     tasks = ready.task_source(work, seed)
     scenario = ready.scenario(work, robots, seed, tasks)
     sim = ready.simulation(work, scenario, tasks, Mode.HYBRID, coordinator=cfg.coordinator)
-    view = client = None
-    stop = threading.Event()
+    view = None
+    client: subprocess.Popen[str] | None = None
     if live:
         view = LiveView(Address(port=0), occupied=scenario.world.occupied)
-        client = FoxgloveClient(f"ws://127.0.0.1:{view.address.port}")
-        client.subscribe(SCENE_TOPIC, STATUS_TOPIC, MAP_TOPIC)
-        client.pump(lambda: sum(view._subscribers.values()) == 3)
-
-        def drain() -> None:
-            while not stop.is_set():
-                try:
-                    client.ws.recv(timeout=0.2)  # receive, do not decode
-                except TimeoutError:
-                    continue
-                except Exception:
-                    return
-
-        threading.Thread(target=drain, daemon=True).start()
+        client = subprocess.Popen(
+            [sys.executable, __file__, "--client", str(view.address.port)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        assert client.stdout is not None
+        assert client.stdout.readline().strip() == "subscribed"
+        deadline = time.monotonic() + 30
+        while sum(view._subscribers.values()) < 3:  # the server has seen the subscriptions
+            assert time.monotonic() < deadline, "the client did not subscribe"
+            time.sleep(0.01)
         view.observe(sim)
     t0 = time.perf_counter()
+    in_view = 0.0
     while not sim.done:
         sim.step()
         if view is not None:
+            t1 = time.perf_counter()
             view.observe(sim)
+            in_view += time.perf_counter() - t1
     wall = time.perf_counter() - t0
+    if view is not None:
+        print(f"  in the view: {in_view:.2f} s", flush=True)
     scenes = 0 if view is None else view.scenes
-    stop.set()
     if view is not None and client is not None:
-        client.close()
-        view.close()
+        view.close()  # the client sees the connection close and exits
+        client.wait(timeout=30)
     return wall, scenes, np.array([(r.x, r.y) for r in sim.robots])
+
+
+def client(port: int) -> None:
+    """The viewer: subscribe to every channel, receive until the server goes away."""
+    c = FoxgloveClient(f"ws://127.0.0.1:{port}")
+    c.subscribe(SCENE_TOPIC, STATUS_TOPIC, MAP_TOPIC)
+    print("subscribed", flush=True)
+    n = 0
+    try:
+        while True:
+            try:
+                c.ws.recv(timeout=1.0)  # receive, do not decode
+                n += 1
+            except TimeoutError:
+                continue
+    except Exception:
+        return
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument("--client", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--robots", type=int, default=200)
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--pairs", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
+    if a.client is not None:
+        client(a.client)
+        return
     trial(20, 2.0, a.seed, True)  # warm-up: numba compiles, caches fill
     plain, live = [], []
     for k in range(a.pairs):

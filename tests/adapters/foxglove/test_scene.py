@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
 from fleetlight.adapters.foxglove.scene import (
     EventBuffer,
     Light,
+    PathMemo,
     RateLimit,
     RobotPose,
+    _corners,
     build_scene,
     remaining_path,
 )
@@ -102,3 +106,49 @@ def test_zones_keep_their_members_sorted() -> None:
     z = Zone(zone_id=4, box=(0, 0, 1, 1), stop_area=(-1, -1, 2, 2), robot_ids=frozenset("cab"))
     scene = build_scene(t=0, frame="map", robots=(), signals={}, zones=[z])
     assert scene.zones[0].robot_ids == ("a", "b", "c")
+
+
+def _nearest_segment_reference(x: float, y: float, corners: np.ndarray) -> int:
+    best, k = np.inf, 0
+    for i in range(len(corners) - 1):
+        a, b = corners[i], corners[i + 1]
+        ab = b - a
+        u = 0.0 if not ab.any() else float(np.clip(np.dot((x, y) - a, ab) / np.dot(ab, ab), 0, 1))
+        d = float(np.sum((a + u * ab - (x, y)) ** 2))
+        if d < best:
+            best, k = d, i
+    return k
+
+
+def test_the_memo_follows_each_path_from_its_nearest_segment_as_one_robot_at_a_time() -> None:
+    rng = np.random.default_rng(7)
+    memo = PathMemo()
+    robots = []
+    for i in range(40):
+        steps = rng.choice([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], size=int(rng.integers(1, 30)))
+        path = np.cumsum(steps, axis=0)
+        robots.append((f"r{i}", float(rng.uniform(0, 20)), float(rng.uniform(0, 20)), path))
+    robots.append(("none", 1.0, 1.0, None))
+    got = memo.remaining_all(robots)
+    for (rid, x, y, path), rest in zip(robots, got, strict=True):
+        if path is None:
+            assert rest.shape == (0, 2)
+            continue
+        corners = _corners(path)
+        k = _nearest_segment_reference(x, y, corners) if len(corners) >= 2 else -1
+        want = [[x, y], *corners[k + 1 :].tolist()] if len(corners) >= 2 else [[x, y]]
+        assert rest.tolist() == want, rid
+        assert memo.remaining(rid, x, y, path).tolist() == want  # the memo's kept corners
+
+
+def test_corners_keep_the_polyline() -> None:
+    rng = np.random.default_rng(3)
+    path = np.cumsum(rng.choice([[1.0, 0.0], [0.0, 1.0]], size=200), axis=0)
+    c = _corners(path)
+    # every dropped vertex lies on the segment between the corners around it
+    for p in path:
+        assert any(
+            abs((b - a)[0] * (p - a)[1] - (b - a)[1] * (p - a)[0]) < 1e-9
+            and np.dot(p - a, b - p) >= 0
+            for a, b in itertools.pairwise(c)
+        )

@@ -34,7 +34,14 @@ from fleetlight.adapters.foxglove.entities import (
     parameter_values,
     scene_update,
 )
-from fleetlight.adapters.foxglove.scene import EventBuffer, RateLimit, RobotPose, Scene, build_scene
+from fleetlight.adapters.foxglove.scene import (
+    EventBuffer,
+    PathMemo,
+    RateLimit,
+    RobotPose,
+    Scene,
+    build_scene,
+)
 from fleetlight.core.types import Signal, Zone
 from fleetlight.service.transport import Arrival, Tick
 
@@ -174,6 +181,7 @@ class LiveView:
         """The service loop's statistics (latency), when the view records a loop."""
         self._limit = RateLimit(1.0 / rate_hz)
         self._events = EventBuffer()
+        self._paths = PathMemo()
         self._params = parameter_values(config or {})
         self._occupied = occupied
         self._cell = cell
@@ -268,6 +276,7 @@ class LiveView:
             zones=zones,
             events=self._events,
             refused=refused,
+            paths=self._paths,
             latency_ms=latency_ms,
         )
         ns = round(t * 1e9)

@@ -448,13 +448,14 @@ class _SceneChannels:
 
         from fleetlight.adapters.foxglove import entities
         from fleetlight.adapters.foxglove.live import MAP_TOPIC, SCENE_TOPIC, STATUS_TOPIC
-        from fleetlight.adapters.foxglove.scene import EventBuffer, RateLimit
+        from fleetlight.adapters.foxglove.scene import EventBuffer, PathMemo, RateLimit
 
         self._writer = writer
         self._frame = frame
         self._entities = entities
         self._limit = RateLimit(period)
         self._events = EventBuffer()
+        self._paths = PathMemo()
         self._ids: frozenset[str] = frozenset()
         self._map_written = False
         self._poses: dict[str, Any] = {}
@@ -535,6 +536,7 @@ class _SceneChannels:
             zones=zones,
             events=self._events,
             refused=refused,
+            paths=self._paths,
         )
         update, self._ids = self._entities.scene_update(scene, self._ids)
         self._add(self._topics[0], update.encode(), ns)
