@@ -71,7 +71,11 @@ def trial(robots: int, duration: float, seed: int, live: bool) -> tuple[float, i
             in_view += time.perf_counter() - t1
     wall = time.perf_counter() - t0
     if view is not None:
-        print(f"  in the view: {in_view:.2f} s", flush=True)
+        print(
+            f"  in the view: {in_view:.2f} s"
+            f" ({1e3 * in_view / max(view.scenes, 1):.1f} ms a scene)",
+            flush=True,
+        )
     scenes = 0 if view is None else view.scenes
     if view is not None and client is not None:
         view.close()  # the client sees the connection close and exits
@@ -108,7 +112,7 @@ def main() -> None:
         client(a.client)
         return
     trial(20, 2.0, a.seed, True)  # warm-up: numba compiles, caches fill
-    plain, live = [], []
+    plain, live, ratios = [], [], []
     for k in range(a.pairs):
         order = (False, True) if k % 2 == 0 else (True, False)
         res = {}
@@ -117,13 +121,17 @@ def main() -> None:
         assert np.array_equal(res[False][2], res[True][2]), "the live view changed the run"
         plain.append(res[False][0])
         live.append(res[True][0])
+        ratios.append(res[True][0] / res[False][0])
         print(
             f"pair {k}: without {res[False][0]:.2f} s, with {res[True][0]:.2f} s"
             f" ({res[True][1]} scenes), +{100 * (res[True][0] / res[False][0] - 1):.1f} %",
             flush=True,
         )
     p, q = statistics.median(plain), statistics.median(live)
-    print(f"median: without {p:.2f} s, with {q:.2f} s, overhead {100 * (q / p - 1):+.1f} %")
+    r = statistics.median(ratios)
+    print(
+        f"medians: without {p:.2f} s, with {q:.2f} s; of the pairs' ratios: {100 * (r - 1):+.1f} %"
+    )
 
 
 if __name__ == "__main__":

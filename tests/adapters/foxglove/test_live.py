@@ -59,7 +59,9 @@ def test_a_client_sees_the_coordinators_signals_and_zones_at_each_update() -> No
     sim = Simulation(Scenario.paper(8, seed=3), "hybrid")
     config = {"coordinator": {"policy": "paper", "margin": 1.5}}
     with (
-        LiveView(Address(port=0), config=config, occupied=sim.world.occupied, rate_hz=1e6) as v,
+        LiveView(
+            Address(port=0), config=config, occupied=sim.world.occupied, rate_hz=1e6, max_share=1.0
+        ) as v,
         FoxgloveClient(f"ws://127.0.0.1:{v.address.port}") as c,
     ):
         c.subscribe(SCENE_TOPIC, STATUS_TOPIC, MAP_TOPIC)
@@ -107,6 +109,7 @@ def test_a_robot_gone_from_the_scene_is_deleted_by_id() -> None:
         FoxgloveClient(f"ws://127.0.0.1:{v.address.port}") as c,
     ):
         c.subscribe(SCENE_TOPIC)
+        c.pump(lambda: v._subscribers.get(SCENE_TOPIC, 0) == 1)
         a = RobotPose(robot_id="a", x=0, y=0, heading=0, radius=1, path=None)
         b = RobotPose(robot_id="b", x=3, y=0, heading=0, radius=1, path=None)
         v.publish(t=1.0, robots=[a, b], signals={"a": Signal.GO}, zones=())

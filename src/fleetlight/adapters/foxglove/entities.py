@@ -12,6 +12,7 @@ coordinator's answer without reading geometry.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -117,7 +118,9 @@ def timestamp(t: float) -> Timestamp:
     return Timestamp(sec=ns // 1_000_000_000, nsec=ns % 1_000_000_000)
 
 
+@functools.lru_cache(maxsize=64)
 def _colour(rgba: tuple[float, float, float, float]) -> Color:
+    # a handful of colours, thousands of primitives a scene: made once (messages are values)
     return Color(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
 
 

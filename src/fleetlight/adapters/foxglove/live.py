@@ -157,7 +157,10 @@ class LiveView:
 
     ``config``: shown as read-only parameters (``coordinator.policy`` ...). ``occupied``:
     the map's occupancy grid (``[row, col]``, cells of ``cell`` units). ``frame``: the
-    fixed frame. ``clock``: the wall clock the rate limit runs on.
+    fixed frame. ``rate_hz``: scenes per second at most; ``max_share``: and no more often
+    than keeps the time spent building and sending them under this share of the wall
+    clock (5 %: a 1,000-robot fleet, or a busy machine, gets fewer scenes, not a slower
+    run). ``clock``: the wall clock the rate limit runs on.
     """
 
     def __init__(
@@ -169,17 +172,20 @@ class LiveView:
         cell: float = 1.0,
         frame: str = "map",
         rate_hz: float = 10.0,
+        max_share: float = 0.05,
         name: str = "fleetlight",
         clock: Callable[[], float] = time.monotonic,
         stats: Callable[[], LoopStats] | None = None,
     ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+        if not 0 < max_share <= 1:
+            raise ValueError(f"max_share must be in (0, 1], got {max_share}")
         self.frame = frame
         self.clock = clock
         self.stats = stats
         """The service loop's statistics (latency), when the view records a loop."""
-        self._limit = RateLimit(1.0 / rate_hz)
+        self._limit = RateLimit(1.0 / rate_hz, share=max_share)
         self._events = EventBuffer()
         self._paths = PathMemo()
         self._params = parameter_values(config or {})
@@ -217,13 +223,9 @@ class LiveView:
         self._events.add(sim.signals)
         if not self._due():
             return
-        self.publish(
-            t=sim.t,
-            robots=sim_poses(sim),
-            signals=sim.signals,
-            zones=sim.zones,
-            now=self.clock(),
-        )
+        start = time.perf_counter()
+        self.publish(t=sim.t, robots=sim_poses(sim), signals=sim.signals, zones=sim.zones)
+        self._limit.spent(time.perf_counter() - start)
 
     def record(self, tick: Tick, arrivals: Sequence[Arrival]) -> None:
         """A service-loop recorder: each robot's last report, the tick's signals and
@@ -241,6 +243,7 @@ class LiveView:
         self._events.add(tick.result)
         if not (self._due() or tick.final):
             return
+        start = time.perf_counter()
         refused = frozenset(rid for rid, why in tick.reasons.items() if why.startswith("input"))
         stats = self.stats() if self.stats is not None else None
         signals: Mapping[str, Signal] = tick.result
@@ -253,8 +256,8 @@ class LiveView:
             zones=tick.zones,
             refused=refused,
             latency_ms=None if stats is None else (stats.latency_p50_ms, stats.latency_p99_ms),
-            now=self.clock(),
         )
+        self._limit.spent(time.perf_counter() - start)
 
     def publish(
         self,
@@ -265,7 +268,6 @@ class LiveView:
         zones: Sequence[Zone],
         refused: frozenset[str] = frozenset(),
         latency_ms: tuple[float, float] | None = None,
-        now: float | None = None,
     ) -> Scene:
         """Build and send one scene now (no rate limit): entities, status, map if due."""
         scene = build_scene(

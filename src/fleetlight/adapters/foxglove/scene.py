@@ -343,21 +343,34 @@ Unix epoch, must not fall a rounding error short of the next slot."""
 
 @dataclass(slots=True)
 class RateLimit:
-    """At most one scene per ``period`` seconds of the clock the caller passes in.
+    """At most one scene per ``period`` seconds of the clock the caller passes in, and,
+    with ``share`` < 1, no more often than keeps the time spent on scenes (reported with
+    :meth:`spent`) under that share of the clock's time: a large fleet, or a loaded
+    machine, gets fewer scenes rather than a slower run.
 
     >>> r = RateLimit(0.1)
     >>> [r.due(t) for t in (0.0, 0.05, 0.1, 0.12, 0.25)]
     [True, False, True, False, True]
+    >>> r = RateLimit(0.1, share=0.05)
+    >>> r.due(0.0), r.spent(0.01), r.due(0.1), r.due(0.2)  # 10 ms a scene: one per 0.2 s
+    (True, None, False, True)
     """
 
     period: float
+    share: float = 1.0
     _next: float = -math.inf
+    _last: float = -math.inf
 
     def due(self, now: float) -> bool:
         if now + _SLACK < self._next:
             return False
+        self._last = now
         self._next = now + self.period
         return True
+
+    def spent(self, seconds: float) -> None:
+        """The scene allowed at the last :meth:`due` took ``seconds``."""
+        self._next = max(self._next, self._last + seconds / self.share)
 
 
 class EventBuffer:
