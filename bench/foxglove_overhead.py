@@ -62,6 +62,7 @@ def trial(robots: int, duration: float, seed: int, live: bool) -> tuple[float, i
             time.sleep(0.01)
         view.observe(sim)
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     in_view = 0.0
     while not sim.done:
         sim.step()
@@ -70,6 +71,10 @@ def trial(robots: int, duration: float, seed: int, live: bool) -> tuple[float, i
             view.observe(sim)
             in_view += time.perf_counter() - t1
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - cpu0
+    print(
+        f"  {'with' if live else 'without'}: wall {wall:.2f} s, process CPU {cpu:.2f} s", flush=True
+    )
     if view is not None:
         print(
             f"  in the view: {in_view:.2f} s"

@@ -19,9 +19,14 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
+
+if TYPE_CHECKING:
+    from fleetlight.adapters.foxglove.live import LiveView
+    from fleetlight.duckietown.maps import Town
+    from fleetlight.duckietown.sim import TownSim
 
 __all__ = ["duckietown"]
 
@@ -112,6 +117,14 @@ def duckietown(
     compatible: bool = typer.Option(
         False, "--compatible", help="Movements whose lanes never touch may cross together."
     ),
+    foxglove: str | None = typer.Option(
+        None,
+        "--foxglove",
+        metavar="[HOST:]PORT",
+        help="Serve a live view for Foxglove or Lichtblick (ws://HOST:PORT; HOST defaults to"
+        " 127.0.0.1): the tiles, the bots by signal, the intersections (the foxglove extra);"
+        " the simulated run only (not with --camera, --gif or --frames).",
+    ),
 ) -> None:
     """The Duckietown demo: pre-defined intersections granted first come, first served."""
     from fleetlight.duckietown.maps import MapError, example_map, example_maps, load_town
@@ -129,6 +142,8 @@ def duckietown(
         raise _error(f"--gif {gif}: the file name must end in .gif")
     if gif is not None and not (gif.parent if str(gif.parent) else Path(".")).is_dir():
         raise _error(f"--gif {gif}: directory {gif.parent} does not exist")
+    if foxglove is not None and (camera or gif is not None or frames is not None):
+        raise _error("--foxglove shows the simulated run: leave out --camera, --gif, --frames")
     if frames is not None:
         _on_frames(town, frames, fps, markers, anchors, dictionary, robots, gif, as_json)
         return
@@ -162,14 +177,23 @@ def duckietown(
     else:
         from fleetlight.duckietown.sim import run_town
 
+        view = None if foxglove is None else _town_view(foxglove, town)
+
+        def on_step(sim: TownSim) -> None:
+            update(sim.t)
+            if view is not None:
+                _show_town(view, sim)
+
         try:
             with progress(err, "simulated", total=duration, unit=" s") as update:
                 result = run_town(
-                    town, robots=robots, seed=seed, duration=duration,
-                    on_step=lambda sim: update(sim.t),
-                )  # fmt: skip
+                    town, robots=robots, seed=seed, duration=duration, on_step=on_step
+                )
         except ValueError as e:
             raise _error(str(e)) from None
+        finally:
+            if view is not None:
+                view.close()
         extra = {}
     d = result.to_dict()
     d.update(extra, map=str(path))
@@ -185,6 +209,33 @@ def duckietown(
     )
     if gif is not None:
         typer.echo(f"wrote {gif}")
+
+
+def _town_view(address: str, town: Town) -> LiveView:
+    """``--foxglove``: the live view of a town; its map: the tiles, floor occupied."""
+    import numpy as np
+
+    from fleetlight.cli import live_view
+
+    # tiles' row 0 is the northern one; the grid's row 0 is y = 0 (the southern one)
+    floor = np.array([[not t.kind.is_road for t in row] for row in town.tiles[::-1]])
+    return live_view(address, occupied=floor, cell=town.tile_size)
+
+
+def _show_town(view: LiveView, sim: TownSim) -> None:
+    """Offer the view one step of the town: the bots' poses, the coordinator's last answer
+    and zones (the intersections). Reads only."""
+    from fleetlight.adapters.foxglove.scene import RobotPose
+
+    radius = sim.config.spec.radius
+
+    def robots() -> list[RobotPose]:
+        return [
+            RobotPose(robot_id=rid, x=p[0], y=p[1], heading=p[2], radius=radius, path=None)
+            for rid, p in sorted(sim.poses().items())
+        ]
+
+    view.offer(t=sim.t, robots=robots, signals=sim.coordinator.signals, zones=sim.coordinator.zones)
 
 
 def _on_frames(

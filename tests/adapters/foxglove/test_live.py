@@ -167,3 +167,44 @@ def test_run_with_foxglove_serves_the_trial_it_prints_and_records(tmp_path: Path
             topics[channel.topic] = topics.get(channel.topic, 0) + 1
     assert topics[SCENE_TOPIC] == topics[STATUS_TOPIC] == topics["/r000/pose"]
     assert topics[MAP_TOPIC] == 1
+
+
+@pytest.mark.slow
+def test_duckietown_with_foxglove_shows_the_town_and_runs_as_without(tmp_path: Path) -> None:
+    args = ["duckietown", "--map", "small_town", "--robots", "4", "--duration", "100", "--json"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    cmd = [sys.executable, "-m", "fleetlight", *args]
+    proc = subprocess.Popen(
+        [*cmd, "--foxglove", "127.0.0.1:0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+    )
+    try:
+        assert proc.stderr is not None
+        port = None
+        for line in proc.stderr:
+            m = re.search(r"ws://127\.0\.0\.1:(\d+)", line)
+            if m:
+                port = int(m.group(1))
+                break
+        assert port is not None
+        with FoxgloveClient(f"ws://127.0.0.1:{port}") as c:
+            c.subscribe(SCENE_TOPIC, MAP_TOPIC)
+            c.pump(lambda: len(c.of(SCENE_TOPIC)) >= 3 and len(c.of(MAP_TOPIC)) >= 1, 60)
+            signals, zones = scene_state(c.of(SCENE_TOPIC)[-1].message)
+            grid = c.of(MAP_TOPIC)[0].message
+        out, _ = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0
+    assert set(signals) == {f"duckie{i}" for i in range(1, 5)}
+    assert zones  # the intersections are static zones
+    plain = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path, check=True)
+    assert json.loads(out) == json.loads(plain.stdout)
+    from fleetlight.duckietown.maps import example_map, load_town
+
+    town = load_town(example_map("small_town"))
+    assert grid["column_count"] == town.shape[1]

@@ -220,11 +220,23 @@ class LiveView:
     def observe(self, sim: Simulation) -> None:
         """A step observer: the simulation's robots, signals and zones (sim seconds as
         ``t``, from the epoch 0). Reads only."""
-        self._events.add(sim.signals)
+        self.offer(t=sim.t, robots=lambda: sim_poses(sim), signals=sim.signals, zones=sim.zones)
+
+    def offer(
+        self,
+        *,
+        t: float,
+        robots: Callable[[], Sequence[RobotPose]],
+        signals: Mapping[str, Signal],
+        zones: Sequence[Zone],
+    ) -> None:
+        """One update of any loop: its events are kept, and a scene is sent if one is due
+        (``robots`` is called only then). Reads only."""
+        self._events.add(signals)
         if not self._due():
             return
         start = time.perf_counter()
-        self.publish(t=sim.t, robots=sim_poses(sim), signals=sim.signals, zones=sim.zones)
+        self.publish(t=t, robots=robots(), signals=signals, zones=zones)
         self._limit.spent(time.perf_counter() - start)
 
     def record(self, tick: Tick, arrivals: Sequence[Arrival]) -> None:
