@@ -6,7 +6,9 @@ alternating.
     PYTHONPATH=src python bench/foxglove_overhead.py --robots 200 --duration 20 --pairs 3
 
 Both runs of a pair step the same trial (same seed); the script checks that they end in
-the same state (the live view only observes). Prints each pair and the medians.
+the same state (the live view only observes). Prints each pair and the medians of the
+pairs' ratios, of wall time and of the process's CPU time (which counts the SDK's server
+threads but not the viewer's process, and is less at the mercy of a shared machine).
 """
 
 from __future__ import annotations
@@ -35,7 +37,9 @@ from fleetlight.cli import _config, _prepare, _workload
 from fleetlight.sim.results import Mode
 
 
-def trial(robots: int, duration: float, seed: int, live: bool) -> tuple[float, int, np.ndarray]:
+def trial(
+    robots: int, duration: float, seed: int, live: bool
+) -> tuple[float, int, np.ndarray, float]:
     cfg = _config(None)
     work = _workload(
         cfg.workload, map_file="warehouse-10-20-10-2-1", cell_size=6, lifelong=True,
@@ -85,7 +89,7 @@ def trial(robots: int, duration: float, seed: int, live: bool) -> tuple[float, i
     if view is not None and client is not None:
         view.close()  # the client sees the connection close and exits
         client.wait(timeout=30)
-    return wall, scenes, np.array([(r.x, r.y) for r in sim.robots])
+    return wall, scenes, np.array([(r.x, r.y) for r in sim.robots]), cpu
 
 
 def client(port: int) -> None:
@@ -117,7 +121,7 @@ def main() -> None:
         client(a.client)
         return
     trial(20, 2.0, a.seed, True)  # warm-up: numba compiles, caches fill
-    plain, live, ratios = [], [], []
+    plain, live, ratios, cpu_ratios = [], [], [], []
     for k in range(a.pairs):
         order = (False, True) if k % 2 == 0 else (True, False)
         res = {}
@@ -127,6 +131,7 @@ def main() -> None:
         plain.append(res[False][0])
         live.append(res[True][0])
         ratios.append(res[True][0] / res[False][0])
+        cpu_ratios.append(res[True][3] / res[False][3])
         print(
             f"pair {k}: without {res[False][0]:.2f} s, with {res[True][0]:.2f} s"
             f" ({res[True][1]} scenes), +{100 * (res[True][0] / res[False][0] - 1):.1f} %",
@@ -134,8 +139,10 @@ def main() -> None:
         )
     p, q = statistics.median(plain), statistics.median(live)
     r = statistics.median(ratios)
+    c = statistics.median(cpu_ratios)
     print(
-        f"medians: without {p:.2f} s, with {q:.2f} s; of the pairs' ratios: {100 * (r - 1):+.1f} %"
+        f"medians: without {p:.2f} s, with {q:.2f} s; of the pairs' ratios: wall"
+        f" {100 * (r - 1):+.1f} %, process CPU (the SDK's threads included) {100 * (c - 1):+.1f} %"
     )
 
 
