@@ -2,15 +2,20 @@
 its own module, data in and data out:
 
 1. ``accept``      reports in, validated; paths compared by value with the last ones;
+                   ``obedience``: is every STOP of the last update obeyed?
 2. ``paths``       path geometry, rebuilt only for new paths; occupants as points;
+                   the incremental index (``segments``, ``spatial_hash``, ``entries``);
 3. ``conflicts``   pairwise conflicts: footprints within reach *and* arrival times close;
-4. zones           ``clustering`` (+ ``queues`` for the paper policy): which robots meet where;
-5. resolution      the policy: ``resolution.PaperPolicy`` per zone queue, or
-                   ``precedence`` over all pairwise conflicts at once;
+4. + 5.            zones and resolution behind one ``policies.Policy``: transitive
+                   clusters and a queue per zone for the paper's policy (``clustering``,
+                   ``queues``, ``resolution``), or local zones, passing orders, holds and
+                   repairs for ``precedence`` (``passing``, ``repairs``); partners of a
+                   robot not obeying its STOP are held (``obedience``);
 6. signals         STOP / GO per robot, plus problems, deadlocks, replan requests and
                    critical points (this module), and static zones (``static_zones``).
 
-:class:`Coordinator` only keeps the state between updates and calls the stages in order.
+Everything kept between updates is one ``state.CoordinatorState``; :class:`Coordinator`
+holds it and calls the stages in order.
 """
 
 from __future__ import annotations
