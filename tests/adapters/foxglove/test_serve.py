@@ -26,7 +26,8 @@ __all__ = ["robots", "router", "start_serve"]  # the fixtures this module uses
 
 def test_serve_shows_the_signals_it_sends_and_the_zone_it_holds(start_serve, robots):
     port = free_port()
-    serve = start_serve("--foxglove", f"127.0.0.1:{port}")
+    # the paper policy, as in test_network's crossing (precedence holds both: a jam)
+    serve = start_serve("--foxglove", f"127.0.0.1:{port}", "--policy", "paper")
     serve.wait_for(f"ws://127.0.0.1:{port}")
     a, b = robots("a"), robots("b")
     with (

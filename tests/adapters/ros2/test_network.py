@@ -97,7 +97,9 @@ def test_two_robots_crossing_one_is_held_and_zones_are_published(start_serve, ro
         lambda s: zones.append(s.payload.to_bytes()),
     )
     try:
-        start_serve()
+        # the paper policy: under precedence (serve's default) two robots this close to
+        # the crossing, standing in each other's reach, are a head-on jam, both held
+        start_serve("--policy", "paper")
         a, b = robots("a"), robots("b")
         # both drive towards the crossing at (2, 0): they cannot both go on
         with (
