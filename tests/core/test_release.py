@@ -51,3 +51,49 @@ def test_hysteresis_removes_most_short_stop_pulses() -> None:
 def test_hysteresis_keeps_every_invariant_and_ideal_followers_apart() -> None:
     cfg = fl.CoordinatorConfig(policy="precedence", release_time=1.0)
     check_policy("precedence", cases=15, contacts=True, disobeying=True, config=cfg)
+
+
+FOUR_WAY = {
+    "e": [(-2.5, -0.5), (2.5, -0.5)],
+    "n": [(0.5, -2.5), (0.5, 2.5)],
+    "w": [(2.5, 0.5), (-2.5, 0.5)],
+    "s": [(-0.5, 2.5), (-0.5, -2.5)],
+}
+"""Four robots (0.3 m, 0.5 m/s) from four sides at equal arrival on lanes 1 m apart: a
+square of four crossings, each robot through two of them, and every crossing's first
+comer the next one's second (a cycle the policy must break)."""
+
+
+def _four_way_episodes(release_time: float | None) -> SignalEpisodes:
+    from fleetlight.testing import Follower, drive
+
+    fleet = [
+        Follower(robot_id=k, path=np.asarray(p, float), max_speed=0.5, radius=0.3, decel=1.0)
+        for k, p in FOUR_WAY.items()
+    ]
+    cfg = fl.CoordinatorConfig(policy="precedence", release_time=release_time)
+    episodes = SignalEpisodes()
+    real = fl.Coordinator.update
+
+    def observed(self, reports, now=None, **kw):  # type: ignore[no-untyped-def]
+        signals = real(self, reports, now=now, **kw)
+        episodes.observe(dict(signals), float(now))
+        return signals
+
+    fl.Coordinator.update = observed  # type: ignore[method-assign]
+    try:
+        drive("precedence", fleet, updates=250, config=cfg, contacts=True)
+    finally:
+        fl.Coordinator.update = real  # type: ignore[method-assign]
+    return episodes
+
+
+def test_four_way_crossing_stops_each_robot_at_most_once() -> None:
+    # a robot released when its own conflict is gone is not let go only to be stopped
+    # at its next leader's region: it stays held while that leader is held or would
+    # still be in the region when it got there
+    after = _four_way_episodes(1.0)
+    assert max(after.episodes.values()) == 1, after.episodes
+    assert sum(after.episodes.values()) == 3, after.episodes  # one robot goes, three wait
+    without = _four_way_episodes(None)
+    assert max(without.episodes.values()) >= 2, without.episodes

@@ -61,6 +61,9 @@ class History:
     """Robots asked so recently that their replan may still be under way."""
     stalled: frozenset[str] = frozenset()
     """Robots told GO that have stood still for ``stall_after`` seconds."""
+    held: frozenset[str] | None = None
+    """Robots held at the last update, where release hysteresis is on
+    (``CoordinatorConfig.release_time``); None: off."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -145,6 +148,9 @@ class Resolution:
     """Follower slot -> the arc length it must stop before."""
     replans: dict[str, ReplanRequest] = field(default_factory=dict)
     deadlocks: list[Deadlock] = field(default_factory=list)
+    was_held: frozenset[int] = frozenset()
+    """Slots held at the last update, where release hysteresis is on (see
+    :func:`keep_held`)."""
 
     def follower(self, t: PairTable, k: int) -> int:
         return t.other(k, self.leader_of[k])
@@ -157,6 +163,7 @@ class Resolution:
     def rehold(self, t: PairTable) -> None:
         """Holds anew after an order changed; the leaders of jammed pairs stay held."""
         self.held, self.waits, self.stops = holds(t, self.leader_of, self.jammed)
+        keep_held(t, self)
         self.held |= {self.leader_of[j] for j in self.jammed}
 
 
@@ -275,6 +282,63 @@ def holds(
             waits[f] = pairs[bounds[i] : bounds[i + 1]]
         stops[f] = at[i]
     return held, waits, stops
+
+
+def keep_held(t: PairTable, r: Resolution) -> None:
+    """Release hysteresis across time (with ``Resolution.was_held``): a robot held at the
+    last update is released only if it will not have to stop again for the leaders it
+    follows. It stays held while, for some conflict still ahead of it, it would reach its
+    release point (``Motion.release_distance`` before the region) sooner than that leader
+    could leave the region, driving at its top speed from where it is now (a leader that
+    is itself held does not get nearer: its follower waits with it). Only crossings
+    count: regions at most four summed radii long on the leader's path. Where the two
+    share a stretch of path, the region moves up as its leader drives, and the follower
+    follows (holding it until the leader left the whole stretch would cost more than the
+    pulses it saves). Released
+    earlier it would drive up to the region and be stopped again: a STOP pulse, or two
+    STOP episodes where one will do (four robots at a four-way crossing). It only ever
+    holds longer, never lets a robot go; its waits name the pairs, so the repairs see
+    them (a cycle they close is broken like any other)."""
+    if not r.was_held:
+        return
+    m = t.motion
+    release = m.hold_distance if m.release_distance is None else m.release_distance
+    regions, ends = t.conflicts.regions, t.conflicts.region_ends
+    crossing = 4.0  # a region at most this many (summed) radii long on the leader's path
+    follows: dict[int, list[int]] = {}
+    for k, lead in r.leader_of.items():
+        f = t.other(k, lead)
+        if f in r.was_held and not m.occupant[f] and not m.occupant[lead]:
+            follows.setdefault(f, []).append(k)
+    changed = True
+    while changed:  # holding one may hold the robots that follow it
+        changed = False
+        for f, ks in sorted(follows.items()):
+            if f in r.held:
+                continue
+            p, v = float(m.progress[f]), float(m.max_speed[f])
+            if v <= 0.0:
+                continue  # it cannot move anyway
+            behind = []
+            for k in ks:
+                lead = r.leader_of[k]
+                ahead = float(regions[k, t.side(k, f)]) - p - float(release[f])
+                if float(regions[k, t.side(k, f)]) <= p:
+                    continue  # already at or in the region: not held back from it
+                lead_v = float(m.max_speed[lead])
+                side = t.side(k, lead)
+                if float(ends[k, side] - regions[k, side]) > crossing * float(
+                    m.radius[f] + m.radius[lead]
+                ):
+                    continue  # a shared stretch: the region moves up as its leader drives
+                out = float(ends[k, side]) - float(m.progress[lead])
+                if lead_v <= 0.0 or ahead / v < out / lead_v:
+                    behind.append(k)
+            if behind:
+                r.held.add(f)
+                r.waits[f] = behind
+                r.stops.setdefault(f, min(float(regions[k, t.side(k, f)]) for k in behind))
+                changed = True
 
 
 def holds_reference(

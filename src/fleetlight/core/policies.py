@@ -216,6 +216,7 @@ class Precedence:
             stalled=frozenset(
                 r for r, t in state.still_since.items() if now - t >= config.stall_after
             ),
+            held=None if config.release_time is None else frozenset(state.held_followers),
         )
         decision = self.policy.decide(
             found, motion, history, fleet.blocks, detour_after=config.detour_after

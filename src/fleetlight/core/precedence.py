@@ -37,6 +37,7 @@ from fleetlight.core.passing import (
     Resolution,
     decide_orders,
     holds,
+    keep_held,
 )
 
 
@@ -59,7 +60,11 @@ def resolve_precedence(
     t = PairTable.of(conflicts, motion)
     leader_of, orders, jammed = decide_orders(t, history.orders, blocks)
     r = Resolution(leader_of=leader_of, orders=orders, jammed=jammed, pins=set(history.pinned))
+    if history.held:
+        index = {name: slot for slot, name in enumerate(t.names)}
+        r.was_held = frozenset(index[n] for n in history.held if n in index)
     r.held, r.waits, r.stops = holds(t, leader_of, jammed)
+    keep_held(t, r)
     repairs.repair_jams(t, r, history)
     repairs.go_around_occupants(t, r)
     repairs.yield_to_the_closer(t, r)
