@@ -13,13 +13,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from websockets.sync.client import ClientConnection, connect
+from websockets.typing import Subprotocol
 
 from tests.adapters.foxglove.mcapdecode import json_decoder, protobuf_decoder
 
 SUBPROTOCOL = "foxglove.websocket.v1"
+"""The protocol's name in its spec: all the client offers unless told otherwise."""
 SDK_SUBPROTOCOL = "foxglove.sdk.v1"
-"""foxglove-sdk 0.30 answers only this name of the same protocol (it refuses a client that
-offers only ``foxglove.websocket.v1`` with HTTP 400), so the client offers both."""
+"""The same protocol's name in foxglove-sdk."""
 MESSAGE_DATA = 0x01
 
 
@@ -51,6 +52,8 @@ class FoxgloveClient:
     """Connects, reads the advertisements, subscribes, collects decoded messages."""
 
     url: str
+    offer: tuple[str, ...] = (SUBPROTOCOL,)
+    """The subprotocols offered, in order of preference."""
     ws: ClientConnection = field(init=False)
     _connection: ClientConnection = field(init=False)
     server_info: dict[str, Any] = field(init=False, default_factory=dict)
@@ -62,12 +65,12 @@ class FoxgloveClient:
     def __post_init__(self) -> None:
         self._connection = connect(
             self.url,
-            subprotocols=[SUBPROTOCOL, SDK_SUBPROTOCOL],
+            subprotocols=[Subprotocol(p) for p in self.offer],
             open_timeout=10,
             max_size=None,  # a scene of hundreds of robots is past websockets' 1 MiB default
         )
         self.ws = self._connection.__enter__()
-        assert self.ws.subprotocol in (SUBPROTOCOL, SDK_SUBPROTOCOL)
+        assert self.ws.subprotocol == self.offer[0], self.ws.subprotocol
 
     def close(self) -> None:
         self._connection.__exit__(None, None, None)

@@ -6,7 +6,9 @@ a step observer of the simulator (:meth:`LiveView.observe`) or a recorder of the
 loop (:meth:`LiveView.record`), so a run with a live view decides exactly what it decides
 without one. Scenes are rate-limited on the wall clock (``rate_hz``, 10 by default) and
 built only while a client is subscribed; the events of skipped updates are kept for the
-next scene.
+next scene. Clients connect through :class:`~fleetlight.adapters.foxglove.front.Front`,
+which answers the protocol under both its names (``foxglove.websocket.v1``, the spec's, and
+``foxglove.sdk.v1``, the SDK's) and pipes to the SDK's server on a loopback port.
 
 Channels: ``/fleetlight/scene`` (``foxglove.SceneUpdate``), ``/fleetlight/map``
 (``foxglove.Grid``, sent again whenever a client subscribes), ``/fleetlight/status``
@@ -34,6 +36,7 @@ from fleetlight.adapters.foxglove.entities import (
     parameter_values,
     scene_update,
 )
+from fleetlight.adapters.foxglove.front import Front
 from fleetlight.adapters.foxglove.scene import (
     EventBuffer,
     PathMemo,
@@ -204,15 +207,24 @@ class LiveView:
         self._scene = SceneUpdateChannel(SCENE_TOPIC, context=self._ctx)
         self._map = GridChannel(MAP_TOPIC, context=self._ctx)
         self._status = foxglove.Channel(STATUS_TOPIC, schema=STATUS_SCHEMA, context=self._ctx)
+        # the SDK's server on a loopback port of its own, behind a front on the address
+        # that answers both names of the protocol (see :mod:`.front`)
         self._server = foxglove.start_server(
             name=name,
-            host=address.host,
-            port=address.port,
+            host="127.0.0.1",
+            port=0,
             context=self._ctx,
             capabilities=[Capability.Parameters],
             server_listener=_Listener(self),
         )
-        self.address = Address(host=address.host, port=self._server.port)
+        try:
+            self._front = Front(
+                host=address.host, port=address.port, upstream_port=self._server.port
+            )
+        except RuntimeError:
+            self._server.stop()
+            raise
+        self.address = Address(host=address.host, port=self._front.port)
         """Where it listens (the port it got, if asked for 0)."""
         self._closed = False
 
@@ -308,11 +320,14 @@ class LiveView:
 
     # -- lifecycle ------------------------------------------------------------------------
     def close(self) -> None:
-        """Stop the server; idempotent."""
+        """Close every client and stop the server; idempotent."""
         if self._closed:
             return
         self._closed = True
-        self._server.stop()
+        try:
+            self._front.close()
+        finally:
+            self._server.stop()
 
     def __enter__(self) -> LiveView:
         return self

@@ -1,0 +1,203 @@
+"""The live view's front door: the Foxglove WebSocket protocol under both of its names.
+
+``foxglove-sdk`` (0.30, and its main branch as of 2026-08:
+``rust/foxglove/src/websocket/handshake.rs`` hard-codes the name, with no option) answers
+only a client that offers the subprotocol ``foxglove.sdk.v1``, and refuses with HTTP 400
+one that offers only ``foxglove.websocket.v1``: the name the protocol's spec
+(foxglove/ws-protocol, ``docs/spec.md``) and its reference client (``@foxglove/ws-protocol``)
+use. For everything the live view uses the two names carry the same messages (the SDK's
+``protocol::v1`` module implements the spec's serverInfo, advertise, unadvertise,
+subscribe, unsubscribe, binary messageData, getParameters, setParameters and
+parameterValues field for field). So :class:`Front` listens on the user's address, answers
+whichever of the names a client offers (in the client's order of preference), and pipes
+every frame unchanged, text as text and binary as binary, to and from the SDK's server on a
+loopback port of its own: one upstream connection for each client.
+
+It runs an asyncio loop on one thread of its own; :meth:`Front.close` closes every client
+(1001, going away) and returns once the thread has ended and the port is free.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import threading
+from collections.abc import Sequence
+
+from websockets.asyncio.client import ClientConnection, connect
+from websockets.asyncio.server import Server, ServerConnection, serve
+from websockets.exceptions import ConnectionClosed, NegotiationError, WebSocketException
+from websockets.frames import CloseCode
+from websockets.typing import Subprotocol
+
+__all__ = ["NAMES", "SDK_NAME", "SPEC_NAME", "Front", "choose_subprotocol"]
+
+SPEC_NAME = "foxglove.websocket.v1"
+"""The protocol's name in its spec and its reference client."""
+SDK_NAME = "foxglove.sdk.v1"
+"""The same protocol's name in ``foxglove-sdk``, the only one its server answers."""
+NAMES = (SDK_NAME, SPEC_NAME)
+
+log = logging.getLogger(__name__)
+
+
+def choose_subprotocol(offered: Sequence[str], names: Sequence[str] = NAMES) -> str:
+    """The first of the client's ``offered`` subprotocols that is one of ``names``.
+
+    >>> choose_subprotocol(["foxglove.websocket.v1"])
+    'foxglove.websocket.v1'
+    >>> choose_subprotocol(["x", "foxglove.websocket.v1", "foxglove.sdk.v1"])
+    'foxglove.websocket.v1'
+    >>> choose_subprotocol(["x"])
+    Traceback (most recent call last):
+    ...
+    ValueError: offered x; expected one of foxglove.sdk.v1, foxglove.websocket.v1
+    """
+    for name in offered:
+        if name in names:
+            return name
+    got = ", ".join(offered) if offered else "no subprotocol"
+    raise ValueError(f"offered {got}; expected one of {', '.join(names)}")
+
+
+def _select(connection: ServerConnection, offered: Sequence[Subprotocol]) -> Subprotocol:
+    try:
+        return Subprotocol(choose_subprotocol(offered))
+    except ValueError as e:  # answered with HTTP 400, as the SDK answers
+        raise NegotiationError(str(e)) from None
+
+
+class Front:
+    """A WebSocket server on ``host:port`` (port 0: a free one) in front of a Foxglove
+    server at ``ws://127.0.0.1:upstream_port``; see the module's docstring.
+
+    ``close_timeout``: seconds to wait for a peer to answer a close (the shutdown waits
+    at most about this long for a client that does not answer). Raises ``RuntimeError``
+    if it cannot listen on the address (in use, not this machine's).
+    """
+
+    def __init__(
+        self, *, host: str, port: int, upstream_port: int, close_timeout: float = 1.0
+    ) -> None:
+        self._host = host
+        self._port = port
+        self._upstream = f"ws://127.0.0.1:{upstream_port}"
+        self._close_timeout = close_timeout
+        self._ready = threading.Event()
+        self._error: BaseException | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._stop: asyncio.Event | None = None
+        self._lock = threading.Lock()
+        self._clients = 0
+        self.served = 0
+        """Clients connected so far (each through to the upstream server)."""
+        self._thread = threading.Thread(target=self._run, name="foxglove-front", daemon=True)
+        self._thread.start()
+        self._ready.wait()
+        if self._error is not None:
+            self._thread.join()
+            raise RuntimeError(f"cannot listen on {host}:{port}: {self._error}")
+
+    @property
+    def port(self) -> int:
+        """The port it listens on (the one it got, if asked for 0)."""
+        return self._port
+
+    @property
+    def clients(self) -> int:
+        """Clients connected now."""
+        with self._lock:
+            return self._clients
+
+    def close(self) -> None:
+        """Close every client and stop listening; idempotent. Returns when the thread has
+        ended."""
+        loop, stop = self._loop, self._stop
+        if loop is not None and stop is not None and self._thread.is_alive():
+            with contextlib.suppress(RuntimeError):  # the loop ended meanwhile
+                loop.call_soon_threadsafe(stop.set)
+        self._thread.join()
+
+    # -- the loop's thread ---------------------------------------------------------------
+    def _run(self) -> None:
+        try:
+            asyncio.run(self._main())
+        except Exception as e:  # reported: to the constructor, or to the log
+            if self._ready.is_set():
+                log.exception("the live view's front stopped")
+            else:
+                self._error = e
+        finally:
+            self._ready.set()
+
+    async def _main(self) -> None:
+        self._loop = asyncio.get_running_loop()
+        self._stop = asyncio.Event()
+        server: Server = await serve(
+            self._pipe,
+            self._host,
+            self._port,
+            select_subprotocol=_select,
+            compression=None,  # as the SDK: scenes go out as they are, no deflate
+            close_timeout=self._close_timeout,
+        )
+        self._port = server.sockets[0].getsockname()[1]
+        self._ready.set()
+        await self._stop.wait()
+        server.close()  # 1001 to every client, then each pipe closes its upstream
+        await server.wait_closed()
+
+    async def _pipe(self, client: ServerConnection) -> None:
+        """One client: an upstream connection of its own, frames both ways until either
+        side closes, then the other closed too."""
+        try:
+            upstream = await connect(
+                self._upstream,
+                subprotocols=[Subprotocol(SDK_NAME)],
+                compression=None,
+                max_size=None,  # a scene of hundreds of robots is past 1 MiB
+                ping_interval=None,  # loopback, the SDK's server in this process
+                open_timeout=10,
+                close_timeout=self._close_timeout,
+            )
+        except (OSError, TimeoutError, WebSocketException):
+            await client.close(CloseCode.INTERNAL_ERROR, "the live view's server is not answering")
+            return
+        with self._lock:
+            self._clients += 1
+            self.served += 1
+        try:
+            await self._both_ways(client, upstream)
+        finally:
+            with self._lock:
+                self._clients -= 1
+
+    async def _both_ways(self, client: ServerConnection, upstream: ClientConnection) -> None:
+        down = asyncio.create_task(_copy(upstream, client))
+        up = asyncio.create_task(_copy(client, upstream))
+        try:
+            await asyncio.wait((down, up), return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for t in (down, up):
+                t.cancel()
+            await asyncio.gather(down, up, return_exceptions=True)
+            # the upstream's close code goes on to the client (1001 when the server stops)
+            code = upstream.close_code if upstream.close_code in _PASSED_ON else None
+            await asyncio.gather(
+                upstream.close(),
+                client.close(code or CloseCode.NORMAL_CLOSURE),
+                return_exceptions=True,
+            )
+
+
+_PASSED_ON = frozenset({CloseCode.NORMAL_CLOSURE, CloseCode.GOING_AWAY})
+
+
+async def _copy(
+    source: ServerConnection | ClientConnection, sink: ServerConnection | ClientConnection
+) -> None:
+    """Every message of ``source`` on to ``sink`` as it came (str: text, bytes: binary)."""
+    with contextlib.suppress(ConnectionClosed):
+        async for message in source:
+            await sink.send(message)
