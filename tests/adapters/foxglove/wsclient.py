@@ -41,6 +41,8 @@ class Received:
     log_time: int
     message: Any
     """A dict: the protobuf message as JSON (field names as in the schema), or the JSON."""
+    size: int = 0
+    """The payload's bytes."""
 
 
 def _protobuf_decoder(name: str, schema_b64: str) -> Any:
@@ -85,8 +87,9 @@ class FoxgloveClient:
         if isinstance(frame, bytes):
             assert frame[0] == MESSAGE_DATA, frame[0]
             sub, log_time = struct.unpack_from("<IQ", frame, 1)
-            ch = self.channels[self.subscriptions[sub]]
-            self.received.append(Received(ch.topic, log_time, ch.decode(frame[13:])))
+            ch = self.channels[self.subscriptions[sub]]  # a KeyError: not ours
+            payload = frame[13:]
+            self.received.append(Received(ch.topic, log_time, ch.decode(payload), len(payload)))
             return
         doc = json.loads(frame)
         op = doc.get("op")
@@ -137,15 +140,22 @@ class FoxgloveClient:
             except TimeoutError:
                 return
 
-    def subscribe(self, *topics: str, timeout: float = 10.0) -> None:
+    def subscribe(self, *topics: str, timeout: float = 10.0, first_id: int = 1) -> list[int]:
+        """Subscribe to ``topics`` once advertised; their subscription ids, from
+        ``first_id`` on (the reference client counts from 0)."""
         self.pump(lambda: all(t in self.topics() for t in topics), timeout)
         subs = []
         for t in topics:
             cid = self.topics()[t]
-            sid = len(self.subscriptions) + 1
+            sid = first_id + len(self.subscriptions)
             self.subscriptions[sid] = cid
             subs.append({"id": sid, "channelId": cid})
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+        return [s["id"] for s in subs]
+
+    def unsubscribe(self, *ids: int) -> None:
+        """End subscriptions; frames already on their way for them are still decoded."""
+        self.ws.send(json.dumps({"op": "unsubscribe", "subscriptionIds": list(ids)}))
 
     def topics(self) -> dict[str, int]:
         return {c.topic: c.id for c in self.channels.values()}
