@@ -181,6 +181,24 @@ def test_closing_the_view_closes_its_clients_and_frees_the_port() -> None:
     v.close()  # idempotent
 
 
+def test_the_scene_sent_just_before_closing_reaches_every_client() -> None:
+    v = LiveView(Address(port=0))
+    clients = [FoxgloveClient(f"ws://127.0.0.1:{v.address.port}") for _ in range(3)]
+    try:
+        for c in clients:
+            c.subscribe(SCENE_TOPIC)
+        until(lambda: v._subscribers.get(SCENE_TOPIC) == 3)
+        v.publish(t=9.0, robots=robots(500), signals={}, zones=())
+        v.close()
+        for c in clients:
+            with pytest.raises(ConnectionClosed):
+                c.pump(lambda: False)
+            assert [len(m.message["entities"]) for m in c.of(SCENE_TOPIC)] == [500]
+    finally:
+        for c in clients:
+            c.close()
+
+
 def test_an_address_in_use_is_an_error_naming_it() -> None:
     before = len(front_threads())
     with socket.create_server(("127.0.0.1", 0)) as taken:

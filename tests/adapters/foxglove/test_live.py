@@ -19,6 +19,7 @@ pytest.importorskip("google.protobuf")
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from websockets.exceptions import ConnectionClosed
 
 from fleetlight.adapters.foxglove.live import (
     MAP_TOPIC,
@@ -122,10 +123,12 @@ def test_a_robot_gone_from_the_scene_is_deleted_by_id() -> None:
 
 @pytest.mark.slow
 def test_run_with_foxglove_serves_the_trial_it_prints_and_records(tmp_path: Path) -> None:
-    """``run --foxglove 0 --record``: a client sees the run's robots; the recording's every
-    channel has a schema and every message decodes; the JSON is the run's without them."""
+    """``run --foxglove 0 --record``: a client offering only ``foxglove.websocket.v1``
+    watches the run to its end; its last scene is the run's last step, as the run's JSON
+    tells it; the recording's every channel has a schema and every message decodes; the
+    JSON is the run's without them."""
     rec = tmp_path / "trial.mcap"
-    args = ["run", "--robots", "6", "--seed", "1", "--lifelong", "--duration", "40", "--json"]
+    args = ["run", "--robots", "8", "--seed", "1", "--lifelong", "--duration", "40", "--json"]
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
     cmd = [sys.executable, "-m", "fleetlight", *args]
     proc = subprocess.Popen(
@@ -147,14 +150,26 @@ def test_run_with_foxglove_serves_the_trial_it_prints_and_records(tmp_path: Path
         assert port is not None
         with FoxgloveClient(f"ws://127.0.0.1:{port}") as c:
             c.subscribe(SCENE_TOPIC, STATUS_TOPIC)
-            c.pump(lambda: len(c.of(STATUS_TOPIC)) >= 3, timeout=60)
-            seen = scene_state(c.of(SCENE_TOPIC)[-1].message)[0]
+            with pytest.raises(ConnectionClosed) as closed:
+                c.pump(lambda: False, timeout=300)  # to the end of the run
+            assert closed.value.rcvd is not None
+            assert closed.value.rcvd.code == 1001  # going away
         out, _ = proc.communicate(timeout=300)
     finally:
         proc.kill()
     assert proc.returncode == 0
     doc = json.loads(out)
-    assert set(seen) == {f"r{i:03d}" for i in range(doc["n_robots"])}
+    scenes, statuses = c.of(SCENE_TOPIC), c.of(STATUS_TOPIC)
+    assert len(scenes) == len(statuses) >= 3
+    assert set(scene_state(scenes[-1].message)[0]) == {f"r{i:03d}" for i in range(8)}
+    last = statuses[-1].message
+    assert last["t"] == pytest.approx(doc["sim_time"])  # the run's last step
+    assert statuses[-1].log_time == round(doc["sim_time"] * 1e9)
+    assert last["robots"] == doc["n_robots"]
+    assert last["deadlocks"] == doc["coordinator_deadlocks"]  # every update's, shown or not
+    held = [len(z[0].split()) for s in scenes for z in scene_state(s.message)[1].values()]
+    assert held
+    assert max(held) <= doc["max_zone_robots"]
     plain = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path, check=True)
     keep = ("tasks", "robots", "tasks_completed", "contacts", "steps")
     assert {k: doc.get(k) for k in keep} == {k: json.loads(plain.stdout).get(k) for k in keep}

@@ -1,6 +1,7 @@
-"""``fleetlight serve --ros2 --foxglove``: a protocol client of our own sees the robots with
-the signals their lock topics carry, and the zone that holds one of them. Against a real
-Zenoh router and Nav2-like robots (tests/adapters/ros2)."""
+"""``fleetlight serve --ros2 --foxglove``: a protocol client of our own (offering only
+``foxglove.websocket.v1``, the spec's name) sees the robots with the signals their lock
+topics carry, and the zone that holds one of them. Against a real Zenoh router and
+Nav2-like robots (tests/adapters/ros2)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ pytest.importorskip("zenoh")
 pytest.importorskip("foxglove")
 pytest.importorskip("websockets")
 pytest.importorskip("google.protobuf")
+
+from websockets.exceptions import ConnectionClosed
 
 from fleetlight.adapters.foxglove.live import SCENE_TOPIC, STATUS_TOPIC
 from tests.adapters.foxglove.test_live import scene_state
@@ -60,4 +63,9 @@ def test_serve_shows_the_signals_it_sends_and_the_zone_it_holds(start_serve, rob
         assert status["robots"] == 2
         assert status["stops"] == 1
         assert status["latency_p50_ms"] is not None  # the service measures it
-    assert serve.stop() == 0
+        # stopped with a client connected: it exits 0 (not killed), the client told so
+        assert serve.stop() == 0, serve.output
+        with pytest.raises(ConnectionClosed) as e:
+            c.pump(lambda: False)
+        assert e.value.rcvd is not None
+        assert e.value.rcvd.code == 1001  # going away

@@ -177,21 +177,15 @@ class Front:
         down = asyncio.create_task(_copy(upstream, client))
         up = asyncio.create_task(_copy(client, upstream))
         try:
-            await asyncio.wait((down, up), return_when=asyncio.FIRST_COMPLETED)
+            done, _ = await asyncio.wait((down, up), return_when=asyncio.FIRST_COMPLETED)
         finally:
             for t in (down, up):
                 t.cancel()
             await asyncio.gather(down, up, return_exceptions=True)
-            # the upstream's close code goes on to the client (1001 when the server stops)
-            code = upstream.close_code if upstream.close_code in _PASSED_ON else None
-            await asyncio.gather(
-                upstream.close(),
-                client.close(code or CloseCode.NORMAL_CLOSURE),
-                return_exceptions=True,
-            )
-
-
-_PASSED_ON = frozenset({CloseCode.NORMAL_CLOSURE, CloseCode.GOING_AWAY})
+        # the server behind went away (the view is closing): so does this one, to the
+        # client; a client that left: its upstream closes normally (the SDK unsubscribes)
+        code = CloseCode.GOING_AWAY if down in done else CloseCode.NORMAL_CLOSURE
+        await asyncio.gather(upstream.close(), client.close(code), return_exceptions=True)
 
 
 async def _copy(

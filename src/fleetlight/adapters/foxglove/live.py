@@ -231,8 +231,14 @@ class LiveView:
     # -- the two sources ---------------------------------------------------------------
     def observe(self, sim: Simulation) -> None:
         """A step observer: the simulation's robots, signals and zones (sim seconds as
-        ``t``, from the epoch 0). Reads only."""
-        self.offer(t=sim.t, robots=lambda: sim_poses(sim), signals=sim.signals, zones=sim.zones)
+        ``t``, from the epoch 0); the last step of a run is always shown. Reads only."""
+        self.offer(
+            t=sim.t,
+            robots=lambda: sim_poses(sim),
+            signals=sim.signals,
+            zones=sim.zones,
+            final=sim.done,
+        )
 
     def offer(
         self,
@@ -241,11 +247,12 @@ class LiveView:
         robots: Callable[[], Sequence[RobotPose]],
         signals: Mapping[str, Signal],
         zones: Sequence[Zone],
+        final: bool = False,
     ) -> None:
         """One update of any loop: its events are kept, and a scene is sent if one is due
-        (``robots`` is called only then). Reads only."""
+        or the update is the ``final`` one (``robots`` is called only then). Reads only."""
         self._events.add(signals)
-        if not self._due():
+        if not (self._due() or (final and self._watched())):
             return
         start = time.perf_counter()
         self.publish(t=t, robots=robots(), signals=signals, zones=zones)
@@ -324,10 +331,12 @@ class LiveView:
         if self._closed:
             return
         self._closed = True
+        # the SDK's server first: it closes each upstream connection after what it has
+        # sent, so each client gets the last scene before the front passes the close on
         try:
-            self._front.close()
-        finally:
             self._server.stop()
+        finally:
+            self._front.close()
 
     def __enter__(self) -> LiveView:
         return self
@@ -336,11 +345,13 @@ class LiveView:
         self.close()
 
     # -- helpers ----------------------------------------------------------------------------
-    def _due(self) -> bool:
+    def _watched(self) -> bool:
         with self._lock:
-            anyone = any(n > 0 for n in self._subscribers.values())
+            return any(n > 0 for n in self._subscribers.values())
+
+    def _due(self) -> bool:
         # nobody looking: nothing to build (the events are still collected)
-        return anyone and self._limit.due(self.clock())
+        return self._watched() and self._limit.due(self.clock())
 
     def _subscribed(self, topic: str, delta: int) -> None:
         with self._lock:
