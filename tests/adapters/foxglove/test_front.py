@@ -4,6 +4,7 @@ protocol client of our own writing (wsclient.py)."""
 
 from __future__ import annotations
 
+import logging
 import socket
 import threading
 import time
@@ -223,3 +224,21 @@ def test_a_client_is_told_when_the_server_behind_is_not_answering() -> None:
         assert front.clients == 0
     finally:
         front.close()
+
+
+def test_each_client_is_logged_once_as_it_comes_and_goes(
+    view: LiveView, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.DEBUG)
+    with FoxgloveClient(url(view)) as c:
+        c.pump(lambda: bool(c.server_info))
+    until(lambda: view._front.clients == 0)
+    ours = [
+        r.getMessage() for r in caplog.records if r.name == "fleetlight.adapters.foxglove.front"
+    ]
+    assert len(ours) == 2
+    assert ours[0].startswith("live view: 127.0.0.1:")
+    assert ours[0].endswith("connected (foxglove.websocket.v1)")
+    assert ours[1].endswith("left")
+    wire = [r for r in caplog.records if r.name.endswith(".front.websockets")]
+    assert all(r.levelno >= logging.WARNING for r in wire)

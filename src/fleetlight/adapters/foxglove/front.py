@@ -42,6 +42,18 @@ NAMES = (SDK_NAME, SPEC_NAME)
 log = logging.getLogger(__name__)
 
 
+class _Warnings(logging.LoggerAdapter[logging.Logger]):
+    """websockets' own lines, warnings and errors only: its info (listening, each
+    connection opened, closed) is below what a service log wants, and this module says
+    when a client comes and goes."""
+
+    def isEnabledFor(self, level: int) -> bool:
+        return level >= logging.WARNING and self.logger.isEnabledFor(level)
+
+
+_wire = _Warnings(logging.getLogger(f"{__name__}.websockets"))
+
+
 def choose_subprotocol(offered: Sequence[str], names: Sequence[str] = NAMES) -> str:
     """The first of the client's ``offered`` subprotocols that is one of ``names``.
 
@@ -141,6 +153,7 @@ class Front:
             select_subprotocol=_select,
             compression=None,  # as the SDK: scenes go out as they are, no deflate
             close_timeout=self._close_timeout,
+            logger=_wire,
         )
         self._port = server.sockets[0].getsockname()[1]
         self._ready.set()
@@ -160,18 +173,23 @@ class Front:
                 ping_interval=None,  # loopback, the SDK's server in this process
                 open_timeout=10,
                 close_timeout=self._close_timeout,
+                logger=_wire,
             )
-        except (OSError, TimeoutError, WebSocketException):
+        except (OSError, TimeoutError, WebSocketException) as e:
+            log.warning("live view: the SDK's server is not answering: %s", e)
             await client.close(CloseCode.INTERNAL_ERROR, "the live view's server is not answering")
             return
+        peer = _name(client.remote_address)
         with self._lock:
             self._clients += 1
             self.served += 1
+        log.info("live view: %s connected (%s)", peer, client.subprotocol)
         try:
             await self._both_ways(client, upstream)
         finally:
             with self._lock:
                 self._clients -= 1
+            log.info("live view: %s left", peer)
 
     async def _both_ways(self, client: ServerConnection, upstream: ClientConnection) -> None:
         down = asyncio.create_task(_copy(upstream, client))
@@ -186,6 +204,14 @@ class Front:
         # client; a client that left: its upstream closes normally (the SDK unsubscribes)
         code = CloseCode.GOING_AWAY if down in done else CloseCode.NORMAL_CLOSURE
         await asyncio.gather(upstream.close(), client.close(code), return_exceptions=True)
+
+
+def _name(address: object) -> str:
+    """``host:port`` of a peer's socket address (IPv4 or IPv6), else as it is."""
+    if isinstance(address, tuple) and len(address) >= 2:
+        host, port = address[0], address[1]
+        return f"[{host}]:{port}" if ":" in str(host) else f"{host}:{port}"
+    return str(address)
 
 
 async def _copy(
