@@ -1,5 +1,6 @@
 """The live view's cost on a lifelong warehouse run: the step loop's wall time with and
-without ``--foxglove`` (a client in another process subscribed to every channel,
+without ``--foxglove`` (a client in another process, offering only the spec's
+``foxglove.websocket.v1`` and so served through the front, subscribed to every channel,
 receiving without decoding, as a viewer on another machine would), side by side,
 alternating.
 
@@ -8,7 +9,8 @@ alternating.
 Both runs of a pair step the same trial (same seed); the script checks that they end in
 the same state (the live view only observes). Prints each pair and the medians of the
 pairs' ratios, of wall time and of the process's CPU time (which counts the SDK's server
-threads but not the viewer's process, and is less at the mercy of a shared machine).
+threads and the front's but not the viewer's process, and is less at the mercy of a
+shared machine).
 """
 
 from __future__ import annotations
@@ -142,7 +144,8 @@ def main() -> None:
     c = statistics.median(cpu_ratios)
     print(
         f"medians: without {p:.2f} s, with {q:.2f} s; of the pairs' ratios: wall"
-        f" {100 * (r - 1):+.1f} %, process CPU (the SDK's threads included) {100 * (c - 1):+.1f} %"
+        f" {100 * (r - 1):+.1f} %, process CPU (the SDK's and the front's threads"
+        f" included) {100 * (c - 1):+.1f} %"
     )
 
 
