@@ -5,12 +5,14 @@ receiving without decoding, as a viewer on another machine would), side by side,
 alternating.
 
     PYTHONPATH=src python bench/foxglove_overhead.py --robots 200 --duration 20 --pairs 3
+    PYTHONPATH=src python bench/foxglove_overhead.py --robots 200 --front 200   # the front alone
 
 Both runs of a pair step the same trial (same seed); the script checks that they end in
 the same state (the live view only observes). Prints each pair and the medians of the
 pairs' ratios, of wall time and of the process's CPU time (which counts the SDK's server
 threads and the front's but not the viewer's process, and is less at the mercy of a
-shared machine).
+shared machine). ``--front SCENES``: the front's own cost, this process's CPU time a scene
+sent through it against straight to the SDK's server.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from tests.adapters.foxglove.wsclient import FoxgloveClient
+from tests.adapters.foxglove.wsclient import SDK_SUBPROTOCOL, SUBPROTOCOL, FoxgloveClient
 
 from fleetlight.adapters.foxglove.live import (
     MAP_TOPIC,
@@ -34,6 +36,7 @@ from fleetlight.adapters.foxglove.live import (
     STATUS_TOPIC,
     Address,
     LiveView,
+    sim_poses,
 )
 from fleetlight.cli import _config, _prepare, _workload
 from fleetlight.sim.results import Mode
@@ -94,33 +97,90 @@ def trial(
     return wall, scenes, np.array([(r.x, r.y) for r in sim.robots]), cpu
 
 
-def client(port: int) -> None:
-    """The viewer: subscribe to every channel, receive until the server goes away."""
-    c = FoxgloveClient(f"ws://127.0.0.1:{port}")
+def client(port: int, offer: str = SUBPROTOCOL, frames: int = 0) -> None:
+    """The viewer: subscribe to every channel, receive (``frames``: that many, then say
+    ``done``) until the server goes away."""
+    c = FoxgloveClient(f"ws://127.0.0.1:{port}", offer=(offer,))
     c.subscribe(SCENE_TOPIC, STATUS_TOPIC, MAP_TOPIC)
     print("subscribed", flush=True)
     n = 0
     try:
         while True:
             try:
-                c.ws.recv(timeout=1.0)  # receive, do not decode
-                n += 1
+                frame = c.ws.recv(timeout=1.0)  # receive, do not decode
             except TimeoutError:
                 continue
+            n += isinstance(frame, bytes)
+            if n == frames:
+                print("done", flush=True)
     except Exception:
         return
+
+
+def front_cost(robots: int, scenes: int, seed: int, rounds: int) -> None:
+    """This process's CPU time a scene, sent to a viewer in another process through the
+    front (offering ``foxglove.websocket.v1``) and straight to the SDK's server (offering
+    ``foxglove.sdk.v1``), alternating: the front's cost is the difference."""
+    cfg = _config(None)
+    work = _workload(
+        cfg.workload, map_file="warehouse-10-20-10-2-1", cell_size=6, lifelong=True,
+        duration=5.0, tasks=None, robot_diameter=None, robot_speed=None,
+    )  # fmt: skip
+    ready = _prepare(work, cfg.sim)
+    tasks = ready.task_source(work, seed)
+    scenario = ready.scenario(work, robots, seed, tasks)
+    sim = ready.simulation(work, scenario, tasks, Mode.HYBRID, coordinator=cfg.coordinator)
+    while not sim.done:
+        sim.step()
+    poses, signals, zones = sim_poses(sim), dict(sim.signals), sim.zones
+    per: dict[bool, list[float]] = {True: [], False: []}
+    for k in range(rounds):
+        for through_front in (True, False) if k % 2 == 0 else (False, True):
+            with LiveView(Address(port=0), rate_hz=1e6, max_share=1.0) as view:
+                port = view.address.port if through_front else view._server.port
+                offer = SUBPROTOCOL if through_front else SDK_SUBPROTOCOL
+                viewer = subprocess.Popen(
+                    [sys.executable, __file__, "--client", str(port), "--offer", offer,
+                     "--frames", str(2 * scenes)],
+                    stdout=subprocess.PIPE, text=True,
+                )  # fmt: skip
+                assert viewer.stdout is not None
+                assert viewer.stdout.readline().strip() == "subscribed"
+                deadline = time.monotonic() + 30
+                while sum(view._subscribers.values()) < 3:
+                    assert time.monotonic() < deadline, "the client did not subscribe"
+                    time.sleep(0.01)
+                cpu0 = time.process_time()
+                for i in range(scenes):
+                    view.publish(t=float(i), robots=poses, signals=signals, zones=zones)
+                assert viewer.stdout.readline().strip() == "done"
+                per[through_front].append(1e3 * (time.process_time() - cpu0) / scenes)
+            viewer.wait(timeout=30)
+    f, d = statistics.median(per[True]), statistics.median(per[False])
+    print(
+        f"{robots} robots, {scenes} scenes x {rounds}: CPU a scene {f:.2f} ms through the"
+        f" front, {d:.2f} ms straight to the SDK's server: the front {f - d:+.2f} ms"
+        f" ({100 * (f / d - 1):+.1f} %)"
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--client", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--offer", default=SUBPROTOCOL, help=argparse.SUPPRESS)
+    ap.add_argument("--frames", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--front", type=int, metavar="SCENES", help="the front's cost alone")
+    ap.add_argument("--rounds", type=int, default=4, help="with --front: rounds of each")
     ap.add_argument("--robots", type=int, default=200)
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--pairs", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
     if a.client is not None:
-        client(a.client)
+        client(a.client, a.offer, a.frames)
+        return
+    if a.front is not None:
+        front_cost(a.robots, a.front, a.seed, a.rounds)
         return
     trial(20, 2.0, a.seed, True)  # warm-up: numba compiles, caches fill
     plain, live, ratios, cpu_ratios = [], [], [], []
