@@ -2,7 +2,9 @@
 
 :mod:`.scene` is pure (what a viewer shows of one update); :mod:`.entities` turns a
 scene into Foxglove messages and :mod:`.live` serves them over the Foxglove WebSocket
-protocol with the official ``foxglove-sdk``. Importing this package loads neither.
+protocol with the official ``foxglove-sdk``, behind :mod:`.front`, which answers the
+protocol under both its names (``foxglove.websocket.v1``, ``foxglove.sdk.v1``). Importing
+this package loads none of them.
 """
 
 from __future__ import annotations
