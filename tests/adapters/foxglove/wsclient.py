@@ -13,13 +13,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from websockets.sync.client import ClientConnection, connect
+from websockets.typing import Subprotocol
 
 from tests.adapters.foxglove.mcapdecode import json_decoder, protobuf_decoder
 
 SUBPROTOCOL = "foxglove.websocket.v1"
+"""The protocol's name in its spec: all the client offers unless told otherwise."""
 SDK_SUBPROTOCOL = "foxglove.sdk.v1"
-"""foxglove-sdk 0.30 answers only this name of the same protocol (it refuses a client that
-offers only ``foxglove.websocket.v1`` with HTTP 400), so the client offers both."""
+"""The same protocol's name in foxglove-sdk."""
 MESSAGE_DATA = 0x01
 
 
@@ -40,6 +41,8 @@ class Received:
     log_time: int
     message: Any
     """A dict: the protobuf message as JSON (field names as in the schema), or the JSON."""
+    size: int = 0
+    """The payload's bytes."""
 
 
 def _protobuf_decoder(name: str, schema_b64: str) -> Any:
@@ -51,6 +54,8 @@ class FoxgloveClient:
     """Connects, reads the advertisements, subscribes, collects decoded messages."""
 
     url: str
+    offer: tuple[str, ...] = (SUBPROTOCOL,)
+    """The subprotocols offered, in order of preference."""
     ws: ClientConnection = field(init=False)
     _connection: ClientConnection = field(init=False)
     server_info: dict[str, Any] = field(init=False, default_factory=dict)
@@ -62,12 +67,12 @@ class FoxgloveClient:
     def __post_init__(self) -> None:
         self._connection = connect(
             self.url,
-            subprotocols=[SUBPROTOCOL, SDK_SUBPROTOCOL],
+            subprotocols=[Subprotocol(p) for p in self.offer],
             open_timeout=10,
             max_size=None,  # a scene of hundreds of robots is past websockets' 1 MiB default
         )
         self.ws = self._connection.__enter__()
-        assert self.ws.subprotocol in (SUBPROTOCOL, SDK_SUBPROTOCOL)
+        assert self.ws.subprotocol == self.offer[0], self.ws.subprotocol
 
     def close(self) -> None:
         self._connection.__exit__(None, None, None)
@@ -82,8 +87,9 @@ class FoxgloveClient:
         if isinstance(frame, bytes):
             assert frame[0] == MESSAGE_DATA, frame[0]
             sub, log_time = struct.unpack_from("<IQ", frame, 1)
-            ch = self.channels[self.subscriptions[sub]]
-            self.received.append(Received(ch.topic, log_time, ch.decode(frame[13:])))
+            ch = self.channels[self.subscriptions[sub]]  # a KeyError: not ours
+            payload = frame[13:]
+            self.received.append(Received(ch.topic, log_time, ch.decode(payload), len(payload)))
             return
         doc = json.loads(frame)
         op = doc.get("op")
@@ -134,15 +140,22 @@ class FoxgloveClient:
             except TimeoutError:
                 return
 
-    def subscribe(self, *topics: str, timeout: float = 10.0) -> None:
+    def subscribe(self, *topics: str, timeout: float = 10.0, first_id: int = 1) -> list[int]:
+        """Subscribe to ``topics`` once advertised; their subscription ids, from
+        ``first_id`` on (the reference client counts from 0)."""
         self.pump(lambda: all(t in self.topics() for t in topics), timeout)
         subs = []
         for t in topics:
             cid = self.topics()[t]
-            sid = len(self.subscriptions) + 1
+            sid = first_id + len(self.subscriptions)
             self.subscriptions[sid] = cid
             subs.append({"id": sid, "channelId": cid})
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+        return [s["id"] for s in subs]
+
+    def unsubscribe(self, *ids: int) -> None:
+        """End subscriptions; frames already on their way for them are still decoded."""
+        self.ws.send(json.dumps({"op": "unsubscribe", "subscriptionIds": list(ids)}))
 
     def topics(self) -> dict[str, int]:
         return {c.topic: c.id for c in self.channels.values()}
