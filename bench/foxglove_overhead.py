@@ -33,19 +33,19 @@ from fleetlight.adapters.foxglove.live import (
     Address,
     LiveView,
 )
-from fleetlight.cli import _config, _prepare, _workload
+from fleetlight.cli.common import WorkloadFlags, config_file, prepare, workload
 from fleetlight.sim.results import Mode
 
 
 def trial(
     robots: int, duration: float, seed: int, live: bool
 ) -> tuple[float, int, np.ndarray, float]:
-    cfg = _config(None)
-    work = _workload(
-        cfg.workload, map_file="warehouse-10-20-10-2-1", cell_size=6, lifelong=True,
-        duration=duration, tasks=None, robot_diameter=None, robot_speed=None,
-    )  # fmt: skip
-    ready = _prepare(work, cfg.sim)
+    cfg = config_file(None)
+    flags = WorkloadFlags(
+        map_file="warehouse-10-20-10-2-1", cell_size=6, lifelong=True, duration=duration
+    )
+    work = workload(cfg.workload, flags)
+    ready = prepare(work, cfg.sim)
     tasks = ready.task_source(work, seed)
     scenario = ready.scenario(work, robots, seed, tasks)
     sim = ready.simulation(work, scenario, tasks, Mode.HYBRID, coordinator=cfg.coordinator)

@@ -11,7 +11,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from fleetlight.cli import _failure_message, main
+from fleetlight.cli import main
+from fleetlight.cli.experiment import _failure_message
 from fleetlight.experiments import SweepPlan
 from fleetlight.experiments.runner import SweepSummary, TrialOutcome
 from fleetlight.experiments.tables import TablePaths
@@ -345,7 +346,7 @@ def test_help_shows_flags_without_a_value(capsys: pytest.CaptureFixture[str]) ->
 def test_the_first_run_says_that_it_compiles(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tiny: Path
 ) -> None:
-    import fleetlight.cli as cli_module
+    import fleetlight.cli.common as cli_module
 
     monkeypatch.setattr(cli_module, "kernels_need_compiling", lambda: True)
     code, _, err = cli(capsys, "run", "-n", "1", "--config", str(tiny))

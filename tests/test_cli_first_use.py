@@ -195,7 +195,7 @@ def test_the_vda5050_service_file_needs_no_ros2_extra(tmp_path: Path) -> None:
     config.write_text('[ros2]\nconnect = "tcp/10.0.0.2:7447"\n[vda5050]\n')
     proc = run_without(
         ROS2,
-        "from fleetlight.cli_service import load_service_file\n"
+        "from fleetlight.cli.service import load_service_file\n"
         f"f = load_service_file({str(config)!r})\n"
         "print(f.ros2, f.ros2_table)\n"
         "import sys; assert 'rosbags' not in sys.modules or sys.modules['rosbags'] is None",
@@ -232,9 +232,9 @@ def test_the_report_sets_the_systems_side_by_side_as_the_readme_does(
 ) -> None:
     import pandas as pd
 
-    from fleetlight.cli import _print_systems
+    from fleetlight.cli.output import print_systems
 
-    _print_systems(pd.read_csv(ROOT / "docs" / "results" / "paper-protocol" / "summary.csv"))
+    print_systems(pd.read_csv(ROOT / "docs" / "results" / "paper-protocol" / "summary.csv"))
     err = capsys.readouterr().err
     readme = (ROOT / "README.md").read_text()
     # the README's table at 8 / 9 / 10 robots, hybrid-precedence's column

@@ -6,7 +6,7 @@ import io
 
 from rich.console import Console
 
-from fleetlight.cli_progress import PlainLine, Ticker, duration_text, progress
+from fleetlight.cli.progress import PlainLine, Ticker, duration_text, progress
 
 
 class _Clock:

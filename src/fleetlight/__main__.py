@@ -1,5 +1,5 @@
 """``python -m fleetlight``: the command line (as the ``fleetlight`` script)."""
 
-from fleetlight.cli import main
+from fleetlight.cli.app import main
 
 main()

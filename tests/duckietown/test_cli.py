@@ -10,7 +10,7 @@ import typer
 from typer.testing import CliRunner
 
 from fleetlight.cli import CliError
-from fleetlight.cli_duckietown import duckietown
+from fleetlight.cli.duckietown import duckietown
 
 
 def app() -> typer.Typer:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from fleetlight.cli_service import load_service_file, parse_service_file
+from fleetlight.cli.service import load_service_file, parse_service_file
 from fleetlight.configfile import ConfigError
 from tests.test_readme import named_files
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from fleetlight.cli_service import load_service_file
+from fleetlight.cli.service import load_service_file
 
 ROOT = Path(__file__).resolve().parents[2]
 SYSTEMD = ROOT / "examples" / "systemd"

@@ -14,7 +14,7 @@ from fleetlight.sim.results import Mode, TrialResult
 from fleetlight.sim.scenario import Scenario
 from fleetlight.sim.simulation import Simulation
 
-__all__ = ["StepObserver", "run_observed"]
+__all__ = ["StepObserver", "observe_to_end", "run_observed"]
 
 
 class StepObserver(Protocol):
@@ -31,10 +31,16 @@ def run_observed(
     Gives the same result as ``fleetlight.sim.run`` (observers only read).
     """
     sim = Simulation(scenario, mode, coordinator_config=config.coordinator)
+    observe_to_end(sim, observers)
+    return sim.result()
+
+
+def observe_to_end(sim: Simulation, observers: Sequence[StepObserver]) -> None:
+    """Step ``sim`` until it is done, showing ``observers`` its state before the first step
+    and after every step (a single trip or a lifelong run alike)."""
     for o in observers:
         o.observe(sim)
     while not sim.done:
         sim.step()
         for o in observers:
             o.observe(sim)
-    return sim.result()

@@ -21,7 +21,7 @@ from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from scipy import ndimage
@@ -32,11 +32,9 @@ from fleetlight.sim.results import TrialResult
 from fleetlight.sim.scenario import Scenario
 from fleetlight.sim.world import World
 
-if TYPE_CHECKING:
-    from fleetlight.sim.simulation import Simulation
-
 __all__ = [
     "LifelongResult",
+    "LifelongRun",
     "RandomTasks",
     "Task",
     "TaskLedger",
@@ -352,8 +350,26 @@ class LifelongResult:
         }
 
 
-def lifelong_result(sim: Simulation) -> LifelongResult:
-    """The lifelong metrics of ``sim`` so far (final once it is ``done``)."""
+class LifelongRun(Protocol):
+    """What :func:`lifelong_result` reads of a run: a
+    :class:`~fleetlight.sim.simulation.Simulation` (which imports this module for its task
+    accounting, so this module names it by what it offers, not by import)."""
+
+    @property
+    def task_ledger(self) -> TaskLedger | None: ...
+
+    @property
+    def t(self) -> float: ...
+
+    @property
+    def config(self) -> SimConfig: ...
+
+    def result(self) -> TrialResult: ...
+
+
+def lifelong_result(sim: LifelongRun) -> LifelongResult:
+    """The lifelong metrics of ``sim`` (a lifelong
+    :class:`~fleetlight.sim.simulation.Simulation`) so far (final once it is ``done``)."""
     ledger = sim.task_ledger
     if ledger is None:
         raise ValueError("not a lifelong simulation (it has no task source)")

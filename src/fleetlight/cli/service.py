@@ -1,5 +1,5 @@
 """``fleetlight serve`` and ``fleetlight sim``: the coordinator as a node, and the
-simulator's robots on the same wire (registered on :data:`fleetlight.cli.app`).
+simulator's robots on the same wire (registered on :data:`fleetlight.cli.app.app`).
 
     fleetlight serve --ros2 --connect tcp/127.0.0.1:7447
     fleetlight sim --robots 6 --ros2 --connect tcp/127.0.0.1:7447
@@ -28,6 +28,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import typer
+
+from fleetlight.cli.common import CliError, config_file, err, live_view, note_compiling, prepare
+from fleetlight.cli.output import print_trial
+from fleetlight.cli.progress import progress
 
 if TYPE_CHECKING:
     from fleetlight.adapters.ros2.transport import Ros2Config
@@ -129,9 +133,7 @@ def _needs_extra(option: str, extra: str, error: ImportError) -> Exception:
     """The one line for a missing extra: the option, the pip command, the missing module."""
     name = error.name or ""
     missing = f"; no module {name!r}" if name and not name.startswith("fleetlight") else ""
-    return _cli_error(
-        f"{option} needs the {extra} extra: pip install 'fleetlight[{extra}]'{missing}"
-    )
+    return CliError(f"{option} needs the {extra} extra: pip install 'fleetlight[{extra}]'{missing}")
 
 
 def load_service_file(path: Path | None) -> ServiceFile:
@@ -144,12 +146,6 @@ def load_service_file(path: Path | None) -> ServiceFile:
         return parse_service_file(data)
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
-
-
-def _cli_error(message: str) -> Exception:
-    from fleetlight.cli import CliError
-
-    return CliError(message)
 
 
 def _stop_on_signals(stop: Any) -> None:
@@ -219,25 +215,25 @@ def serve(
     from fleetlight.service.logs import setup_logging
 
     if not ros2 and vda5050 is None:
-        raise _cli_error("choose a transport: --ros2 and/or --vda5050 URL")
+        raise CliError("choose a transport: --ros2 and/or --vda5050 URL")
     from fleetlight.configfile import LIMITS
 
     if rate is not None and not LIMITS["service.rate_hz"].holds(rate):
-        raise _cli_error(f"--rate must be {LIMITS['service.rate_hz'].text()} Hz, got {rate:g}")
+        raise CliError(f"--rate must be {LIMITS['service.rate_hz'].text()} Hz, got {rate:g}")
     if duration is not None and not duration > 0:
-        raise _cli_error(
+        raise CliError(
             f"--duration must be > 0 seconds (omit it to run until stopped), got {duration:g}"
         )
     try:
         restore_logging = setup_logging(log_format)
     except ValueError as e:
-        raise _cli_error(f"--log-format: {e}") from None
+        raise CliError(f"--log-format: {e}") from None
     # logging goes back as it was when serve returns (it may run inside a larger program)
     try:
         try:
             file = load_service_file(config)
         except ConfigError as e:
-            raise _cli_error(str(e)) from None
+            raise CliError(str(e)) from None
         if (ros2 or record is not None) and file.ros2 is None:
             option = "--ros2" if ros2 else "--record"
             try:
@@ -264,7 +260,7 @@ def serve(
                     max_decel=max_decel,
                 )  # fmt: skip
         except ValueError as e:
-            raise _cli_error(_in_option_words(str(e))) from None
+            raise CliError(_in_option_words(str(e))) from None
 
         transports: list[Transport] = []
         if ros2:
@@ -396,7 +392,7 @@ def _metrics_server(loop: Any, where: str) -> Any:
         server.start()
     except OSError as e:
         loop.close()
-        raise _cli_error(
+        raise CliError(
             f"--metrics {where}: cannot listen there ({e.strerror or e});"
             " choose another [HOST:]PORT, or --metrics off"
         ) from None
@@ -440,21 +436,19 @@ def _vda5050_transport(url: str, table: dict[str, Any]) -> Transport:
         cfg = vda.load_vda5050_config(table)
         transport: Transport = vda.make_transport(url, cfg)
     except (ConfigError, ValueError) as e:
-        raise _cli_error(f"--vda5050: {e}") from None
+        raise CliError(f"--vda5050: {e}") from None
     return transport
 
 
 def _live_view(address: str, coord: Any, r2: Ros2Config | None) -> Any:
     """``serve --foxglove``: the live view, in the robots' fixed frame."""
-    from fleetlight.cli import live_view
-
     frame = "map" if r2 is None else r2.fleet.frame
     return live_view(address, config={"coordinator": coord.to_dict()}, frame=frame)
 
 
 def _recorder(path: Path, r2: Ros2Config) -> Any:
     if path.suffix.lower() != ".mcap":
-        raise _cli_error(f"--record: {path} must end in .mcap")
+        raise CliError(f"--record: {path} must end in .mcap")
     from fleetlight.adapters.ros2.recording import McapRecorder
     from fleetlight.adapters.ros2.wire import Distro
 
@@ -485,14 +479,12 @@ def sim(
 ) -> None:
     """Run one trial of the paper's world in real time, its robots talking to a
     coordinator in another process (fleetlight serve)."""
-    from fleetlight.cli import _config, _note_compiling, _prepare, err
-    from fleetlight.cli_progress import progress
     from fleetlight.sim.scenario import Scenario
 
     if ros2 == (vda5050 is not None):
-        raise _cli_error("choose one wire: --ros2 or --vda5050 URL")
-    cfg = _config(config)
-    _prepare(cfg.workload, cfg.sim)  # the pre-flight check of run and experiment
+        raise CliError("choose one wire: --ros2 or --vda5050 URL")
+    cfg = config_file(config)
+    prepare(cfg.workload, cfg.sim)  # the pre-flight check of run and experiment
     if ros2:
         try:
             from fleetlight.adapters.ros2.robots import SimulatedRos2Robots
@@ -506,12 +498,10 @@ def sim(
     try:
         scenario = Scenario.paper(robots, seed, config=cfg.sim)
     except ValueError as e:
-        raise _cli_error(str(e)) from None
-    _note_compiling()
+        raise CliError(str(e)) from None
+    note_compiling()
     view = None
     if foxglove is not None:  # the robots' side: their signals as received, no zones
-        from fleetlight.cli import live_view
-
         view = live_view(foxglove, occupied=scenario.world.occupied)
     stop = threading.Event()
     _stop_on_signals(stop.set)
@@ -524,7 +514,7 @@ def sim(
                 time_scale=time_scale,
             )  # fmt: skip
         except ValueError as e:
-            raise _cli_error(_in_option_words(str(e).replace("pose must", "--pose must"))) from None
+            raise CliError(_in_option_words(str(e).replace("pose must", "--pose must"))) from None
         err.print(
             f"serve these robots with: fleetlight serve --ros2 {fleet.serve_hint()}",
             soft_wrap=True,
@@ -538,7 +528,7 @@ def sim(
             try:
                 result = fleet.run(stop, on_step=None if view is None else view.observe)
             except TimeoutError as e:
-                raise _cli_error(str(e)) from None
+                raise CliError(str(e)) from None
             finally:
                 stop.set()
                 if view is not None:
@@ -568,9 +558,7 @@ def sim(
     if as_json:
         sys.stdout.write(json.dumps(summary, default=str) + "\n")
     else:
-        from fleetlight.cli import _print_trial
-
-        _print_trial(result, scenario.config.dt, "hybrid over " + summary["wire"], wire=True)
+        print_trial(result, scenario.config.dt, "hybrid over " + summary["wire"], wire=True)
 
 
 WIRE_UNKNOWN = ("max_zone_robots", "coordinator_deadlocks")

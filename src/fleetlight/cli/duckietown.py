@@ -1,5 +1,5 @@
 """``fleetlight duckietown``: the paper's Duckietown demonstration (Section 5), simulated or
-on real camera frames (registered on :data:`fleetlight.cli.app`).
+on real camera frames (registered on :data:`fleetlight.cli.app.app`).
 
     fleetlight duckietown --map small_town --robots 6 --seed 1 --duration 120 --json
     fleetlight duckietown --map town.yaml --robots 4 --gif town.gif
@@ -23,6 +23,9 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
+from fleetlight.cli.common import CliError, err, live_view
+from fleetlight.cli.progress import progress
+
 if TYPE_CHECKING:
     from fleetlight.adapters.foxglove.live import LiveView
     from fleetlight.duckietown.maps import Town
@@ -36,18 +39,12 @@ MAX_DURATION = 86_400.0
 """Simulated seconds of one demo run at most (a day)."""
 
 
-def _error(message: str) -> Exception:
-    from fleetlight.cli import CliError
-
-    return CliError(message)
-
-
 def _pairs(text: str, option: str) -> list[tuple[str, str]]:
     out = []
     for item in filter(None, (t.strip() for t in text.split(";" if ";" in text else ","))):
         key, sep, value = item.partition(":")
         if not sep or not key.strip() or not value.strip():
-            raise _error(f"{option}: expected ID:VALUE items, got {item!r}")
+            raise CliError(f"{option}: expected ID:VALUE items, got {item!r}")
         out.append((key.strip(), value.strip()))
     return out
 
@@ -60,7 +57,7 @@ def _markers(text: str | None, robots: int) -> dict[int, str]:
         try:
             out[int(k)] = v
         except ValueError:
-            raise _error(f"--markers: marker id {k!r} is not an integer") from None
+            raise CliError(f"--markers: marker id {k!r} is not an integer") from None
     return out
 
 
@@ -74,7 +71,7 @@ def _anchors(text: str | None, size: tuple[float, float]) -> dict[int, tuple[flo
             x_s, y_s = v.split("/")
             out[int(k)] = (float(x_s), float(y_s))
         except ValueError:
-            raise _error(f"--anchors: expected ID:X/Y (metres), got {k}:{v}") from None
+            raise CliError(f"--anchors: expected ID:X/Y (metres), got {k}:{v}") from None
     return out
 
 
@@ -132,18 +129,20 @@ def duckietown(
     path = Path(map_)
     if not path.suffix and not path.exists():
         if map_ not in example_maps():
-            raise _error(f"--map {map_}: no such file or shipped map ({', '.join(example_maps())})")
+            raise CliError(
+                f"--map {map_}: no such file or shipped map ({', '.join(example_maps())})"
+            )
         path = example_map(map_)
     try:
         town = load_town(path, compatible="disjoint" if compatible else "none")
     except MapError as e:
-        raise _error(f"--map: {e}") from None
+        raise CliError(f"--map: {e}") from None
     if gif is not None and gif.suffix.lower() != ".gif":
-        raise _error(f"--gif {gif}: the file name must end in .gif")
+        raise CliError(f"--gif {gif}: the file name must end in .gif")
     if gif is not None and not (gif.parent if str(gif.parent) else Path(".")).is_dir():
-        raise _error(f"--gif {gif}: directory {gif.parent} does not exist")
+        raise CliError(f"--gif {gif}: directory {gif.parent} does not exist")
     if foxglove is not None and (camera or gif is not None or frames is not None):
-        raise _error("--foxglove shows the simulated run: leave out --camera, --gif, --frames")
+        raise CliError("--foxglove shows the simulated run: leave out --camera, --gif, --frames")
     if frames is not None:
         _on_frames(town, frames, fps, markers, anchors, dictionary, robots, gif, as_json)
         return
@@ -159,15 +158,13 @@ def duckietown(
     ]
     if given:
         # Rendered frames carry the shipped markers (10 + i, anchors at the corners).
-        raise _error(f"{given[0]} applies to --frames (real camera frames) only")
-    from fleetlight.cli import err
-    from fleetlight.cli_progress import progress
+        raise CliError(f"{given[0]} applies to --frames (real camera frames) only")
 
     if camera or gif is not None:
         try:
             from fleetlight.duckietown.loop import run_rendered
         except ImportError:
-            raise _error("--camera/--gif need OpenCV: pip install 'fleetlight[camera]'") from None
+            raise CliError("--camera/--gif need OpenCV: pip install 'fleetlight[camera]'") from None
         with progress(err, "simulated", total=duration, unit=" s") as update:
             run = run_rendered(
                 town, robots=robots, seed=seed, duration=duration, gif=gif, on_step=update
@@ -190,7 +187,7 @@ def duckietown(
                     town, robots=robots, seed=seed, duration=duration, on_step=on_step
                 )
         except ValueError as e:
-            raise _error(str(e)) from None
+            raise CliError(str(e)) from None
         finally:
             if view is not None:
                 view.close()
@@ -214,8 +211,6 @@ def duckietown(
 def _town_view(address: str, town: Town) -> LiveView:
     """``--foxglove``: the live view of a town; its map: the tiles, floor occupied."""
     import numpy as np
-
-    from fleetlight.cli import live_view
 
     # tiles' row 0 is the northern one; the grid's row 0 is y = 0 (the southern one)
     floor = np.array([[not t.kind.is_road for t in row] for row in town.tiles[::-1]])
@@ -249,16 +244,14 @@ def _on_frames(
     gif: Path | None,
     as_json: bool,
 ) -> None:
-    from fleetlight.cli import err
-    from fleetlight.cli_progress import progress
 
     try:
         from fleetlight.adapters.camera import Localizer
         from fleetlight.duckietown.loop import run_frames
     except ImportError:
-        raise _error("--frames needs OpenCV: pip install 'fleetlight[camera]'") from None
+        raise CliError("--frames needs OpenCV: pip install 'fleetlight[camera]'") from None
     if not frames.exists():
-        raise _error(f"--frames {frames}: no such folder or file")
+        raise CliError(f"--frames {frames}: no such folder or file")
     try:
         loc = Localizer(
             anchors=_anchors(anchors, town.size),
@@ -268,7 +261,7 @@ def _on_frames(
         with progress(err, "frames", total=None) as update:
             steps = run_frames(town, frames, loc, fps=fps, gif=gif, on_frame=update)
     except ValueError as e:
-        raise _error(f"--frames: {e}") from None
+        raise CliError(f"--frames: {e}") from None
     rows: list[dict[str, Any]] = [
         {
             "t": s.stamp,

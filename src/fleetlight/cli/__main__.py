@@ -1,0 +1,5 @@
+"""``python -m fleetlight.cli``: the command line (as the ``fleetlight`` script)."""
+
+from fleetlight.cli.app import main
+
+main()
