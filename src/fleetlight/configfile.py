@@ -25,11 +25,11 @@ the config as scaled to the workload's robot.
 >>> parse_config({"dwa": {"heading_wieght": 1}})  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-fleetlight.configfile.ConfigError: unknown key 'dwa.heading_wieght' (known: clearance_margin, ...)
+fleetlight.errors.ConfigError: unknown key 'dwa.heading_wieght' (known: clearance_margin, ...)
 >>> parse_config({"robot": {"max_speed": -2.0}})
 Traceback (most recent call last):
 ...
-fleetlight.configfile.ConfigError: 'robot.max_speed' must be > 0, got -2.0
+fleetlight.errors.ConfigError: 'robot.max_speed' must be > 0, got -2.0
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ from typing import Any
 import yaml
 
 from fleetlight.core.config import CoordinatorConfig
+from fleetlight.errors import ConfigError
 from fleetlight.sim.config import SimConfig
 from fleetlight.sim.workload import Workload
 
@@ -76,10 +77,6 @@ __all__ = [
 TOML_SUFFIXES = (".toml",)
 YAML_SUFFIXES = (".yaml", ".yml")
 _NONE_WORD = "none"
-
-
-class ConfigError(ValueError):
-    """A config file or mapping that cannot be used; the message names the file and key."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

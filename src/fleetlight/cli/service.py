@@ -487,12 +487,12 @@ def sim(
     prepare(cfg.workload, cfg.sim)  # the pre-flight check of run and experiment
     if ros2:
         try:
-            from fleetlight.adapters.ros2.robots import SimulatedRos2Robots
+            from fleetlight.wire_sim.ros2 import SimulatedRos2Robots
         except ImportError as e:
             raise _needs_extra("--ros2", "ros2", e) from None
     else:
         try:
-            from fleetlight.adapters import vda5050 as vda
+            from fleetlight.wire_sim.vda5050 import run_agvs
         except ImportError as e:
             raise _needs_extra("--vda5050", "vda5050", e) from None
     try:
@@ -543,7 +543,7 @@ def sim(
 
         with progress(err, "simulated", total=timeout, unit=" s") as update:
             try:
-                result = vda.run_agvs(
+                result = run_agvs(
                     vda5050, scenario, stop=stop, time_scale=time_scale, on_step=on_step
                 )
             finally:

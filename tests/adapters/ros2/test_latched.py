@@ -159,8 +159,8 @@ def test_a_coordinator_started_after_amcl_published_gets_the_latched_pose(router
 
 
 def test_the_simulated_robots_publish_amcl_pose_latched_as_amcl_does(router):
-    from fleetlight.adapters.ros2.robots import SimulatedRos2Robots
     from fleetlight.sim import Scenario
+    from fleetlight.wire_sim.ros2 import SimulatedRos2Robots
 
     sim = SimulatedRos2Robots(Scenario.paper(1, seed=0), connect=router.endpoint)
     sim._session.open()

@@ -13,8 +13,8 @@ import time
 import numpy as np
 import pytest
 
-from fleetlight.adapters.ros2.robots import SimulatedRos2Robots
 from fleetlight.sim import Scenario, run
+from fleetlight.wire_sim.ros2 import SimulatedRos2Robots
 from tests.adapters.foxglove.mcapdecode import SceneDecoderFactory
 from tests.adapters.ros2.conftest import Proc, wait_until
 

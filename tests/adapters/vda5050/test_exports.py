@@ -8,7 +8,6 @@ import pytest
 
 MODULES = [
     "fleetlight.adapters.vda5050",
-    "fleetlight.adapters.vda5050.agv",
     "fleetlight.adapters.vda5050.commands",
     "fleetlight.adapters.vda5050.config",
     "fleetlight.adapters.vda5050.messages",

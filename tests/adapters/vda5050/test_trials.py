@@ -9,11 +9,10 @@ from typing import Any
 
 import pytest
 
-from fleetlight.adapters.vda5050 import run_agvs
-from fleetlight.adapters.vda5050.agv import SimAgv
 from fleetlight.sim.results import TrialResult
 from fleetlight.sim.scenario import Scenario
 from fleetlight.sim.simulation import Simulation
+from fleetlight.wire_sim.vda5050 import SimAgv, run_agvs
 
 from .conftest import Broker, wait_until
 from .netkit import Service

@@ -6,7 +6,9 @@ expressions, attachments, GIDs), :mod:`~fleetlight.adapters.ros2.qos` (QoS profi
 their token strings), :mod:`~fleetlight.adapters.ros2.rosbag2` (rosbag2's metadata) and
 :mod:`~fleetlight.adapters.ros2.messages` (message conversions) are pure;
 :mod:`~fleetlight.adapters.ros2.session` and :mod:`~fleetlight.adapters.ros2.transport`
-are the Zenoh shell.
+are the Zenoh shell. The simulator's robots as Nav2 robots (``fleetlight sim --ros2``) are
+:mod:`fleetlight.wire_sim.ros2`, above both this adapter and the simulator: nothing here
+imports the simulator or numba.
 """
 
 import importlib.util as _util

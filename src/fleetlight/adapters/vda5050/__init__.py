@@ -5,9 +5,10 @@ fastjsonschema. Pure modules: :mod:`.topics`, :mod:`.profiles` (releases 2.0.0, 
 3.0.0 as fleets speak them, and known stacks' deviations), :mod:`.validate` (the official
 schemas of each release, shipped in ``schemas/``), :mod:`.messages`, :mod:`.nurbs`, :mod:`.v2`,
 :mod:`.zones` (RELEASE zones, first come first served) and :mod:`.commands` (pause
-commands: change only, confirmation, re-send). The MQTT shells: :mod:`.transport` (the
-service loop's transport, ``fleetlight serve --vda5050 URL``) and :mod:`.agv` (the
-simulator's robots as AGVs, ``fleetlight sim --vda5050 URL``).
+commands: change only, confirmation, re-send). The MQTT shell: :mod:`.transport` (the
+service loop's transport, ``fleetlight serve --vda5050 URL``). The simulator's robots as
+AGVs (``fleetlight sim --vda5050 URL``) are :mod:`fleetlight.wire_sim.vda5050`, above both
+this adapter and the simulator: nothing here imports the simulator or numba.
 """
 
 import importlib.util as _util
@@ -23,10 +24,13 @@ if _MISSING:
         name=__name__,
     )
 
-from fleetlight.adapters.vda5050.agv import run_agvs  # noqa: E402
+from typing import TYPE_CHECKING, Any  # noqa: E402
+
 from fleetlight.adapters.vda5050.config import Vda5050Config, load_vda5050_config  # noqa: E402
 from fleetlight.adapters.vda5050.messages import report_from_state  # noqa: E402
-from fleetlight.adapters.vda5050.transport import Vda5050Transport, make_transport  # noqa: E402
+
+if TYPE_CHECKING:
+    from fleetlight.adapters.vda5050.transport import Vda5050Transport, make_transport
 
 __all__ = [
     "Vda5050Config",
@@ -34,5 +38,18 @@ __all__ = [
     "load_vda5050_config",
     "make_transport",
     "report_from_state",
-    "run_agvs",
 ]
+
+_SHELL = frozenset({"Vda5050Transport", "make_transport"})
+"""The transport's names: they load the service loop (and the coordinator, with numba) on
+first use, so that the pure modules (a config, a message) load without them (PEP 562)."""
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _SHELL:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    from fleetlight.adapters.vda5050 import transport
+
+    value = getattr(transport, name)
+    globals()[name] = value
+    return value

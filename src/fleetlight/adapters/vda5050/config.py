@@ -9,7 +9,7 @@
 >>> load_vda5050_config({"resend_afer": 1})  # doctest: +ELLIPSIS
 Traceback (most recent call last):
 ...
-fleetlight.configfile.ConfigError: unknown key 'vda5050.resend_afer' (known: ...)
+fleetlight.errors.ConfigError: unknown key 'vda5050.resend_afer' (known: ...)
 >>> parse_broker_url("mqtts://broker.example:8883")
 BrokerUrl(host='broker.example', port=8883, tls=True)
 """
@@ -25,7 +25,7 @@ from typing import Any
 from fleetlight.adapters.vda5050.profiles import Compat, Profile
 from fleetlight.adapters.vda5050.topics import Release, Version
 from fleetlight.adapters.vda5050.zones import ReleaseZone
-from fleetlight.configfile import ConfigError
+from fleetlight.errors import ConfigError
 
 __all__ = ["BrokerUrl", "Vda5050Config", "load_vda5050_config", "parse_broker_url"]
 
@@ -233,7 +233,7 @@ def load_vda5050_config(mapping: Mapping[str, Any]) -> Vda5050Config:
     ``"2.0.0"``, ``"2.1.0"`` or ``"3.0.0"`` (``"v2"``, ``"v3"``), ``compat`` ``"none"`` or
     ``"vda-5050-lib"``, ``zone_sets`` a list of tables ``{zone_set_id, map_id, zones = [{zone_id,
     vertices = [[x, y], ...], compatible = [[robot_id, robot_id], ...]}]}``. Unknown keys
-    and values of the wrong type raise :class:`~fleetlight.configfile.ConfigError` naming
+    and values of the wrong type raise :class:`~fleetlight.errors.ConfigError` naming
     the key.
     """
     if not isinstance(mapping, Mapping):
