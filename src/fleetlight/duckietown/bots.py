@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import FloatArray, Pose
 from fleetlight.duckietown.maps import Lane
 
 __all__ = [
@@ -33,7 +33,6 @@ __all__ = [
     "wheel_speeds",
 ]
 
-Pose = tuple[float, float, float]
 """(x, y, heading): metres, metres, radians counter-clockwise from east."""
 
 

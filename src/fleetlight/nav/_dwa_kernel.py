@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fleetlight._jit import njit, njit_fast, njit_inline
-from fleetlight.nav._types import BoolArray, FloatArray
+from fleetlight.core._typing import BoolArray, FloatArray
 from fleetlight.nav.kinematics import _SNAP
 
 MODE_TRACK = 0

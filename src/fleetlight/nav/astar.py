@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from fleetlight._jit import njit
-from fleetlight.nav._types import BoolArray, Cell, FloatArray, IntArray
+from fleetlight.core._typing import BoolArray, Cell, FloatArray, IntArray
 from fleetlight.nav.grid import cell_of, in_grid
 
 SQRT2 = math.sqrt(2.0)

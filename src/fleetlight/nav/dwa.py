@@ -84,6 +84,7 @@ from enum import Enum
 
 import numpy as np
 
+from fleetlight.core._typing import BoolArray, FloatArray
 from fleetlight.nav._dwa_kernel import (
     CLEARANCE_SLACK,
     MODE_BLOCKED,
@@ -95,7 +96,6 @@ from fleetlight.nav._dwa_kernel import (
     rotate_command,
     stop_distance,
 )
-from fleetlight.nav._types import BoolArray, FloatArray
 from fleetlight.nav.kinematics import _SNAP, UnicycleLimits, dynamic_window, wrap_angle
 
 

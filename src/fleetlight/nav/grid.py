@@ -12,7 +12,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from fleetlight.nav._types import BoolArray, Cell, FloatArray
+from fleetlight.core._typing import BoolArray, Cell, FloatArray
 
 
 def _as_grid(occupied: BoolArray) -> BoolArray:

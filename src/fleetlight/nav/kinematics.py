@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fleetlight.nav._types import FloatArray
+from fleetlight.core._typing import FloatArray
 
 # Braking within this relative slack of one step's deceleration snaps to zero, so float
 # rounding never leaves a residual speed that needs an extra step.

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from fleetlight._jit import njit
-from fleetlight.nav._types import FloatArray
+from fleetlight.core._typing import FloatArray
 
 DEFAULT_N_RAYS = 90
 DEFAULT_FOV = math.radians(90.0)

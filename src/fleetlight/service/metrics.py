@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import numpy.typing as npt
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, ProcessCollector
 from prometheus_client.exposition import generate_latest
 from prometheus_client.metrics_core import (
@@ -45,6 +44,7 @@ from prometheus_client.metrics_core import (
 )
 from prometheus_client.registry import Collector
 
+from fleetlight.core._typing import FloatArray, IntArray
 from fleetlight.core.types import Signal
 from fleetlight.service.health import (
     CommandCounting,
@@ -115,10 +115,6 @@ class RepairKind(Enum):
     @classmethod
     def of(cls, repair: str) -> RepairKind:
         return cls.REPLAN if repair.startswith("replan") else cls.REORDER
-
-
-FloatArray = npt.NDArray[np.float64]
-IntArray = npt.NDArray[np.int64]
 
 
 @dataclass(slots=True)

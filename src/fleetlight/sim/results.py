@@ -10,6 +10,8 @@ from dataclasses import asdict, dataclass, field
 from enum import Enum
 from typing import Any
 
+from fleetlight.core._typing import parse_enum
+
 
 class Mode(Enum):
     """Which system drives the robots."""
@@ -21,13 +23,8 @@ class Mode(Enum):
 
     @classmethod
     def parse(cls, value: Mode | str) -> Mode:
-        if isinstance(value, Mode):
-            return value
-        try:
-            return cls(value.lower())
-        except ValueError:
-            known = ", ".join(m.value for m in cls)
-            raise ValueError(f"unknown mode {value!r}; known: {known}") from None
+        known = ", ".join(m.value for m in cls)
+        return parse_enum(cls, value, error=lambda v: f"unknown mode {v!r}; known: {known}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

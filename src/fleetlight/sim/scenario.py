@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import FloatArray, readonly
 from fleetlight.sim.config import SimConfig
 from fleetlight.sim.world import World
 
@@ -32,11 +32,6 @@ __all__ = ["Scenario"]
 
 
 _DICT_KEYS = frozenset({"seed", "world", "n_robots", "starts", "goals", "patience"})
-
-
-def _readonly(a: FloatArray) -> FloatArray:
-    a.setflags(write=False)
-    return a
 
 
 def _robot_count(n_robots: int) -> int:
@@ -263,9 +258,9 @@ class Scenario:
         _check_inside(self.world, "starts", starts[:, :2])
         _check_inside(self.world, "goals", goals)
         object.__setattr__(self, "seed", seed)
-        object.__setattr__(self, "starts", _readonly(starts))
-        object.__setattr__(self, "goals", _readonly(goals))
-        object.__setattr__(self, "patience", _readonly(patience))
+        object.__setattr__(self, "starts", readonly(starts))
+        object.__setattr__(self, "goals", readonly(goals))
+        object.__setattr__(self, "patience", readonly(patience))
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Scenario):

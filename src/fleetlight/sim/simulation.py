@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fleetlight.core import Coordinator, CoordinatorConfig, Signal, Zone
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import Box, FloatArray, readonly
 from fleetlight.nav import (
     DWA,
     UnicycleLimits,
@@ -70,11 +70,6 @@ def _steps(seconds: float, dt: float) -> int:
     return max(0, math.ceil(seconds / dt - _EPS))
 
 
-def _readonly(a: FloatArray) -> FloatArray:
-    a.setflags(write=False)
-    return a
-
-
 class StaticLayer:
     """The static map's obstacle boxes near a position, for DWA (a Nav2 costmap's static layer).
 
@@ -95,7 +90,7 @@ class StaticLayer:
     def __init__(self, world: World, reach: float) -> None:
         if not reach >= 0.0:
             raise ValueError(f"reach must be >= 0, got {reach}")
-        self.boxes = _readonly(np.ascontiguousarray(world.boxes, dtype=np.float64))
+        self.boxes = readonly(np.ascontiguousarray(world.boxes, dtype=np.float64))
         """Every box of the world, ``(K, 4)`` ``xmin, ymin, xmax, ymax``."""
         self.reach = reach
         w, h = self._width, self._height = world.width, world.height
@@ -116,7 +111,7 @@ class StaticLayer:
         box = np.repeat(np.arange(len(b)), [len(c) for c in cells])
         order = np.argsort(cell, kind="stable")  # by cell, boxes in world order within it
         self._first = np.searchsorted(cell[order], np.arange(w * h + 1))
-        self._boxes = _readonly(np.ascontiguousarray(b[box[order]]))
+        self._boxes = readonly(np.ascontiguousarray(b[box[order]]))
 
     def near(self, x: float, y: float) -> FloatArray:
         """Boxes ``(m, 4)``, read-only, including every box within ``reach`` of ``(x, y)``."""
@@ -559,7 +554,7 @@ class Simulation:
         if clock:
             self.phase_times["planning"] += clock() - t0
 
-    def replan(self, robot_id: str, avoid: tuple[tuple[float, float, float, float], ...]) -> None:
+    def replan(self, robot_id: str, avoid: tuple[Box, ...]) -> None:
         """A coordinator's replan request reaching robot ``robot_id`` from elsewhere (a
         wire): a new path around ``avoid`` now, counted as a requested replan. Ignored for
         a robot at its goal (as in process)."""
@@ -568,7 +563,7 @@ class Simulation:
             self._replan(i, avoid=avoid)
             self._requested_replans[i] += 1
 
-    def _replan(self, i: int, avoid: tuple[tuple[float, float, float, float], ...] = ()) -> None:
+    def _replan(self, i: int, avoid: tuple[Box, ...] = ()) -> None:
         """A* around the other robots' current discs (radius ``planner.robot_block_radius``)
         and the boxes ``avoid`` (a coordinator's replan request; the cells around the robot
         itself stay free so that it can leave); if that finds none, around ``avoid`` on the
@@ -607,7 +602,7 @@ class Simulation:
         path = plan_path(
             blocked, (float(s[0]), float(s[1])), (float(self._goal[i, 0]), float(self._goal[i, 1]))
         )
-        return None if path is None else _readonly(path)
+        return None if path is None else readonly(path)
 
     def _initial_plan(self, i: int) -> FloatArray:
         """The first global path on the static inflated map; when there is none (a hand-built
@@ -615,7 +610,7 @@ class Simulation:
         still runs and the robot times out honestly."""
         path = self._plan(i, self._inflated)
         if path is None:
-            path = _readonly(np.array([self._state[i, :2], self._goal[i]], dtype=np.float64))
+            path = readonly(np.array([self._state[i, :2], self._goal[i]], dtype=np.float64))
         return path
 
     def _view(self, i: int) -> RobotView:

@@ -15,14 +15,13 @@ import operator
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 from PIL import Image
 from scipy import ndimage
 
-from fleetlight.core._typing import BoolArray, FloatArray, IntArray
+from fleetlight.core._typing import BoolArray, FloatArray, IntArray, readonly
 from fleetlight.sim.config import WorldConfig
 
 __all__ = ["IMAGE_SUFFIXES", "TEXT_SUFFIXES", "World", "occupancy_boxes"]
@@ -39,14 +38,6 @@ _TEXT_FREE = ".0 "
 # 'S' swamp (passable); '@', 'O' out of bounds, 'T' trees, 'W' water (not drivable).
 _MOVINGAI_OCCUPIED = "@OTW"
 _MOVINGAI_FREE = ".GS"
-
-
-_A = TypeVar("_A", bound="np.ndarray[Any, Any]")
-
-
-def _readonly(a: _A) -> _A:
-    a.setflags(write=False)
-    return a
 
 
 def _greedy_rectangles(occ: BoolArray) -> list[tuple[int, int, int, int]]:
@@ -173,9 +164,9 @@ class World:
             raw.dtype.kind not in "biuf" or not bool(np.isin(raw, (0, 1)).all())
         ):
             raise ValueError("occupied must hold booleans or 0/1 values")
-        occ = _readonly(np.array(raw, dtype=np.bool_, copy=True))
+        occ = readonly(np.array(raw, dtype=np.bool_, copy=True))
         object.__setattr__(self, "occupied", occ)
-        object.__setattr__(self, "boxes", _readonly(occupancy_boxes(occ)))
+        object.__setattr__(self, "boxes", readonly(occupancy_boxes(occ)))
         object.__setattr__(self, "_hash", hash((self.name, occ.shape, occ.tobytes())))
 
     # -- value semantics ---------------------------------------------------------------------
@@ -333,7 +324,7 @@ class World:
         else:
             padded = np.pad(self.occupied, k, mode="constant", constant_values=True)
             dist = ndimage.distance_transform_edt(~padded)
-            result = _readonly(np.ascontiguousarray(dist[k:-k, k:-k] <= k))
+            result = readonly(np.ascontiguousarray(dist[k:-k, k:-k] <= k))
         self._inflated[k] = result
         return result
 

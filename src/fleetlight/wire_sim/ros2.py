@@ -44,6 +44,7 @@ from fleetlight.adapters.ros2.messages import (
 from fleetlight.adapters.ros2.qos import AMCL_POSE_QOS, DEFAULT_QOS, NAV2_PLAN_QOS
 from fleetlight.adapters.ros2.session import RosSession
 from fleetlight.adapters.ros2.wire import Distro, KeyExprError, parse_topic_keyexpr
+from fleetlight.core._typing import Box
 from fleetlight.core.types import Signal
 from fleetlight.sim.results import TrialResult
 from fleetlight.sim.scenario import Scenario
@@ -106,7 +107,7 @@ class SimulatedRos2Robots:
         self._locks: dict[str, tuple[Signal, float]] = {}
         self._lock = threading.Lock()
         self._sent_plan: dict[str, tuple[np.ndarray, float]] = {}
-        self._replans: list[tuple[str, tuple[float, float, float, float] | None]] = []
+        self._replans: list[tuple[str, Box | None]] = []
         self.bad_locks = 0
         """Lock messages that did not decode (each holds its robot, as twist_mux would)."""
 
@@ -194,7 +195,7 @@ class SimulatedRos2Robots:
         region its requests named (the messages of one request arrive together)."""
         with self._lock:
             pending, self._replans = self._replans, []
-        regions: dict[str, list[tuple[float, float, float, float]]] = {}
+        regions: dict[str, list[Box]] = {}
         for ns, box in pending:
             regions.setdefault(ns, [])
             if box is not None:

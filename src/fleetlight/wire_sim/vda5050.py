@@ -49,6 +49,7 @@ from fleetlight.adapters.vda5050.messages import (
 from fleetlight.adapters.vda5050.robot_messages import factsheet_to_json, state_to_json
 from fleetlight.adapters.vda5050.topics import Version, topic
 from fleetlight.adapters.vda5050.validate import validate
+from fleetlight.core._typing import Box
 from fleetlight.core.geometry import point_segment
 from fleetlight.core.types import Signal
 from fleetlight.sim.results import TrialResult
@@ -99,7 +100,7 @@ class SimAgv:
         """Starts paused: it drives only once fleet control said ``stopPause``."""
         self.commands = 0
         """Pause commands received (including repeats)."""
-        self.replans: list[tuple[tuple[float, float, float, float], ...]] = []
+        self.replans: list[tuple[Box, ...]] = []
         self._action_states: deque[tuple[str, str, str]] = deque(maxlen=16)
         self._headers: dict[str, int] = {}
         self.connected = threading.Event()
@@ -257,13 +258,13 @@ class SimAgv:
                 )
                 self._action_states.append((aid, kind, status))
 
-    def take_replans(self) -> list[tuple[tuple[float, float, float, float], ...]]:
+    def take_replans(self) -> list[tuple[Box, ...]]:
         with self._lock:
             out, self.replans = self.replans, []
             return out
 
 
-def _boxes(params: Any) -> tuple[tuple[float, float, float, float], ...]:
+def _boxes(params: Any) -> tuple[Box, ...]:
     for p in params:
         if p.get("key") == "avoid" and isinstance(p.get("value"), list):
             try:

@@ -29,7 +29,7 @@ except ImportError as e:  # the [camera] extra
         "fleetlight.adapters.camera needs OpenCV: pip install 'fleetlight[camera]'"
     ) from e
 
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import FloatArray, Pose
 
 __all__ = [
     "Detection",
@@ -40,7 +40,6 @@ __all__ = [
     "opencv_reason",
 ]
 
-Pose = tuple[float, float, float]
 """(x, y, heading): metres, metres, radians counter-clockwise from the floor's +x."""
 
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from fleetlight.adapters.ros2.wire import Distro, typestore
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import Box, FloatArray
 from fleetlight.core.types import Signal, Zone
 
 __all__ = [
@@ -250,7 +250,7 @@ def lock_from_ros(msg: Any) -> Signal:
 
 # -- replan requests ----------------------------------------------------------------------
 def avoid_to_ros(
-    box: tuple[float, float, float, float] | None,
+    box: Box | None,
     *,
     frame: str,
     stamp: float,
@@ -278,7 +278,7 @@ def avoid_to_ros(
     )
 
 
-def avoid_from_ros(msg: Any) -> tuple[float, float, float, float] | None:
+def avoid_from_ros(msg: Any) -> Box | None:
     """The bounding box of a PolygonStamped region; None for an empty polygon."""
     pts = [(float(p.x), float(p.y)) for p in msg.polygon.points]
     if not pts:

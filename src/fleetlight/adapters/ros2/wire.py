@@ -34,6 +34,7 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from fleetlight.adapters.ros2.qos import DEFAULT_QOS, Qos, qos_to_keyexpr
+from fleetlight.core._typing import parse_enum
 
 __all__ = [
     "HUMBLE_HASH",
@@ -69,15 +70,14 @@ class Distro(Enum):
 
     @classmethod
     def parse(cls, value: Distro | str) -> Distro:
-        if isinstance(value, Distro):
-            return value
-        names = {d.value: d for d in cls} | {"rolling": cls.JAZZY, "kilted": cls.JAZZY}
-        try:
-            return names[value.lower()]
-        except KeyError:
-            raise ValueError(
-                f"unknown ROS 2 distro {value!r}; use one of: {', '.join(sorted(names))}"
-            ) from None
+        aliases = {"rolling": cls.JAZZY, "kilted": cls.JAZZY}
+        names = ", ".join(sorted([*(d.value for d in cls), *aliases]))
+        return parse_enum(
+            cls,
+            value,
+            aliases=aliases,
+            error=lambda v: f"unknown ROS 2 distro {v!r}; use one of: {names}",
+        )
 
 
 _STORES = {Distro.JAZZY: Stores.ROS2_JAZZY, Distro.HUMBLE: Stores.ROS2_HUMBLE}

@@ -18,12 +18,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import numpy.typing as npt
 from scipy.interpolate import BSpline
+
+from fleetlight.core._typing import FloatArray
 
 __all__ = ["NurbsError", "clamped_uniform_knots", "nurbs_points"]
 
-FloatArray = npt.NDArray[np.float64]
 
 MAX_SAMPLES = 400
 """Most points a curve becomes (a path for conflict detection, not a drawing)."""

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from fleetlight.adapters.vda5050.topics import Release, Version
+from fleetlight.core._typing import parse_enum
 
 __all__ = ["Compat", "Profile"]
 
@@ -50,13 +51,10 @@ class Compat(Enum):
 
     @classmethod
     def parse(cls, value: Compat | str) -> Compat:
-        if isinstance(value, Compat):
-            return value
-        try:
-            return cls(str(value).strip().lower())
-        except ValueError:
-            known = ", ".join(repr(c.value) for c in cls)
-            raise ValueError(f"VDA 5050 compat must be one of {known}, got {value!r}") from None
+        known = ", ".join(repr(c.value) for c in cls)
+        return parse_enum(
+            cls, value, error=lambda v: f"VDA 5050 compat must be one of {known}, got {v!r}"
+        )
 
 
 _DOWN = {

@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
+from fleetlight.core._typing import parse_enum
+
 __all__ = [
     "ROBOT_TOPICS",
     "Release",
@@ -41,12 +43,9 @@ class Version(Enum):
 
     @classmethod
     def parse(cls, value: Version | str) -> Version:
-        if isinstance(value, Version):
-            return value
-        try:
-            return cls(value.lower())
-        except ValueError:
-            raise ValueError(f"VDA 5050 version must be 'v3' or 'v2', got {value!r}") from None
+        return parse_enum(
+            cls, value, error=lambda v: f"VDA 5050 version must be 'v3' or 'v2', got {v!r}"
+        )
 
     @property
     def protocol(self) -> str:
@@ -74,20 +73,17 @@ class Release(Enum):
     def parse(cls, value: Release | Version | str) -> Release:
         """``"2.0.0"``, ``"2.1.0"``, ``"3.0.0"``, or a major version: ``"v2"`` is 2.1.0,
         ``"v3"`` 3.0.0 (the newest release of each)."""
-        if isinstance(value, Release):
-            return value
         if isinstance(value, Version):
             return Release.V3_0 if value is Version.V3 else Release.V2_1
-        text = str(value).strip().lower()
-        if text in ("v2", "v3"):
-            return cls.parse(Version(text))
-        try:
-            return cls(text)
-        except ValueError:
-            raise ValueError(
-                "VDA 5050 version must be '2.0.0', '2.1.0', '3.0.0' (or 'v2' = 2.1.0,"
-                f" 'v3' = 3.0.0), got {value!r}"
-            ) from None
+        return parse_enum(
+            cls,
+            value,
+            aliases={"v2": cls.V2_1, "v3": cls.V3_0},
+            error=lambda v: (
+                "VDA 5050 version must be '2.0.0', '2.1.0', '3.0.0' (or 'v2' ="
+                f" 2.1.0, 'v3' = 3.0.0), got {v!r}"
+            ),
+        )
 
     @property
     def major(self) -> Version:
