@@ -23,7 +23,7 @@ from fleetlight.configfile import (
     parse_config,
 )
 from fleetlight.nav.dwa import window_samples
-from fleetlight.nav.kinematics import UnicycleLimits, dynamic_window
+from fleetlight.nav.kinematics import dynamic_window
 from fleetlight.sim.config import SimConfig
 from tests.experiments.test_configfile import nested, numeric_fields
 
@@ -119,13 +119,7 @@ def _braking_steps(v: float, dv: float) -> int:
 def test_the_dwa_estimate_bounds_what_dwa_samples(sim: SimConfig, fv: float, fw: float) -> None:
     """The check counts from the config what DWA will do; it must never count less."""
     r, dwa, dt = sim.robot, sim.dwa, sim.dt
-    limits = UnicycleLimits(
-        max_speed=r.max_speed,
-        min_speed=r.min_speed,
-        max_yaw_rate=r.max_yaw_rate,
-        max_accel=r.max_accel,
-        max_yaw_accel=r.max_yaw_accel,
-    )
+    limits = r.limits
     v = r.min_speed + fv * (r.max_speed - r.min_speed)
     w = fw * r.max_yaw_rate
     v_lo, v_hi, w_lo, w_hi = dynamic_window(np.array([0.0, 0.0, 0.0, v, w]), dt, limits)

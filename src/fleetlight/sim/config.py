@@ -15,6 +15,7 @@ import math
 from dataclasses import dataclass, field
 
 from fleetlight.nav.dwa import DWAConfig
+from fleetlight.nav.kinematics import UnicycleLimits
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -53,10 +54,23 @@ class RobotConfig:
     def radius(self) -> float:
         return self.diameter / 2
 
+    @property
+    def limits(self) -> UnicycleLimits:
+        """The unicycle limits of the nav stack (:class:`~fleetlight.nav.UnicycleLimits`):
+        the same five fields, which this config keeps flat for the ``[robot]`` table;
+        ValueError for limits no unicycle can have (``min_speed > 0``, ...)."""
+        return UnicycleLimits(
+            max_speed=self.max_speed,
+            min_speed=self.min_speed,
+            max_yaw_rate=self.max_yaw_rate,
+            max_accel=self.max_accel,
+            max_yaw_accel=self.max_yaw_accel,
+        )
+
 
 DWAParams = DWAConfig
-"""Dynamic Window Approach: sampling, rollout and scoring. The simulator uses the nav
-stack's own config type (:class:`fleetlight.nav.dwa.DWAConfig`) rather than a copy."""
+"""The old name of :class:`fleetlight.nav.dwa.DWAConfig` (kept: public in
+:mod:`fleetlight.sim`); the simulator uses the nav stack's own config type, not a copy."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -113,7 +127,7 @@ class SimConfig:
     baseline."""
     world: WorldConfig = field(default_factory=WorldConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
-    dwa: DWAParams = field(default_factory=DWAParams)
+    dwa: DWAConfig = field(default_factory=DWAConfig)
     lidar: LidarParams = field(default_factory=LidarParams)
     planner: PlannerParams = field(default_factory=PlannerParams)
     scenario: ScenarioParams = field(default_factory=ScenarioParams)

@@ -38,7 +38,6 @@ from fleetlight.core import Coordinator, CoordinatorConfig, Signal, Zone
 from fleetlight.core._typing import Box, FloatArray, readonly
 from fleetlight.nav import (
     DWA,
-    UnicycleLimits,
     brake,
     mark_boxes,
     mark_discs,
@@ -200,13 +199,7 @@ class Simulation:
         n = scenario.n_robots
         rc = cfg.robot
         self._dt = cfg.dt
-        self._limits = UnicycleLimits(
-            max_speed=rc.max_speed,
-            min_speed=rc.min_speed,
-            max_yaw_rate=rc.max_yaw_rate,
-            max_accel=rc.max_accel,
-            max_yaw_accel=rc.max_yaw_accel,
-        )
+        self._limits = rc.limits
         self._dwa = DWA(self._limits, cfg.dwa, cfg.dt, rc.radius)
         ccfg = coordinator_config or CoordinatorConfig()
         if policy is not None:
