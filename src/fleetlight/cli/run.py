@@ -52,6 +52,7 @@ if TYPE_CHECKING:
     from fleetlight.sim.results import TrialResult
     from fleetlight.sim.scenario import Scenario
     from fleetlight.sim.workload import Prepared, Workload
+    from fleetlight.viz.frames import AnimationRecorder, SnapshotRecorder
 
 __all__ = ["run"]
 
@@ -107,17 +108,10 @@ def run(
     With --lifelong, every robot takes a new task when it reaches its goal, for --duration
     simulated seconds; prints the task metrics (throughput, task times, STOP time, contacts).
     """
-    from fleetlight.experiments.plan import System, parse_policies
+    from fleetlight.experiments.plan import System
     from fleetlight.viz.frames import SNAPSHOT_TIMES, AnimationRecorder, SnapshotRecorder
 
-    cfg = config_file(config)
-    if policy is not None:
-        (name,) = parse(parse_policies, policy, "--policy")
-        if mode is not Mode.HYBRID:
-            raise CliError("--policy: a policy is the coordinator's, and decentralized has none")
-        cfg = dataclasses.replace(
-            cfg, coordinator=dataclasses.replace(cfg.coordinator, policy=name)
-        )
+    cfg = _with_policy(config_file(config), policy, mode)
     system = System(mode, cfg.coordinator.policy if mode is Mode.HYBRID else None)
     gif_path = output_file(gif, "--gif", (".gif",))
     snap_path = output_file(snapshots, "--snapshots", SNAPSHOT_SUFFIXES)
@@ -163,17 +157,7 @@ def run(
         if live is not None:
             live.close()
     caption = f"{system.name}, {robots} robots, seed {seed}"
-    written: list[Path] = []
-    if snap is not None and snap_path is not None:
-        from fleetlight.viz.snapshots import write_snapshots
-
-        written.append(
-            write_snapshots(snap_path, scenario.world, snap.frames, snap.times, caption=caption)
-        )
-    if anim is not None and gif_path is not None:
-        from fleetlight.viz.animation import write_gif
-
-        written.append(write_gif(gif_path, scenario.world, anim.frames, caption=caption))
+    written = _write_pictures(snap, snap_path, anim, gif_path, scenario, caption)
     if record_path is not None:
         written.append(record_path)
     if as_json:
@@ -193,6 +177,41 @@ def run(
         print_trial(result, scenario.config.dt, system.name)
     for p in written:
         wrote("wrote", p)
+
+
+def _with_policy(cfg: RunConfig, policy: str | None, mode: Mode) -> RunConfig:
+    """The config with --policy's coordinator policy (CliError for decentralized)."""
+    from fleetlight.experiments.plan import parse_policies
+
+    if policy is None:
+        return cfg
+    (name,) = parse(parse_policies, policy, "--policy")
+    if mode is not Mode.HYBRID:
+        raise CliError("--policy: a policy is the coordinator's, and decentralized has none")
+    return dataclasses.replace(cfg, coordinator=dataclasses.replace(cfg.coordinator, policy=name))
+
+
+def _write_pictures(
+    snap: SnapshotRecorder | None,
+    snap_path: Path | None,
+    anim: AnimationRecorder | None,
+    gif_path: Path | None,
+    scenario: Scenario,
+    caption: str,
+) -> list[Path]:
+    """Write --snapshots and --gif from the frames recorded during the trial."""
+    written: list[Path] = []
+    if snap is not None and snap_path is not None:
+        from fleetlight.viz.snapshots import write_snapshots
+
+        written.append(
+            write_snapshots(snap_path, scenario.world, snap.frames, snap.times, caption=caption)
+        )
+    if anim is not None and gif_path is not None:
+        from fleetlight.viz.animation import write_gif
+
+        written.append(write_gif(gif_path, scenario.world, anim.frames, caption=caption))
+    return written
 
 
 def _check_gif_frames(ready: Prepared, work: Workload, every: int) -> None:
