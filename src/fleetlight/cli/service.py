@@ -36,7 +36,7 @@ from fleetlight.cli.progress import progress
 if TYPE_CHECKING:
     from fleetlight.adapters.ros2.transport import Ros2Config
     from fleetlight.core.config import CoordinatorConfig
-    from fleetlight.service import ServiceConfig, Transport
+    from fleetlight.service import ServiceConfig, ServiceLoop, Transport
 
 __all__ = ["ServiceFile", "load_service_file", "parse_service_file", "serve", "sim"]
 
@@ -212,7 +212,6 @@ def serve(
     from fleetlight.core.coordinator import Coordinator
     from fleetlight.experiments.plan import parse_policies
     from fleetlight.service import ServiceLoop
-    from fleetlight.service.logs import setup_logging
 
     if not ros2 and vda5050 is None:
         raise CliError("choose a transport: --ros2 and/or --vda5050 URL")
@@ -224,10 +223,7 @@ def serve(
         raise CliError(
             f"--duration must be > 0 seconds (omit it to run until stopped), got {duration:g}"
         )
-    try:
-        restore_logging = setup_logging(log_format)
-    except ValueError as e:
-        raise CliError(f"--log-format: {e}") from None
+    restore_logging = _logging(log_format)
     # logging goes back as it was when serve returns (it may run inside a larger program)
     try:
         try:
@@ -241,13 +237,7 @@ def serve(
             except ImportError as e:
                 raise _needs_extra(option, "ros2", e) from None
         try:
-            svc = file.service
-            if rate is not None:
-                svc = dataclasses.replace(svc, rate_hz=rate)
-            if status_every is not None:
-                svc = dataclasses.replace(svc, status_every=status_every)
-            if metrics is not None:
-                svc = dataclasses.replace(svc, metrics=metrics)
+            svc = _service_overrides(file.service, rate, status_every, metrics)
             coord = file.coordinator
             if policy is not None:
                 (name,) = parse_policies(policy)
@@ -262,23 +252,8 @@ def serve(
         except ValueError as e:
             raise CliError(_in_option_words(str(e))) from None
 
-        transports: list[Transport] = []
-        if ros2:
-            from fleetlight.adapters.ros2.transport import Ros2Transport
-
-            assert r2 is not None  # checked above
-            transports.append(Ros2Transport(r2))
-        if vda5050 is not None:
-            transports.append(_vda5050_transport(vda5050, file.vda5050))
-        recorder = None
-        if record is not None:
-            assert r2 is not None  # checked above
-            recorder = _recorder(record, r2)
-        view = _live_view(foxglove, coord, r2) if foxglove is not None else None
-        if view is not None:  # beside the MCAP file, if any: both only read the ticks
-            from fleetlight.adapters.foxglove.live import Recorders
-
-            recorder = view if recorder is None else Recorders(recorder, view)
+        transports = _transports(ros2, vda5050, r2, file)
+        recorder, view = _recorders(record, foxglove, coord, r2)
         from fleetlight.service.notify import SystemdNotifier
 
         loop = ServiceLoop(
@@ -290,33 +265,100 @@ def serve(
         )
         if view is not None:
             view.stats = loop.stats  # the status channel's latency
-        server = _metrics_server(loop, svc.metrics)
-        stop = threading.Event()
-        stopper = loop.stop_on(stop)
-        _stop_on_signals(stopper)
-        timer = None
-        if duration is not None:
-            timer = threading.Timer(duration, stopper)
-            timer.daemon = True
-            timer.start()
-        names = ", ".join(t.name for t in transports)
-        log.info(
-            "serving %s: policy %s, %.0f Hz", names, coord.policy, svc.rate_hz,
-            extra={"policy": coord.policy, "rate_hz": svc.rate_hz},
-        )  # fmt: skip
-        if vda5050 is not None:
-            _warn_while_no_broker(transports[-1], vda5050, stop)
-        try:
-            loop.run(stop)
-        finally:
-            if timer is not None:
-                timer.cancel()
-            if server is not None:
-                server.close()
-        stats = loop.stats()
-        log.info("stopped: %s", stats.line(), extra={"status": stats})
+        _run_until_stopped(loop, svc, coord, transports, vda5050, duration)
     finally:
         restore_logging()
+
+
+def _run_until_stopped(
+    loop: ServiceLoop,
+    svc: ServiceConfig,
+    coord: CoordinatorConfig,
+    transports: list[Transport],
+    vda5050: str | None,
+    duration: float | None,
+) -> None:
+    """Run ``loop`` (with its metrics server) until SIGINT, SIGTERM or ``duration``."""
+    server = _metrics_server(loop, svc.metrics)
+    stop = threading.Event()
+    stopper = loop.stop_on(stop)
+    _stop_on_signals(stopper)
+    timer = None
+    if duration is not None:
+        timer = threading.Timer(duration, stopper)
+        timer.daemon = True
+        timer.start()
+    names = ", ".join(t.name for t in transports)
+    log.info(
+        "serving %s: policy %s, %.0f Hz", names, coord.policy, svc.rate_hz,
+        extra={"policy": coord.policy, "rate_hz": svc.rate_hz},
+    )  # fmt: skip
+    if vda5050 is not None:
+        _warn_while_no_broker(transports[-1], vda5050, stop)
+    try:
+        loop.run(stop)
+    finally:
+        if timer is not None:
+            timer.cancel()
+        if server is not None:
+            server.close()
+    stats = loop.stats()
+    log.info("stopped: %s", stats.line(), extra={"status": stats})
+
+
+def _logging(log_format: str) -> Callable[[], None]:
+    """Set up ``--log-format`` logging; the function that puts logging back as it was."""
+    from fleetlight.service.logs import setup_logging
+
+    try:
+        return setup_logging(log_format)
+    except ValueError as e:
+        raise CliError(f"--log-format: {e}") from None
+
+
+def _service_overrides(
+    svc: ServiceConfig, rate: float | None, status_every: float | None, metrics: str | None
+) -> ServiceConfig:
+    """The file's ``[service]`` table with ``--rate``, ``--status-every``, ``--metrics``."""
+    if rate is not None:
+        svc = dataclasses.replace(svc, rate_hz=rate)
+    if status_every is not None:
+        svc = dataclasses.replace(svc, status_every=status_every)
+    if metrics is not None:
+        svc = dataclasses.replace(svc, metrics=metrics)
+    return svc
+
+
+def _transports(
+    ros2: bool, vda5050: str | None, r2: Ros2Config | None, file: ServiceFile
+) -> list[Transport]:
+    """The transports of ``--ros2`` and ``--vda5050 URL``, in that order."""
+    transports: list[Transport] = []
+    if ros2:
+        from fleetlight.adapters.ros2.transport import Ros2Transport
+
+        assert r2 is not None  # checked by serve
+        transports.append(Ros2Transport(r2))
+    if vda5050 is not None:
+        transports.append(_vda5050_transport(vda5050, file.vda5050))
+    return transports
+
+
+def _recorders(
+    record: Path | None, foxglove: str | None, coord: CoordinatorConfig, r2: Ros2Config | None
+) -> tuple[Any, Any]:
+    """The loop's recorder (``--record``'s MCAP file, ``--foxglove``'s live view, or both)
+    and the live view alone (None without ``--foxglove``)."""
+    recorder = None
+    if record is not None:
+        assert r2 is not None  # checked by serve
+        recorder = _recorder(record, r2)
+    view = _live_view(foxglove, coord, r2) if foxglove is not None else None
+    if view is not None:  # beside the MCAP file, if any: both only read the ticks
+        from fleetlight.adapters.foxglove.live import Recorders
+
+        recorder = view if recorder is None else Recorders(recorder, view)
+    return recorder, view
 
 
 _OPTION_WORDS = {
