@@ -121,12 +121,12 @@ def front_cost(robots: int, scenes: int, seed: int, rounds: int) -> None:
     """This process's CPU time a scene, sent to a viewer in another process through the
     front (offering ``foxglove.websocket.v1``) and straight to the SDK's server (offering
     ``foxglove.sdk.v1``), alternating: the front's cost is the difference."""
-    cfg = _config(None)
-    work = _workload(
-        cfg.workload, map_file="warehouse-10-20-10-2-1", cell_size=6, lifelong=True,
-        duration=5.0, tasks=None, robot_diameter=None, robot_speed=None,
-    )  # fmt: skip
-    ready = _prepare(work, cfg.sim)
+    cfg = config_file(None)
+    flags = WorkloadFlags(
+        map_file="warehouse-10-20-10-2-1", cell_size=6, lifelong=True, duration=5.0
+    )
+    work = workload(cfg.workload, flags)
+    ready = prepare(work, cfg.sim)
     tasks = ready.task_source(work, seed)
     scenario = ready.scenario(work, robots, seed, tasks)
     sim = ready.simulation(work, scenario, tasks, Mode.HYBRID, coordinator=cfg.coordinator)
