@@ -18,6 +18,7 @@ import re
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 
@@ -29,6 +30,7 @@ def run(*args: str) -> str:
 
 
 def main(checkout: Path, version: str) -> None:
+    start = time.monotonic()
     import fleetlight
 
     installed = Path(fleetlight.__file__).resolve().parent
@@ -59,6 +61,8 @@ def main(checkout: Path, version: str) -> None:
     for name in example_maps():
         load_town(example_map(name))
 
+    loaded = time.monotonic()
+
     # the command it installed
     exe = str(Path(sys.executable).with_name("fleetlight"))
     shown = run(exe, "--version")
@@ -67,7 +71,9 @@ def main(checkout: Path, version: str) -> None:
     commands = re.findall(r"^\s{2}(\w+)\s{2,}", run(exe, "--help"), re.MULTILINE)
     if not {"run", "experiment", "report", "reproduce", "serve"} <= set(commands):
         sys.exit(f"wheel smoke: `fleetlight --help` lists {commands}")
+    cli = time.monotonic()
     trial = json.loads(run(exe, "run", "--robots", "2", "--seed", "1", "--json"))
+    tried = time.monotonic()
     if trial["success_rate"] != 1.0:
         sys.exit(f"wheel smoke: the two-robot trial did not succeed: {trial['success_rate']}")
 
@@ -83,7 +89,8 @@ def main(checkout: Path, version: str) -> None:
         f"wheel smoke: fleetlight {version} from {installed}: {len(tracked)} package files,"
         f" {schemas} VDA 5050 schemas, {len(BUILTIN_MAPS)} maps, {len(commands)} commands, a"
         f" trial ({trial['success_rate']:.0%} reached), the README example"
-        f" ({out.splitlines()[0]})"
+        f" ({out.splitlines()[0]}); seconds: files {loaded - start:.1f}, CLI {cli - loaded:.1f},"
+        f" trial {tried - cli:.1f}, example {time.monotonic() - tried:.1f}"
     )
 
 
