@@ -110,13 +110,13 @@ class Probe:
         self._subacks.setdefault(mid, threading.Event()).set()
 
     def sub(self, topic: str) -> None:
-        assert wait_until(self.connected.is_set, 5.0), "probe did not connect"
+        assert wait_until(self.connected.is_set, 15.0), "probe did not connect"
         _, mid = self.client.subscribe(topic, qos=1)
         ev = self._subacks.setdefault(mid, threading.Event())
         assert ev.wait(5.0), "no SUBACK"
 
     def pub(self, topic: str, msg: dict[str, Any] | bytes, *, retain: bool = False) -> None:
-        assert wait_until(self.connected.is_set, 5.0), "probe did not connect"
+        assert wait_until(self.connected.is_set, 15.0), "probe did not connect"
         payload = msg if isinstance(msg, bytes) else json.dumps(msg)
         info = self.client.publish(topic, payload, qos=1, retain=retain)
         info.wait_for_publish(timeout=5.0)

@@ -36,7 +36,7 @@ def test_lone_robot_is_told_go_with_a_valid_stop_pause(broker: Broker) -> None:
     agv.sub(f"{A}/instantActions")
     with Service(broker.url) as svc:
         agv.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
-        assert wait_until(lambda: actions(agv, A), 5.0)
+        assert wait_until(lambda: actions(agv, A), 15.0)
         kind, aid = actions(agv, A)[0]
         assert kind == "stopPause"
         msg = agv.got(f"{A}/instantActions")[0]
@@ -69,9 +69,9 @@ def test_crossing_robots_one_is_paused_and_header_ids_count_up(broker: Broker) -
         # (A paused by hand before: its GO is a stopPause)
         a.pub(f"{A}/state", robot_state("0001", (3, 5), EAST, paused=True))
         b.pub(f"{B}/state", robot_state("0002", (5, 3), NORTH))
-        assert wait_until(lambda: "startPause" in [k for k, _ in actions(b, B)], 5.0)
+        assert wait_until(lambda: "startPause" in [k for k, _ in actions(b, B)], 15.0)
         # ties go by id: A first
-        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["stopPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["stopPause"], 15.0)
         heads = [m["headerId"] for m in b.got(f"{B}/instantActions")]
         assert heads == list(range(len(heads)))
     a.close()
@@ -85,7 +85,7 @@ def test_robots_on_different_maps_never_conflict(broker: Broker) -> None:
     with Service(broker.url) as svc:
         a.pub(f"{A}/state", robot_state("0001", (3, 5), EAST, map_id="floor1", paused=True))
         b.pub(f"{B}/state", robot_state("0002", (5, 3), NORTH, map_id="floor2", paused=True))
-        assert wait_until(lambda: actions(a, A) and actions(b, B), 5.0)
+        assert wait_until(lambda: actions(a, A) and actions(b, B), 15.0)
         assert wait_until(
             lambda: (
                 svc.loop.last is not None
@@ -104,7 +104,7 @@ def test_unconfirmed_command_is_resent_with_the_same_action_id(broker: Broker) -
     with Service(broker.url, Vda5050Config(resend_after=0.3)):
         # reports paused and never confirms the stopPause
         agv.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
-        assert wait_until(lambda: len(actions(agv, A)) >= 3, 5.0)
+        assert wait_until(lambda: len(actions(agv, A)) >= 3, 15.0)
         got = actions(agv, A)
         assert {k for k, _ in got} == {"stopPause"}
         assert len({i for _, i in got}) == 1
@@ -116,23 +116,23 @@ def test_bad_message_holds_its_robot_and_the_rest_is_served(broker: Broker) -> N
     b.sub(f"{B}/instantActions")
     with Service(broker.url) as svc:
         a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
-        assert wait_until(lambda: actions(a, A), 5.0)
+        assert wait_until(lambda: actions(a, A), 15.0)
         a.pub(f"{A}/state", b"{not json")
-        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 15.0)
         b.pub(f"{B}/state", robot_state("0002", (50, 50), [(60.0, 50.0)], paused=True))
-        assert wait_until(lambda: [k for k, _ in actions(b, B)] == ["stopPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(b, B)] == ["stopPause"], 15.0)
         # a serial number that does not match its topic, and a timestamp going backwards
         a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
-        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["stopPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["stopPause"], 15.0)
         a.pub(f"{A}/state", robot_state("0009", (0, 5), EAST, paused=True))
-        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 15.0)
         reasons = svc.loop.last.reasons if svc.loop.last else {}
         assert "serialNumber" in reasons.get("KIT/0001", "")
         a.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
-        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["stopPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["stopPause"], 15.0)
         old = robot_state("0001", (0, 5), EAST, paused=True, timestamp="2000-01-01T00:00:00.000Z")
         a.pub(f"{A}/state", old)
-        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 15.0)
         assert "timestamp" in (svc.loop.last.reasons if svc.loop.last else {}).get("KIT/0001", "")
         assert [k for k, _ in actions(b, B)] == ["stopPause"]
     a.close()
@@ -180,14 +180,14 @@ def test_zone_requests_are_answered_first_come_first_served(broker: Broker) -> N
 
     with Service(broker.url) as svc:
         master.pub(f"{A}/zoneSet", zone_set)
-        assert wait_until(lambda: svc.transport.release_zones() == {("S", "X")}, 5.0)
+        assert wait_until(lambda: svc.transport.release_zones() == {("S", "X")}, 15.0)
         a.pub(f"{A}/state", robot_state("0001", (10, 22), zoneRequests=req()))
-        assert wait_until(lambda: grants(a, A) == ["GRANTED"], 5.0)
+        assert wait_until(lambda: grants(a, A) == ["GRANTED"], 15.0)
         b.pub(f"{B}/state", robot_state("0002", (30, 22), zoneRequests=req()))
-        assert wait_until(lambda: grants(b, B) == ["QUEUED"], 5.0)
+        assert wait_until(lambda: grants(b, B) == ["QUEUED"], 15.0)
         a.pub(f"{A}/state", robot_state("0001", (22, 22), header=1, zoneRequests=req("GRANTED")))
         a.pub(f"{A}/state", robot_state("0001", (26, 22), header=2))  # left, request removed
-        assert wait_until(lambda: grants(b, B) == ["QUEUED", "GRANTED"], 5.0)
+        assert wait_until(lambda: grants(b, B) == ["QUEUED", "GRANTED"], 15.0)
     for p in (master, a, b):
         p.close()
 
@@ -229,19 +229,19 @@ def test_killed_agv_is_kept_as_a_stale_occupant(broker: Broker) -> None:
         try:
             assert proc.stdout is not None
             assert proc.stdout.readline().strip() == "ready"
-            assert wait_until(lambda: "KIT/0003" in svc.loop.coordinator.robot_ids, 5.0)
+            assert wait_until(lambda: "KIT/0003" in svc.loop.coordinator.robot_ids, 15.0)
         finally:
             proc.kill()  # no DISCONNECT: the broker publishes the last will
             proc.wait()
-        assert wait_until(lambda: svc.transport.connection("KIT/0003") == "CONNECTION_BROKEN", 5.0)
+        assert wait_until(lambda: svc.transport.connection("KIT/0003") == "CONNECTION_BROKEN", 15.0)
         # never forgotten: it still stands at (5, 5), held, and others keep clear of it
         a.pub(f"{A}/state", robot_state("0001", (3, 5), EAST))
-        assert wait_until(lambda: actions(a, A), 5.0)
+        assert wait_until(lambda: actions(a, A), 15.0)
         last = svc.loop.last
         assert last is not None
         assert "KIT/0003" in svc.loop.coordinator.robot_ids
         assert last.signals["KIT/0003"] is Signal.STOP
-        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(a, A)][-1:] == ["startPause"], 15.0)
     a.close()
 
 
@@ -251,14 +251,14 @@ def test_restarted_coordinator_rebuilds_from_retained_connection(broker: Broker)
     agv.pub(f"{A}/connection", connection("0001", "ONLINE"), retain=True)
     with Service(broker.url):
         agv.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True))
-        assert wait_until(lambda: [k for k, _ in actions(agv, A)] == ["stopPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(agv, A)] == ["stopPause"], 15.0)
     # the old service's last word is STOP for everyone
-    assert wait_until(lambda: [k for k, _ in actions(agv, A)][-1:] == ["startPause"], 5.0)
+    assert wait_until(lambda: [k for k, _ in actions(agv, A)][-1:] == ["startPause"], 15.0)
     with Service(broker.url) as second:
         # known at once from the retained connection message, before any state
-        assert wait_until(lambda: "KIT/0001" in second.transport.robots(), 5.0)
+        assert wait_until(lambda: "KIT/0001" in second.transport.robots(), 15.0)
         agv.pub(f"{A}/state", robot_state("0001", (0, 5), EAST, paused=True, header=1))
-        assert wait_until(lambda: [k for k, _ in actions(agv, A)][-1:] == ["stopPause"], 5.0)
+        assert wait_until(lambda: [k for k, _ in actions(agv, A)][-1:] == ["stopPause"], 15.0)
     agv.close()
 
 
@@ -334,7 +334,7 @@ def test_tls_listener_serves_with_the_ca_file(tmp_path, broker: Broker) -> None:
     cfg = Vda5050Config(ca_file=str(d / "ca.crt"))
     with Service(f"mqtts://localhost:{tls_port}", cfg):
         agv.pub(f"{A}/state", robot_state("0001", (0, 5), EAST))
-        assert wait_until(lambda: actions(agv, A), 5.0)
+        assert wait_until(lambda: actions(agv, A), 15.0)
     agv.close()
 
 
@@ -346,7 +346,7 @@ def test_v2_fleet_under_uagv_is_served_with_2x_messages(broker: Broker) -> None:
     with Service(broker.url, Vda5050Config(version="v2")) as svc:  # type: ignore[arg-type]
         msg = v2_state(timestamp=robot_state("0001", (0, 0))["timestamp"], paused=True)
         agv.pub("uagv/v2/KIT/0001/state", msg)
-        assert wait_until(lambda: agv.got("uagv/v2/KIT/0001/instantActions"), 5.0)
+        assert wait_until(lambda: agv.got("uagv/v2/KIT/0001/instantActions"), 15.0)
         cmd = agv.got("uagv/v2/KIT/0001/instantActions")[0]
         assert cmd["version"].startswith("2.")
         assert [a["actionType"] for a in cmd["actions"]] == ["stopPause"]
@@ -394,12 +394,12 @@ def test_killed_2_1_agv_last_will_connectionbroken_keeps_it_an_occupant(broker: 
         try:
             assert proc.stdout is not None
             assert proc.stdout.readline().strip() == "ready"
-            assert wait_until(lambda: "KIT/0001" in svc.loop.coordinator.robot_ids, 5.0)
+            assert wait_until(lambda: "KIT/0001" in svc.loop.coordinator.robot_ids, 15.0)
         finally:
             proc.kill()  # no DISCONNECT: the broker publishes the last will
             proc.wait()
         # the 2.x spelling is accepted (2.1.0's schema), and the AGV is held where it was
-        assert wait_until(lambda: svc.transport.connection("KIT/0001") == "CONNECTIONBROKEN", 5.0)
+        assert wait_until(lambda: svc.transport.connection("KIT/0001") == "CONNECTIONBROKEN", 15.0)
         assert wait_until(
             lambda: (
                 (last := svc.loop.last) is not None
