@@ -63,6 +63,10 @@ _DIAMETER_HELP = (
     " robot, its sensor range, clearances and planner inflation are scaled to it."
 )
 _SPEED_HELP = "--map: the robot's top speed in map units per second (m/s for map_server)."
+_GUIDANCE_HELP = (
+    "Traffic-flow guidance: every plan adds the cost of the fleet's planned flows (moving"
+    " against them costs more than following); with the map's .oneway aisles if present."
+)
 _WORKLOAD_FLAGS = {
     "robot_diameter": "--robot-diameter",
     "robot_speed": "--robot-speed",
@@ -243,8 +247,17 @@ def _backend(jobs: int | None, cluster: str | None) -> Backend:
     return SerialBackend() if n == 1 else ProcessBackend(jobs=n)
 
 
-def _systems(modes: str, policies: str | None, config: RunConfig) -> tuple[System, ...]:
-    from fleetlight.experiments.plan import parse_modes, parse_policies, systems_from
+def _systems(
+    modes: str, policies: str | None, config: RunConfig, guidance: str = "off"
+) -> tuple[System, ...]:
+    from fleetlight.experiments.plan import (
+        parse_guidance,
+        parse_modes,
+        parse_policies,
+        systems_from,
+    )
+
+    settings = _parse(parse_guidance, guidance, "--guidance")
 
     mode_list = _parse(parse_modes, modes, "--modes")
     names = (
@@ -254,7 +267,9 @@ def _systems(modes: str, policies: str | None, config: RunConfig) -> tuple[Syste
     )
     if policies is not None and Mode.HYBRID not in mode_list:
         raise CliError("--policies: policies apply to hybrid, which --modes leaves out")
-    chosen: tuple[System, ...] = _parse(lambda _: systems_from(mode_list, names), modes, "--modes")
+    chosen: tuple[System, ...] = _parse(
+        lambda _: systems_from(mode_list, names, settings), modes, "--modes"
+    )
     return chosen
 
 
@@ -271,6 +286,7 @@ def _sweep(
     config_path: Path | None,
     seed: int,
     workload: dict[str, Any] | None = None,
+    guidance: str = "off",
 ) -> tuple[SweepSummary, SweepPlan]:
     """Validate, run the sweep with a progress bar, print what it did; CliError on failure.
 
@@ -289,7 +305,7 @@ def _sweep(
     config = _config(config_path)
     if workload is not None:
         config = dataclasses.replace(config, workload=_workload(config.workload, **workload))
-    chosen = tuple(systems) if systems is not None else _systems(modes, policies, config)
+    chosen = tuple(systems) if systems is not None else _systems(modes, policies, config, guidance)
     backend = _backend(jobs, cluster)
     plan = SweepPlan(robot_counts=counts, trials=trials, systems=chosen, base_seed=seed)
     try:
@@ -509,6 +525,7 @@ def run(
     robot_speed: float | None = typer.Option(
         None, "--robot-speed", help=_SPEED_HELP, show_default=False
     ),
+    guidance: bool = typer.Option(False, "--guidance", help=_GUIDANCE_HELP),
 ) -> None:
     """Run one trial and print its per-robot table and summary.
 
@@ -529,7 +546,7 @@ def run(
         cfg = dataclasses.replace(
             cfg, coordinator=dataclasses.replace(cfg.coordinator, policy=name)
         )
-    system = System(mode, cfg.coordinator.policy if mode is Mode.HYBRID else None)
+    system = System(mode, cfg.coordinator.policy if mode is Mode.HYBRID else None, guidance)
     gif_path = _output_file(gif, "--gif", (".gif",))
     snap_path = _output_file(snapshots, "--snapshots", SNAPSHOT_SUFFIXES)
     record_path = _output_file(record, "--record", (".mcap",))
@@ -579,7 +596,12 @@ def run(
             with progress(err, "preparing", total=None, unit=" s"):
                 # A* for every robot's first task: seconds for hundreds of robots
                 sim = ready.simulation(
-                    work, scenario, task_source, mode, coordinator=cfg.coordinator
+                    work,
+                    scenario,
+                    task_source,
+                    mode,
+                    coordinator=cfg.coordinator,
+                    guidance=system.guidance_config,
                 )
             for o in observers:
                 o.observe(sim)
@@ -594,7 +616,9 @@ def run(
         else:
             with progress(err, "simulated", total=total, unit=" s") as advance:
                 clock = _SimClock(advance)
-                result = run_observed(scenario, mode, cfg, [*observers, clock])
+                result = run_observed(
+                    scenario, mode, cfg, [*observers, clock], guidance=system.guidance_config
+                )
     finally:
         if recorder is not None:
             recorder.close()  # a valid file up to where an interrupted trial got
@@ -908,6 +932,9 @@ def experiment(
     robot_speed: float | None = typer.Option(
         None, "--robot-speed", help=_SPEED_HELP, show_default=False
     ),
+    guidance: str = typer.Option(
+        "off", "--guidance", help="Traffic-flow guidance per system: off, on, or on,off (both)."
+    ),
 ) -> None:
     """Run a sweep of trials (paired: every system shares each trial's seed), resumably.
 
@@ -944,6 +971,7 @@ def experiment(
         cluster=cluster,
         config_path=config,
         seed=seed,
+        guidance=guidance,
     )
 
 

@@ -73,6 +73,19 @@ LIFELONG_METRICS = (
         caption="Share of all robots' time told STOP by the coordinator.",
     ),
     LifelongMetric(
+        name="efficiency",
+        column="efficiency_pct",
+        label="Efficiency (% of free-flow throughput)",
+        caption="Achieved throughput over free-flow throughput (robots x top speed / mean"
+        " task route length on the static map, from the run's own tasks), in %.",
+    ),
+    LifelongMetric(
+        name="replans_per_task",
+        column="replans_per_task",
+        label="Replans per completed task",
+        caption="Patience and requested replans per completed task.",
+    ),
+    LifelongMetric(
         name="robot_contacts",
         column="robot_collisions",
         label="Robot-robot contacts per run",
@@ -97,6 +110,11 @@ def _with_shares(trials: pd.DataFrame) -> pd.DataFrame:
     out = trials.copy()
     robot_time = out["n_robots"].astype(float) * out["duration"].astype(float)
     out["stop_share"] = 100.0 * out["stop_time"].astype(float) / robot_time.where(robot_time > 0)
+    # runs recorded before these figures existed have no such columns: NaN, not an error
+    eff = pd.to_numeric(out["efficiency"], errors="coerce") if "efficiency" in out else np.nan
+    out["efficiency_pct"] = 100.0 * eff
+    if "replans_per_task" not in out:
+        out["replans_per_task"] = np.nan
     return out
 
 
@@ -229,6 +247,8 @@ def render_lifelong_markdown(
         "mean task (s)",
         "p95 task (s)",
         "STOP share (%)",
+        "efficiency (%)",
+        "replans / task",
         "robot-robot contacts",
         "robot-obstacle contacts",
         "deadlocks",
@@ -249,6 +269,8 @@ def render_lifelong_markdown(
                     _f(r.get("mean_task_time_mean")),
                     _ci(r, "task_time_p95"),
                     "-" if s.policy is None else _ci(r, "stop_share"),
+                    _ci(r, "efficiency", 1),
+                    _ci(r, "replans_per_task", 2),
                     f"{_f(r['robot_collisions'], 0)} ({_runs(r['trials_with_robot_contact'])})",
                     f"{_f(r['obstacle_collisions'], 0)}"
                     f" ({_runs(r['trials_with_obstacle_contact'])})",
@@ -272,6 +294,7 @@ def render_lifelong_markdown(
                 str(d["pairs"]),
                 _diff(d, "throughput", 0),
                 _diff(d, "task_time_p95"),
+                _diff(d, "efficiency", 1),
                 _diff(d, "robot_contacts"),
             ]
             for d in (
@@ -280,7 +303,15 @@ def render_lifelong_markdown(
             )
         ]
         lines += _table(
-            ["robots", "system", "pairs", "d tasks/hour", "d p95 task (s)", "d robot contacts"],
+            [
+                "robots",
+                "system",
+                "pairs",
+                "d tasks/hour",
+                "d p95 task (s)",
+                "d efficiency (pts)",
+                "d robot contacts",
+            ],
             crow,
         )
     lines += ["", "## Figures", ""]
@@ -295,7 +326,11 @@ def render_lifelong_markdown(
         " order. A task starts when it becomes the robot's goal and ends when its centre is"
         " within the goal tolerance; tasks still in progress at the end are not counted."
         " Contacts are events (a pair's footprints starting to overlap). STOP share is the"
-        " time robots were told STOP over all robots' time.",
+        " time robots were told STOP over all robots' time. Efficiency is the run's"
+        " throughput over its free-flow throughput: robots x top speed / the mean length of"
+        " its tasks' routes on the static map (each task from where the robot took it), the"
+        " rate if no robot ever waited, turned or detoured. Replans per task counts patience"
+        " and coordinator-requested replans over completed tasks.",
         "",
     ]
     return "\n".join(lines)

@@ -28,10 +28,12 @@ from typing import Any
 import numpy as np
 
 from fleetlight.core.config import CoordinatorConfig
+from fleetlight.core.guidance import GuidanceConfig
 from fleetlight.sim.results import Mode
 
 __all__ = [
     "DECENTRALIZED",
+    "GUIDED",
     "HYBRID_PAPER",
     "HYBRID_PRECEDENCE",
     "PAPER_SYSTEMS",
@@ -42,6 +44,7 @@ __all__ = [
     "TrialSpec",
     "canonical_key",
     "ordered",
+    "parse_guidance",
     "parse_key",
     "parse_modes",
     "parse_policies",
@@ -59,6 +62,8 @@ SEED_RULE = (
 MAX_ROBOTS = 1000
 """Upper bound on a robot count from the command line (a typo guard, not a model limit)."""
 
+GUIDED = "guided"
+"""The suffix of a system with traffic-flow guidance on: ``hybrid-precedence-guided``."""
 PAPER_POLICY = "paper"
 """The policy of the paper's hybrid system; legacy ``hybrid`` records ran it."""
 
@@ -88,6 +93,8 @@ class System:
     mode: Mode
     policy: str | None = None
     """The coordinator's resolution policy; None exactly when decentralized."""
+    guidance: bool = False
+    """Traffic-flow guidance on (:mod:`fleetlight.core.guidance`, default config)."""
 
     def __post_init__(self) -> None:
         if self.mode is Mode.DECENTRALIZED and self.policy is not None:
@@ -99,14 +106,22 @@ class System:
 
     @property
     def name(self) -> str:
-        """``decentralized``, ``hybrid-paper``, ``hybrid-precedence``: keys, tables, files."""
-        return self.mode.value if self.policy is None else f"{self.mode.value}-{self.policy}"
+        """``decentralized``, ``hybrid-paper``, ``hybrid-precedence``, with ``-guided`` when
+        guidance is on: keys, tables, files."""
+        base = self.mode.value if self.policy is None else f"{self.mode.value}-{self.policy}"
+        return f"{base}-{GUIDED}" if self.guidance else base
 
     @property
     def label(self) -> str:
-        """For figures and prose: ``Hybrid (paper)``, ``Decentralized``."""
+        """For figures and prose: ``Hybrid (paper)``, ``Decentralized + guidance``."""
         text = self.mode.value.capitalize()
-        return text if self.policy is None else f"{text} ({self.policy})"
+        text = text if self.policy is None else f"{text} ({self.policy})"
+        return f"{text} + guidance" if self.guidance else text
+
+    @property
+    def guidance_config(self) -> GuidanceConfig | None:
+        """The guidance this system runs with; None when off."""
+        return GuidanceConfig() if self.guidance else None
 
     @property
     def is_paper(self) -> bool:
@@ -117,13 +132,16 @@ class System:
     def parse(cls, text: str) -> System:
         """``"decentralized"``, ``"hybrid-<policy>"``, or ``"hybrid"`` (= ``hybrid-paper``)."""
         name = text.strip().lower()
+        guided = name.endswith(f"-{GUIDED}")
+        if guided:
+            name = name[: -len(GUIDED) - 1]
         mode_text, _, policy = name.partition("-")
         mode = Mode.parse(mode_text)
         if mode is Mode.DECENTRALIZED:
             if policy:
                 raise ValueError(f"unknown system {text!r}: decentralized has no policy")
-            return cls(mode)
-        return cls(mode, _check_policy(policy) if policy else PAPER_POLICY)
+            return cls(mode, guidance=guided)
+        return cls(mode, _check_policy(policy) if policy else PAPER_POLICY, guidance=guided)
 
     def __str__(self) -> str:
         return self.name
@@ -158,7 +176,7 @@ def _key(system: System, n_robots: int, trial: int) -> str:
     return f"{system.name}-n{n_robots:02d}-t{trial:04d}"
 
 
-_KEY = re.compile(r"^(?P<system>[a-z]+(?:-[a-z]+)?)-n(?P<n>\d+)-t(?P<t>\d+)$")
+_KEY = re.compile(r"^(?P<system>[a-z]+(?:-[a-z]+)?(?:-guided)?)-n(?P<n>\d+)-t(?P<t>\d+)$")
 
 
 def parse_key(key: str) -> tuple[System, int, int]:
@@ -269,20 +287,43 @@ class SweepPlan:
         )
 
 
-def systems_from(modes: Sequence[Mode], policies: Sequence[str]) -> tuple[System, ...]:
-    """Hybrid once per policy (in the order given), then decentralized, for the modes given.
+def systems_from(
+    modes: Sequence[Mode], policies: Sequence[str], guidance: Sequence[bool] = (False,)
+) -> tuple[System, ...]:
+    """Hybrid once per policy (in the order given), then decentralized, for the modes given;
+    each once per guidance setting of ``guidance`` (off before on when both).
 
     >>> [s.name for s in systems_from((Mode.DECENTRALIZED, Mode.HYBRID), ("paper", "precedence"))]
     ['hybrid-paper', 'hybrid-precedence', 'decentralized']
+    >>> [s.name for s in systems_from((Mode.DECENTRALIZED,), (), (False, True))]
+    ['decentralized', 'decentralized-guided']
     """
     if Mode.HYBRID in modes and not policies:
         raise ValueError("hybrid needs at least one policy")
+    if not guidance:
+        raise ValueError("at least one guidance setting is needed")
     out: list[System] = []
+    settings = list(dict.fromkeys(guidance))
     if Mode.HYBRID in modes:
-        out += [System(Mode.HYBRID, p) for p in dict.fromkeys(policies)]
+        out += [System(Mode.HYBRID, p, g) for p in dict.fromkeys(policies) for g in settings]
     if Mode.DECENTRALIZED in modes:
-        out.append(DECENTRALIZED)
+        out += [System(Mode.DECENTRALIZED, None, g) for g in settings]
     return tuple(out)
+
+
+def parse_guidance(text: str) -> tuple[bool, ...]:
+    """Parse ``"on,off"`` (also ``true/false``, ``1/0``) into distinct settings, in order.
+
+    >>> parse_guidance("off,on")
+    (False, True)
+    """
+    words = {"on": True, "true": True, "1": True, "off": False, "false": False, "0": False}
+    out: list[bool] = []
+    for name in _names(text, "guidance setting"):
+        if name.lower() not in words:
+            raise ValueError(f"unknown guidance setting {name!r}: use on, off or on,off")
+        out.append(words[name.lower()])
+    return tuple(dict.fromkeys(out))
 
 
 _RANGE = re.compile(r"^\s*(-?\d+)\s*(?:-\s*(-?\d+)\s*)?$")
@@ -347,6 +388,6 @@ def ordered(systems: Iterable[System]) -> list[System]:
     def rank(s: System) -> tuple[int, str]:
         if s == HYBRID_PAPER:
             return (0, "")
-        return (2, "") if s.mode is Mode.DECENTRALIZED else (1, s.name)
+        return (2, s.name) if s.mode is Mode.DECENTRALIZED else (1, s.name)
 
     return sorted(set(systems), key=rank)

@@ -88,6 +88,7 @@ def simulate(spec: TrialSpec, config: RunConfig) -> TrialResult | LifelongResult
         sim=config.sim,
         coordinator=config.coordinator,
         policy=spec.policy,
+        guidance=spec.system.guidance_config,
     )
 
 
@@ -126,6 +127,7 @@ def preflight(plan: SweepPlan, config: RunConfig) -> None:
                 system.mode,
                 coordinator=config.coordinator,
                 policy=system.policy,
+                guidance=system.guidance_config,
             )
             sim.step()
         except Exception as e:  # any failure here would fail every trial of the system

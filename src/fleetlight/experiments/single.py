@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from typing import Protocol
 
 from fleetlight.configfile import RunConfig
+from fleetlight.core.guidance import GuidanceConfig
 from fleetlight.sim.results import Mode, TrialResult
 from fleetlight.sim.scenario import Scenario
 from fleetlight.sim.simulation import Simulation
@@ -24,13 +25,19 @@ class StepObserver(Protocol):
 
 
 def run_observed(
-    scenario: Scenario, mode: Mode, config: RunConfig, observers: Sequence[StepObserver] = ()
+    scenario: Scenario,
+    mode: Mode,
+    config: RunConfig,
+    observers: Sequence[StepObserver] = (),
+    *,
+    guidance: GuidanceConfig | None = None,
 ) -> TrialResult:
     """Run ``scenario`` under ``mode`` to the end, showing every state to ``observers``.
 
-    Gives the same result as ``fleetlight.sim.run`` (observers only read).
+    Gives the same result as ``fleetlight.sim.run`` (observers only read); ``guidance``:
+    traffic-flow guidance on.
     """
-    sim = Simulation(scenario, mode, coordinator_config=config.coordinator)
+    sim = Simulation(scenario, mode, coordinator_config=config.coordinator, guidance=guidance)
     for o in observers:
         o.observe(sim)
     while not sim.done:

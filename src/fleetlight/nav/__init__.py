@@ -7,7 +7,15 @@ state is ``[x, y, theta, v, omega]``; grids are ``occupied[row, col]``.
 
 from __future__ import annotations
 
-from fleetlight.nav.astar import astar, astar_reference, path_length, plan_path, simplify
+from fleetlight.nav.astar import (
+    MoveCosts,
+    astar,
+    astar_reference,
+    move_cost,
+    path_length,
+    plan_path,
+    simplify,
+)
 from fleetlight.nav.dwa import (
     DWA,
     DWAConfig,
@@ -36,6 +44,7 @@ __all__ = [
     "DWAEvaluation",
     "DWAMode",
     "DWAResult",
+    "MoveCosts",
     "UnicycleLimits",
     "astar",
     "astar_reference",
@@ -49,6 +58,7 @@ __all__ = [
     "inflate",
     "mark_boxes",
     "mark_discs",
+    "move_cost",
     "path_length",
     "plan_path",
     "ranges_to_points",

@@ -14,7 +14,9 @@ implementation of the same search, kept for the tests.
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -159,6 +161,148 @@ def _astar_kernel(blocked: BoolArray, sc: int, sr: int, gc: int, gr: int) -> Int
     return out
 
 
+@njit
+def _astar_guided_kernel(
+    blocked: BoolArray,
+    cost: FloatArray,
+    static: FloatArray,
+    cell: int,
+    window_length: float,
+    sc: int,
+    sr: int,
+    gc: int,
+    gr: int,
+) -> IntArray:
+    """:func:`_astar_kernel` with extra move costs: ``cost`` ``(T, 4, rows, cols)`` by window
+    of arrival (path length so far // ``window_length``; none beyond ``T`` windows) and
+    ``static`` ``(4, rows, cols)`` always, per cell moved along each axis direction (+x, -x,
+    +y, -y) in the field cell (``cell`` grid cells square) entered; inf forbids the move."""
+    rows, cols = blocked.shape
+    free = ~blocked
+    free[sr, sc] = True
+    free[gr, gc] = True
+    n = rows * cols
+    g = np.full(n, np.inf)
+    dist = np.zeros(n)
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=np.bool_)
+    cap = 8 * n + 1
+    keys = np.empty(cap)
+    ties = np.empty(cap)
+    items = np.empty(cap, dtype=np.int64)
+    start = sr * cols + sc
+    goal = gr * cols + gc
+    g[start] = 0.0
+    dcs = np.array([1, -1, 0, 0, 1, 1, -1, -1])
+    drs = np.array([0, 0, 1, -1, 1, -1, 1, -1])
+    k2 = SQRT2 - 2.0
+    n_windows = cost.shape[0]
+    frows, fcols = cost.shape[2], cost.shape[3]
+    a0, b0 = abs(sc - gc), abs(sr - gr)
+    size = _heap_push(keys, ties, items, 0, (a0 + b0) + k2 * min(a0, b0), 0.0, start)
+    found = False
+    while size > 0:
+        cur, size = _heap_pop(keys, ties, items, size)
+        if closed[cur]:
+            continue
+        if cur == goal:
+            found = True
+            break
+        closed[cur] = True
+        r, c = cur // cols, cur % cols
+        gcur = g[cur]
+        w = int(dist[cur] / window_length)
+        for m in range(8):
+            dc, dr = dcs[m], drs[m]
+            nc, nr = c + dc, r + dr
+            if nc < 0 or nr < 0 or nc >= cols or nr >= rows or not free[nr, nc]:
+                continue
+            if m >= 4:
+                if not (free[r, nc] and free[nr, c]):
+                    continue
+                step = SQRT2
+            else:
+                step = 1.0
+            fr, fc = min(nr // cell, frows - 1), min(nc // cell, fcols - 1)
+            extra = 0.0
+            if dc != 0:
+                d = 0 if dc > 0 else 1
+                extra += static[d, fr, fc]
+                if w < n_windows:
+                    extra += cost[w, d, fr, fc]
+            if dr != 0:
+                d = 2 if dr > 0 else 3
+                extra += static[d, fr, fc]
+                if w < n_windows:
+                    extra += cost[w, d, fr, fc]
+            ng = gcur + step + extra
+            nxt = nr * cols + nc
+            if closed[nxt] or ng >= g[nxt]:
+                continue
+            g[nxt] = ng
+            dist[nxt] = dist[cur] + step
+            parent[nxt] = cur
+            a, b = abs(nc - gc), abs(nr - gr)
+            h = (a + b) + k2 * min(a, b)
+            size = _heap_push(keys, ties, items, size, ng + h, h, nxt)
+    if not found:
+        return np.empty((0, 2), dtype=np.int64)
+    length = 1
+    cur = goal
+    while cur != start:
+        cur = parent[cur]
+        length += 1
+    out = np.empty((length, 2), dtype=np.int64)
+    cur = goal
+    for i in range(length - 1, -1, -1):
+        out[i, 0] = cur % cols
+        out[i, 1] = cur // cols
+        cur = parent[cur]
+    return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class MoveCosts:
+    """Extra move costs for :func:`astar_cells` (traffic guidance, one-way aisles).
+
+    ``dynamic`` ``(T, 4, rows, cols)``: per cell moved in direction +x, -x, +y, -y inside a
+    field cell, by window of arrival (window ``k`` covers path lengths ``[k, k + 1)`` x
+    ``window_length`` cells from the start; beyond ``T`` windows: none); ``static``
+    ``(4, rows, cols)``: at any time (inf: the move is forbidden, a one-way rule). A field
+    cell is ``cell`` grid cells square. Costs must be >= 0 (the octile heuristic stays
+    admissible, so paths stay optimal for the priced costs).
+    """
+
+    cell: int
+    dynamic: FloatArray | None = None
+    static: FloatArray | None = None
+    window_length: float = math.inf
+
+    def arrays(self) -> tuple[FloatArray, FloatArray]:
+        """``(dynamic, static)`` as contiguous float64, zeros for the ones not given."""
+        if self.dynamic is None and self.static is None:
+            raise ValueError("MoveCosts needs dynamic or static costs")
+        ref = self.dynamic if self.dynamic is not None else self.static
+        assert ref is not None
+        shape = ref.shape[-2:]
+        dyn = (
+            np.zeros((1, 4, *shape))
+            if self.dynamic is None
+            else np.ascontiguousarray(self.dynamic, dtype=np.float64)
+        )
+        sta = (
+            np.zeros((4, *shape))
+            if self.static is None
+            else np.ascontiguousarray(self.static, dtype=np.float64)
+        )
+        if dyn.ndim != 4 or dyn.shape[1] != 4 or sta.shape != (4, *dyn.shape[2:]):
+            raise ValueError(
+                f"MoveCosts: dynamic must be (T, 4, rows, cols) and static (4, rows, cols),"
+                f" got {dyn.shape} and {sta.shape}"
+            )
+        return dyn, sta
+
+
 def _check(blocked: BoolArray, start: Cell, goal: Cell) -> BoolArray:
     grid = np.ascontiguousarray(blocked, dtype=np.bool_)
     if grid.ndim != 2:
@@ -171,11 +315,21 @@ def _check(blocked: BoolArray, start: Cell, goal: Cell) -> BoolArray:
     return grid
 
 
-def astar_cells(blocked: BoolArray, start_cell: Cell, goal_cell: Cell) -> IntArray | None:
-    """Optimal path as an (n, 2) int64 array of ``(col, row)``, or None when unreachable."""
+def astar_cells(
+    blocked: BoolArray, start_cell: Cell, goal_cell: Cell, costs: MoveCosts | None = None
+) -> IntArray | None:
+    """Optimal path as an (n, 2) int64 array of ``(col, row)``, or None when unreachable;
+    with ``costs``, optimal for the move costs plus the extra ``costs``."""
     grid = _check(blocked, start_cell, goal_cell)
     (sc, sr), (gc, gr) = start_cell, goal_cell
-    cells = _astar_kernel(grid, int(sc), int(sr), int(gc), int(gr))
+    if costs is None:
+        cells = _astar_kernel(grid, int(sc), int(sr), int(gc), int(gr))
+    else:
+        dyn, sta = costs.arrays()
+        window = costs.window_length if costs.window_length > 0 else math.inf
+        cells = _astar_guided_kernel(
+            grid, dyn, sta, int(costs.cell), float(window), int(sc), int(sr), int(gc), int(gr)
+        )
     return cells if len(cells) else None
 
 
@@ -193,14 +347,45 @@ def astar(blocked: BoolArray, start_cell: Cell, goal_cell: Cell) -> list[Cell] |
     return [(int(c), int(r)) for c, r in cells]
 
 
-def astar_reference(blocked: BoolArray, start_cell: Cell, goal_cell: Cell) -> list[Cell] | None:
-    """Same contract as :func:`astar`, in plain Python with heapq (slow; for the tests)."""
+def move_cost(cells: IntArray | list[Cell], costs: MoveCosts | None = None) -> float:
+    """The cost :func:`astar_cells` gives a cell path: 1 or sqrt(2) per move plus ``costs``
+    (the window of a move is that of the path length before it).
+
+    >>> move_cost([(0, 0), (1, 1), (2, 1)])  # doctest: +ELLIPSIS
+    2.414...
+    """
+    p = [(int(c), int(r)) for c, r in cells]
+    dyn, sta = costs.arrays() if costs is not None else (None, None)
+    total = dist = 0.0
+    for (c, r), (nc, nr) in itertools.pairwise(p):
+        dc, dr = nc - c, nr - r
+        step = SQRT2 if dc and dr else 1.0
+        if costs is not None and dyn is not None and sta is not None:
+            w = int(dist / costs.window_length) if math.isfinite(costs.window_length) else 0
+            fr = min(nr // costs.cell, sta.shape[1] - 1)
+            fc = min(nc // costs.cell, sta.shape[2] - 1)
+            for moved, d in ((dc, 0 if dc > 0 else 1), (dr, 2 if dr > 0 else 3)):
+                if moved:
+                    total += float(sta[d, fr, fc])
+                    if w < dyn.shape[0]:
+                        total += float(dyn[w, d, fr, fc])
+        total += step
+        dist += step
+    return total
+
+
+def astar_reference(
+    blocked: BoolArray, start_cell: Cell, goal_cell: Cell, costs: MoveCosts | None = None
+) -> list[Cell] | None:
+    """Same contract as :func:`astar` (with ``costs``: as :func:`astar_cells`), in plain
+    Python with heapq (slow; for the tests)."""
     grid = _check(blocked, start_cell, goal_cell)
     free = ~grid
     (sc, sr), (gc, gr) = start_cell, goal_cell
     free[sr, sc] = free[gr, gc] = True
     rows, cols = grid.shape
     g: dict[Cell, float] = {start_cell: 0.0}
+    dist: dict[Cell, float] = {start_cell: 0.0}
     parent: dict[Cell, Cell] = {}
     closed: set[Cell] = set()
     heap = [(octile(sc - gc, sr - gr), start_cell)]
@@ -222,12 +407,25 @@ def astar_reference(blocked: BoolArray, start_cell: Cell, goal_cell: Cell) -> li
                 continue
             if dc and dr and not (free[r, nc] and free[nr, c]):
                 continue
-            ng = g[cur] + (SQRT2 if dc and dr else 1.0)
+            step = SQRT2 if dc and dr else 1.0
+            ng = g[cur] + step
+            if costs is not None:
+                ng += move_cost([cur, (nc, nr)], _shifted(costs, dist[cur])) - step
             if ng < g.get((nc, nr), math.inf):
                 g[(nc, nr)] = ng
+                dist[(nc, nr)] = dist[cur] + step
                 parent[(nc, nr)] = cur
                 heapq.heappush(heap, (ng + octile(nc - gc, nr - gr), (nc, nr)))
     return None
+
+
+def _shifted(costs: MoveCosts, along: float) -> MoveCosts:
+    """``costs`` as seen by a move made ``along`` cells into the path (its window)."""
+    if costs.dynamic is None or not math.isfinite(costs.window_length):
+        return costs
+    w = int(along / costs.window_length)
+    dyn = costs.dynamic[w : w + 1] if w < len(costs.dynamic) else np.zeros_like(costs.dynamic[:1])
+    return MoveCosts(cell=costs.cell, dynamic=dyn, static=costs.static, window_length=math.inf)
 
 
 def path_length(points: FloatArray) -> float:
@@ -237,15 +435,19 @@ def path_length(points: FloatArray) -> float:
 
 
 def plan_path(
-    blocked: BoolArray, start_xy: tuple[float, float], goal_xy: tuple[float, float]
+    blocked: BoolArray,
+    start_xy: tuple[float, float],
+    goal_xy: tuple[float, float],
+    costs: MoveCosts | None = None,
 ) -> FloatArray | None:
     """A* polyline ``(n, 2)`` in world coordinates from ``start_xy`` to ``goal_xy``, or None.
 
     The first point is exactly ``start_xy`` and the last exactly ``goal_xy``; they stand in
     for the centres of the start and goal cells, every other point is the centre of one path
     cell. Start and goal in the same cell give the two-point path ``[start_xy, goal_xy]``.
+    ``costs``: extra move costs (traffic guidance, one-way aisles), see :class:`MoveCosts`.
     """
-    cells = astar_cells(blocked, cell_of(*start_xy), cell_of(*goal_xy))
+    cells = astar_cells(blocked, cell_of(*start_xy), cell_of(*goal_xy), costs)
     if cells is None:
         return None
     if len(cells) == 1:

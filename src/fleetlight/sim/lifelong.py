@@ -71,6 +71,8 @@ class Task:
     """Step at which it became the robot's goal."""
     finished: int | None
     """Step at which the robot reached it; None while in progress."""
+    length: float | None = None
+    """Cells of its route on the static map from where the robot took it (free flow)."""
 
 
 class TaskLedger:
@@ -89,14 +91,17 @@ class TaskLedger:
         self._tasks: list[Task] = []
         self._current: list[int | None] = [None] * n_robots
 
-    def start(self, robot: int, goal: tuple[float, float], step: int) -> int:
-        """Record ``robot`` taking ``goal`` at ``step``; returns the task number."""
+    def start(
+        self, robot: int, goal: tuple[float, float], step: int, *, length: float | None = None
+    ) -> int:
+        """Record ``robot`` taking ``goal`` at ``step`` (a route of ``length`` cells on the
+        static map, when known); returns the task number."""
         if self._current[robot] is not None:
             raise RuntimeError(f"robot {robot} already has task {self._current[robot]}")
         k = len(self._tasks)
         self._tasks.append(
             Task(task=k, robot=robot, goal=(float(goal[0]), float(goal[1])), started=step,
-                 finished=None)
+                 finished=None, length=length)
         )  # fmt: skip
         self._current[robot] = k
         return k
@@ -107,7 +112,7 @@ class TaskLedger:
         if k is None:
             raise RuntimeError(f"robot {robot} has no task in progress")
         old = self._tasks[k]
-        done = Task(task=k, robot=robot, goal=old.goal, started=old.started, finished=step)
+        done = dataclasses.replace(old, finished=step)
         self._tasks[k] = done
         self._current[robot] = None
         return done
@@ -313,6 +318,8 @@ class LifelongResult:
     """Simulated seconds."""
     dt: float
     tasks: tuple[Task, ...]
+    speed: float | None = None
+    """The robots' top speed (cells/s), for the free-flow throughput."""
 
     @property
     def tasks_completed(self) -> int:
@@ -335,9 +342,27 @@ class LifelongResult:
         """Completed tasks per simulated hour."""
         return self.tasks_completed * 3600.0 / self.duration if self.duration > 0 else 0.0
 
+    @property
+    def free_flow_per_hour(self) -> float | None:
+        """Tasks per hour if every robot drove every task's static-map route at top speed
+        without a pause: robots x speed / mean task length, over the run's own tasks."""
+        lengths = [t.length for t in self.tasks if t.length is not None]
+        if self.speed is None or not lengths or self.duration <= 0:
+            return None
+        mean = float(np.mean(lengths))
+        return self.trial.n_robots * self.speed / mean * 3600.0 if mean > 0 else None
+
+    @property
+    def efficiency(self) -> float | None:
+        """Achieved throughput / free-flow throughput (1.0: no waiting, turning or detour)."""
+        free = self.free_flow_per_hour
+        return None if not free else self.throughput_per_hour / free
+
     def summary(self) -> dict[str, Any]:
         """The trial's scalar metrics plus the task metrics, as one flat JSON-friendly dict."""
         times = self.task_times
+        stop = sum(r.stop_time for r in self.trial.robots)
+        robot_time = self.trial.n_robots * self.duration
         return {
             **self.trial.summary(),
             "lifelong": True,
@@ -348,7 +373,15 @@ class LifelongResult:
             "throughput_per_hour": self.throughput_per_hour,
             "mean_task_time": float(times.mean()) if times.size else None,
             "p95_task_time": _p95(times),
-            "stop_time": sum(r.stop_time for r in self.trial.robots),
+            "stop_time": stop,
+            "stop_share": stop / robot_time if robot_time > 0 else None,
+            "free_flow_per_hour": self.free_flow_per_hour,
+            "efficiency": self.efficiency,
+            "replans_per_task": (
+                (self.trial.replans + self.trial.requested_replans) / self.tasks_completed
+                if self.tasks_completed
+                else None
+            ),
         }
 
 
@@ -357,4 +390,10 @@ def lifelong_result(sim: Simulation) -> LifelongResult:
     ledger = sim.task_ledger
     if ledger is None:
         raise ValueError("not a lifelong simulation (it has no task source)")
-    return LifelongResult(trial=sim.result(), duration=sim.t, dt=sim.config.dt, tasks=ledger.tasks)
+    return LifelongResult(
+        trial=sim.result(),
+        duration=sim.t,
+        dt=sim.config.dt,
+        tasks=ledger.tasks,
+        speed=sim.config.robot.max_speed,
+    )

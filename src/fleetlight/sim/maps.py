@@ -19,7 +19,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
@@ -29,14 +29,21 @@ from fleetlight.core._typing import BoolArray
 from fleetlight.sim.config import RobotConfig
 from fleetlight.sim.world import IMAGE_SUFFIXES, TEXT_SUFFIXES, World
 
+if TYPE_CHECKING:
+    from fleetlight.nav.astar import MoveCosts
+
 __all__ = [
     "BUILTIN_MAPS",
+    "ONE_WAY_AGAINST",
+    "ONE_WAY_SUFFIX",
     "ROS_SUFFIXES",
     "MapError",
     "MapInfo",
     "builtin_map",
     "load_map",
+    "one_way_path",
     "read_map",
+    "read_one_way",
     "read_ros_map",
     "robot_in_cells",
     "scale_grid",
@@ -307,3 +314,63 @@ def _ros_occupancy(
         blocked |= alpha < 255.0
     result: BoolArray = np.ascontiguousarray(blocked[::-1])
     return result
+
+
+ONE_WAY_SUFFIX = ".oneway"
+"""A map's directed aisles live beside it: ``warehouse.map`` -> ``warehouse.oneway``."""
+ONE_WAY_AGAINST = 4.0
+"""Extra cost per cell moved against a soft one-way rule (cells per cell)."""
+_DIRECTION_INDEX = {"+x": 0, "-x": 1, "+y": 2, "-y": 3}
+_AGAINST_INDEX = {0: 1, 1: 0, 2: 3, 3: 2}
+
+
+def one_way_path(map_path: str | os.PathLike[str]) -> Path:
+    """Where the one-way layout of ``map_path`` lies: same name, suffix ``.oneway``."""
+    return Path(map_path).with_suffix(ONE_WAY_SUFFIX)
+
+
+def read_one_way(
+    map_path: str | os.PathLike[str], *, world: World, cell_size: int, field_cell: int
+) -> MoveCosts | None:
+    """The directed aisles of the file beside ``map_path``, as static move costs on fields of
+    ``field_cell`` simulation cells; None when there is no such file.
+
+    One rule per line, ``x0 y0 x1 y1 DIR [hard]``: the map cells ``x0..x1`` by ``y0..y1``
+    (inclusive; x right, y up from the map's bottom-left cell, as the simulator's axes) are
+    driven in direction ``DIR`` (``+x``, ``-x``, ``+y``, ``-y``); moving against it costs
+    :data:`ONE_WAY_AGAINST` per cell, or is forbidden with ``hard``. ``#`` starts a comment.
+    A field cell follows a rule when its centre lies in the rule's rectangle; later rules
+    win. Raises :class:`MapError` naming the file and line.
+    """
+    from fleetlight.nav.astar import MoveCosts
+
+    p = one_way_path(map_path)
+    if not p.is_file():
+        return None
+    rows = max(1, math.ceil(world.height / field_cell))
+    cols = max(1, math.ceil(world.width / field_cell))
+    static = np.zeros((4, rows, cols), dtype=np.float64)
+    centre_x = (np.arange(cols) + 0.5) * field_cell / cell_size  # in map cells
+    centre_y = (np.arange(rows) + 0.5) * field_cell / cell_size
+    for n, raw in enumerate(p.read_text(encoding="utf-8").splitlines(), start=1):
+        words = raw.split("#", 1)[0].split()
+        if not words:
+            continue
+        if len(words) not in (5, 6) or (len(words) == 6 and words[5] != "hard"):
+            raise MapError(f"{p}: line {n}: expected 'x0 y0 x1 y1 DIR [hard]', got {raw.strip()!r}")
+        try:
+            x0, y0, x1, y1 = (int(w) for w in words[:4])
+        except ValueError:
+            raise MapError(f"{p}: line {n}: x0 y0 x1 y1 must be whole map cells") from None
+        if words[4] not in _DIRECTION_INDEX:
+            raise MapError(f"{p}: line {n}: direction {words[4]!r} is not +x, -x, +y or -y")
+        if x1 < x0 or y1 < y0:
+            raise MapError(f"{p}: line {n}: the rectangle is empty (x1 < x0 or y1 < y0)")
+        inside = ((centre_y >= y0) & (centre_y < y1 + 1))[:, None] & (
+            (centre_x >= x0) & (centre_x < x1 + 1)
+        )[None, :]
+        against = _AGAINST_INDEX[_DIRECTION_INDEX[words[4]]]
+        price = math.inf if len(words) == 6 else ONE_WAY_AGAINST
+        static[:, inside] = 0.0
+        static[against, inside] = price
+    return MoveCosts(cell=field_cell, static=static)

@@ -36,8 +36,10 @@ import numpy.typing as npt
 
 from fleetlight.core import Coordinator, CoordinatorConfig, Signal, Zone
 from fleetlight.core._typing import FloatArray
+from fleetlight.core.guidance import GuidanceConfig, TrafficField
 from fleetlight.nav import (
     DWA,
+    MoveCosts,
     UnicycleLimits,
     brake,
     mark_boxes,
@@ -179,6 +181,15 @@ class Simulation:
     takes the next one from ``tasks`` at once (and parks when it gets None); the run lasts
     ``duration`` seconds (default ``config.timeout``) whatever the robots do, and
     ``task_ledger`` keeps the task accounting.
+
+    ``guidance``: traffic-flow guidance (:mod:`fleetlight.core.guidance`): the fleet's
+    planned paths are counted in a :class:`TrafficField` (every step, incrementally, as a
+    coordinator would from the reports), and every plan a robot makes (a task's first, a
+    patience or a requested replan) adds the field's cost for moving with or against the
+    others' planned flows, without its own. In either mode: decentralized robots then get
+    guidance and no STOP/GO. None (the default): plain A*, as the paper.
+    ``one_way``: static extra move costs (:class:`fleetlight.nav.MoveCosts` with ``static``
+    only; inf = forbidden), a map's directed aisles, added to every plan.
     """
 
     def __init__(
@@ -193,6 +204,8 @@ class Simulation:
         tasks: TaskSource | None = None,
         duration: float | None = None,
         disobey: Collection[str] = (),
+        guidance: GuidanceConfig | None = None,
+        one_way: MoveCosts | None = None,
     ) -> None:
         wall0 = time.perf_counter()
         if duration is not None and tasks is None:
@@ -242,14 +255,30 @@ class Simulation:
         # (Copied per scan: numba would compile another specialisation for read-only boxes.)
         self._lidar_boxes = _static_layer(scenario.world, cfg.lidar.max_range)
         self._inflated = scenario.world.inflated(cfg.planner.inflation_cells)
+        self._guidance = guidance
+        self._one_way = one_way
+        self._field = (
+            None
+            if guidance is None
+            else TrafficField(guidance, width=scenario.world.width, height=scenario.world.height)
+        )
+        if one_way is not None and guidance is not None and one_way.cell != guidance.cell:
+            raise ValueError(
+                f"one_way costs have {one_way.cell}-cell fields, guidance {guidance.cell}"
+            )
 
         self._state = np.zeros((n, 5))  # x, y, theta, v, omega
         self._state[:, :3] = scenario.starts
         self._radius = np.full(n, rc.radius)
         self._goal = np.array(scenario.goals)
         self._patience_steps = np.array([_steps(p, cfg.dt) for p in scenario.patience])
-        self._paths: list[FloatArray] = [self._initial_plan(i) for i in range(n)]
+        self._step_count = 0
         self._plans = np.ones(n, dtype=np.int64)  # path_version: bumped by every (re)plan
+        self._paths: list[FloatArray] = []
+        for i in range(n):
+            # with guidance, robot i plans seeing the plans of robots 0 ... i - 1
+            self._paths.append(self._initial_plan(i))
+            self._count_plan(i)
         self._patience_replans = np.zeros(n, dtype=np.int64)
         self._requested_replans = np.zeros(n, dtype=np.int64)
         self._coordinator_deadlocks = 0
@@ -263,13 +292,17 @@ class Simulation:
         self._held_steps = np.zeros(n, dtype=np.int64)
         self._signals: Mapping[str, Signal] = {}
         self._views: tuple[RobotView, ...] | None = None
-        self._step_count = 0
         self._max_steps = _steps(cfg.timeout if duration is None else duration, cfg.dt)
         self._tasks = tasks
         self._ledger = None if tasks is None else TaskLedger(n)
         if self._ledger is not None:
             for i in range(n):
-                self._ledger.start(i, (float(self._goal[i, 0]), float(self._goal[i, 1])), 0)
+                self._ledger.start(
+                    i,
+                    (float(self._goal[i, 0]), float(self._goal[i, 1])),
+                    0,
+                    length=self._free_length(i, self._paths[i]),
+                )
         self._contacts = ContactTracker(scenario.world, self._radius)
         self._deadlocks = DeadlockDetector(after_steps=int(cfg.deadlock_after / cfg.dt + _EPS))
         self._timing = timing
@@ -315,6 +348,11 @@ class Simulation:
         return bool(self._reached.all()) or self._step_count >= self._max_steps
 
     @property
+    def traffic_field(self) -> TrafficField | None:
+        """Guidance: the fleet's planned flows (read-only use); None without guidance."""
+        return self._field
+
+    @property
     def task_ledger(self) -> TaskLedger | None:
         """A lifelong run's task accounting; None otherwise."""
         return self._ledger
@@ -344,6 +382,7 @@ class Simulation:
             raise RuntimeError("the trial is over (every robot reached its goal or timed out)")
         wall0 = time.perf_counter()
         clock = time.perf_counter if self._timing else None
+        self._count_flows(clock)
         self._coordinate(clock)
         new_state = self._drive(clock)
         t0 = clock() if clock else 0.0
@@ -376,6 +415,10 @@ class Simulation:
         cfg["coordinator"] = (
             None if self._coordinator is None else self._coordinator_config.to_dict()
         )
+        if self._guidance is not None:  # recorded only when on: results without stay as they were
+            cfg["guidance"] = self._guidance.to_dict()
+        if self._one_way is not None:
+            cfg["one_way"] = {"cell": self._one_way.cell}
         return trial_result(
             mode=self._mode,
             seed=self._scenario.seed,
@@ -536,8 +579,11 @@ class Simulation:
             self._reached[i] = False
             self._paths[i] = self._initial_plan(i)
             self._plans[i] += 1
+            self._count_plan(i)
             self._stuck[i] = 0
-            self._ledger.start(i, goal, self._step_count)
+            self._ledger.start(
+                i, goal, self._step_count, length=self._free_length(i, self._paths[i])
+            )
         self._views = None
 
     def _patience(self, clock: _Clock | None) -> None:
@@ -597,6 +643,7 @@ class Simulation:
         if path is not None:  # else the goal is walled off: keep following the old path
             self._paths[i] = path
         self._plans[i] += 1
+        self._count_plan(i)
         self._stuck[i] = 0
         self._views = None
 
@@ -605,9 +652,70 @@ class Simulation:
         on ``blocked``, as a read-only (n, 2) polyline; None if the goal is unreachable."""
         s = self._state[i]
         path = plan_path(
-            blocked, (float(s[0]), float(s[1])), (float(self._goal[i, 0]), float(self._goal[i, 1]))
+            blocked,
+            (float(s[0]), float(s[1])),
+            (float(self._goal[i, 0]), float(self._goal[i, 1])),
+            self._move_costs(i),
         )
         return None if path is None else _readonly(path)
+
+    def _move_costs(self, i: int) -> MoveCosts | None:
+        """Robot ``i``'s extra move costs: the one-way rules and the traffic field's price
+        of the others' planned flows (not its own), by window of arrival at its top speed."""
+        if self._field is None or self._guidance is None:
+            return self._one_way
+        return MoveCosts(
+            cell=self._guidance.cell,
+            dynamic=self._field.cost(exclude=self._ids[i]),
+            static=None if self._one_way is None else self._one_way.static,
+            window_length=self._guidance.window * self._limits.max_speed,
+        )
+
+    def _count_plan(self, i: int) -> None:
+        """Guidance: robot ``i``'s new plan counted in the traffic field at once (the
+        robots planning after it in the same step see it)."""
+        if self._field is None:
+            return
+        s = self._state[i]
+        self._field.set_path(
+            self._ids[i],
+            self._paths[i],
+            now=self.t,
+            speed=self._limits.max_speed,
+            version=int(self._plans[i]),
+            position=(float(s[0]), float(s[1])),
+        )
+
+    def _count_flows(self, clock: _Clock | None) -> None:
+        """Guidance: the traffic field brought up to date with every robot's report (its
+        position and plan; robots at their goal have none)."""
+        if self._field is None:
+            return
+        t0 = clock() if clock else 0.0
+        n = len(self._ids)
+        self._field.update(
+            self._ids,
+            self._state[:, :2],
+            [None if self._reached[i] else self._paths[i] for i in range(n)],
+            now=self.t,
+            speeds=np.full(n, self._limits.max_speed),
+            versions=self._plans.tolist(),
+        )
+        if clock:
+            self.phase_times["planning"] += clock() - t0
+
+    def _free_length(self, i: int, path: FloatArray) -> float:
+        """The length (cells) of robot ``i``'s task on the static map alone: its free-flow
+        route, for the efficiency figure (the first plan itself when nothing prices it)."""
+        if self._field is None and self._one_way is None:
+            return path_length(path)
+        s = self._state[i]
+        free = plan_path(
+            self._inflated,
+            (float(s[0]), float(s[1])),
+            (float(self._goal[i, 0]), float(self._goal[i, 1])),
+        )
+        return path_length(path if free is None else free)
 
     def _initial_plan(self, i: int) -> FloatArray:
         """The first global path on the static inflated map; when there is none (a hand-built

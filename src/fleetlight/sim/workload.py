@@ -21,12 +21,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from fleetlight.core.config import CoordinatorConfig
+from fleetlight.core.guidance import GuidanceConfig
 from fleetlight.sim.config import SimConfig
 from fleetlight.sim.results import Mode, TrialResult
 from fleetlight.sim.scenario import Scenario
 from fleetlight.sim.world import World
 
 if TYPE_CHECKING:
+    from fleetlight.nav.astar import MoveCosts
     from fleetlight.sim.lifelong import LifelongResult, TaskSource
     from fleetlight.sim.simulation import Simulation
 
@@ -161,7 +163,10 @@ class Prepared:
         *,
         coordinator: CoordinatorConfig,
         policy: str | None = None,
+        guidance: GuidanceConfig | None = None,
     ) -> Simulation:
+        """The trial's simulation; ``guidance``: traffic-flow guidance on (with the map's
+        one-way layout when a file lies beside it, :func:`fleetlight.sim.maps.read_one_way`)."""
         from fleetlight.sim.simulation import Simulation  # heavy (numba): where trials run
 
         duration = None
@@ -174,6 +179,22 @@ class Prepared:
             policy=policy,
             tasks=tasks,
             duration=duration,
+            guidance=guidance,
+            one_way=self.one_way(workload, guidance),
+        )
+
+    def one_way(self, workload: Workload, guidance: GuidanceConfig | None) -> MoveCosts | None:
+        """With guidance: the directed aisles of the file beside the workload's map
+        (``<map>.oneway``), if there is one, as static move costs; else None."""
+        if guidance is None or workload.map is None:
+            return None
+        from fleetlight.sim.maps import BUILTIN_MAPS, builtin_map, read_one_way
+
+        path = Path(workload.map)
+        if not path.exists() and workload.map in BUILTIN_MAPS:
+            path = builtin_map(workload.map)
+        return read_one_way(
+            path, world=self.world, cell_size=workload.cell_size, field_cell=guidance.cell
         )
 
 
@@ -186,15 +207,17 @@ def run_trial(
     sim: SimConfig,
     coordinator: CoordinatorConfig,
     policy: str | None = None,
+    guidance: GuidanceConfig | None = None,
 ) -> TrialResult | LifelongResult:
     """One trial of ``workload``: the scenario drawn from ``seed`` (the same in every mode
     and policy: trials are paired), run to its end. A lifelong trial returns its
-    :class:`~fleetlight.sim.lifelong.LifelongResult`."""
+    :class:`~fleetlight.sim.lifelong.LifelongResult`. ``guidance``: traffic-flow guidance
+    on (:mod:`fleetlight.core.guidance`); None: off, as the paper."""
     ready = workload.prepare(sim)
     tasks = ready.task_source(workload, seed)
     scenario = ready.scenario(workload, n_robots, seed, tasks)
     simulation = ready.simulation(
-        workload, scenario, tasks, mode, coordinator=coordinator, policy=policy
+        workload, scenario, tasks, mode, coordinator=coordinator, policy=policy, guidance=guidance
     )
     result = simulation.run()
     if tasks is None:
