@@ -176,6 +176,8 @@ def record_from_result(
         "robots": [dataclasses.asdict(r) for r in trial.robots],
         "scenario": trial.scenario,
     }
+    if "guidance" in trial.config:  # the guidance it ran with (records without: off)
+        record["guidance"] = trial.config["guidance"]
     if life is not None:
         record["tasks"] = [[t.robot, *t.goal, t.started, t.finished] for t in life.tasks]
         record["tasks_columns"] = TASK_COLUMNS
