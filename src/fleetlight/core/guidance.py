@@ -189,6 +189,15 @@ class TrafficField:
         """Robots whose plans the field counts, sorted."""
         return tuple(sorted(self._contrib))
 
+    def stale(self, robot_id: str, now: float, version: int | None = None) -> bool:
+        """Whether ``robot_id``'s count needs redoing at ``now``: not counted, another path
+        version (when given), or counted ``refresh`` seconds ago or more."""
+        if robot_id not in self._contrib:
+            return True
+        if version is not None and self._version.get(robot_id) != int(version):
+            return True
+        return now - self._at[robot_id] >= self.config.refresh
+
     def remove(self, robot_id: str) -> None:
         """Stop counting ``robot_id``'s plan (it finished, or left the fleet)."""
         old = self._contrib.pop(robot_id, None)
@@ -242,10 +251,7 @@ class TrafficField:
                 if rid in self._contrib:
                     self.remove(rid)
                 continue
-            fresh = self._version.get(rid) == int(versions[i]) and (
-                now - self._at.get(rid, -math.inf) < self.config.refresh
-            )
-            if fresh:
+            if not self.stale(rid, now, int(versions[i])):
                 continue
             self.set_path(
                 rid,

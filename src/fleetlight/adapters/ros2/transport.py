@@ -9,7 +9,10 @@ republished on every periodic tick of the service loop (10 Hz by default; twist_
 needs >= 5 Hz with a lock timeout) and at once when a robot's report arrives or its
 signal changes; ``/fleetlight/zones`` (visualization_msgs/MarkerArray) on periodic ticks,
 latched (transient-local, keep-last 1: a viewer that subscribes transient-local later
-gets the current zones at once);
+gets the current zones at once); with ``guidance = true``, the traffic guidance costmaps
+``/fleetlight/guidance/{px,nx,py,ny}`` (nav_msgs/OccupancyGrid, latched, on periodic
+ticks; the message: :mod:`fleetlight.adapters.ros2.guidance`), counted from the plans and
+poses received;
 the coordinator's replan requests on ``/<ns>/fleetlight/replan``, one
 geometry_msgs/PolygonStamped per region to keep out of (an empty polygon: replan without
 a region). Nav2 has no standard way to take these: a small node on the robot adds the
@@ -28,10 +31,19 @@ at STOP until a good message arrives and keeps serving the rest.
 from __future__ import annotations
 
 import logging
+import math
 import threading
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from fleetlight.adapters.ros2.fleet import RobotAssembler, Ros2Fleet
+from fleetlight.adapters.ros2.guidance import (
+    OCCUPANCY_GRID,
+    grids_by_topic,
+    guidance_grids,
+    guidance_to_ros,
+)
 from fleetlight.adapters.ros2.messages import (
     AMCL_POSE,
     BOOL,
@@ -57,6 +69,7 @@ from fleetlight.adapters.ros2.wire import (
     parse_topic_keyexpr,
     type_hash,
 )
+from fleetlight.core.guidance import GuidanceConfig, TrafficField
 from fleetlight.core.types import InvalidReport, RobotReport, Signal
 from fleetlight.service.health import LinkState
 from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick
@@ -78,6 +91,18 @@ class Ros2Config:
     node: str = "fleetlight"
     zones_topic: str = "/fleetlight/zones"
     fleet: Ros2Fleet = field(default_factory=Ros2Fleet)
+    guidance: bool = False
+    """Publish traffic guidance: four OccupancyGrid costmaps under ``guidance_topic`` on
+    every periodic tick (:mod:`fleetlight.adapters.ros2.guidance`)."""
+    guidance_topic: str = "/fleetlight/guidance"
+    guidance_cell: float = 1.0
+    """Map units (metres) per guidance cell."""
+    guidance_origin_x: float = 0.0
+    guidance_origin_y: float = 0.0
+    """Map-frame corner of the guidance grid's cell (0, 0)."""
+    guidance_width: float = 100.0
+    guidance_height: float = 100.0
+    """The guidance grid's extent in map units; plans outside it are not counted."""
 
     def __post_init__(self) -> None:
         Distro.parse(self.distro)
@@ -85,6 +110,10 @@ class Ros2Config:
             raise ValueError(f"Ros2Config.domain_id must be in 0..232, got {self.domain_id}")
         if not self.connect or "/" not in self.connect:
             raise ValueError(f"Ros2Config.connect must be like tcp/host:7447, got {self.connect!r}")
+        for name in ("guidance_cell", "guidance_width", "guidance_height"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"Ros2Config.{name} must be finite and > 0, got {v}")
 
 
 class Ros2Transport:
@@ -111,6 +140,16 @@ class Ros2Transport:
         """Samples received so far (all topics)."""
         self._link_up = False
         self._connects = 0
+        c = self.config
+        self._field = (
+            TrafficField(
+                GuidanceConfig(cell=1),
+                width=math.ceil(c.guidance_width / c.guidance_cell),
+                height=math.ceil(c.guidance_height / c.guidance_cell),
+            )
+            if c.guidance
+            else None
+        )
 
     # -- Transport ----------------------------------------------------------------------------
     def open(self, inbox: Inbox) -> None:
@@ -150,6 +189,45 @@ class Ros2Transport:
                     distro=self.distro,
                 )  # fmt: skip
                 pub.put(encode(markers, MARKER_ARRAY, self.distro))
+            self._publish_guidance(tick.now)
+
+    def _publish_guidance(self, now: float) -> None:
+        """The guidance costmaps, one per direction of travel (latched, like the zones)."""
+        if self._field is None:
+            return
+        c = self.config
+        with self._lock:
+            grids = guidance_grids(
+                self._field, resolution=c.guidance_cell,
+                origin=(c.guidance_origin_x, c.guidance_origin_y), frame=c.fleet.frame, stamp=now,
+            )  # fmt: skip
+        for topic, grid in grids_by_topic(grids, c.guidance_topic).items():
+            pub = self._session.publisher(topic, OCCUPANCY_GRID, ZONES_QOS)
+            if pub is None:
+                return
+            pub.put(encode(guidance_to_ros(grid, self.distro), OCCUPANCY_GRID, self.distro))
+
+    def _count_plan(self, report: RobotReport, new_plan: bool) -> None:
+        """Guidance: ``report``'s plan counted in the field (in guidance cells) when it is
+        new or its count is stale; a robot without a plan is not counted."""
+        assert self._field is not None
+        c, rid = self.config, report.robot_id
+        if report.path is None or len(report.path) < 2:
+            self._field.remove(rid)
+            return
+        if not new_plan and not self._field.stale(rid, report.stamp):
+            return
+        origin = np.array([c.guidance_origin_x, c.guidance_origin_y])
+        self._field.set_path(
+            rid,
+            (np.asarray(report.path, dtype=np.float64) - origin) / c.guidance_cell,
+            now=report.stamp,
+            speed=report.max_speed / c.guidance_cell,
+            position=(
+                (report.position[0] - c.guidance_origin_x) / c.guidance_cell,
+                (report.position[1] - c.guidance_origin_y) / c.guidance_cell,
+            ),
+        )
 
     def close(self) -> None:
         self._session.close()
@@ -225,6 +303,9 @@ class Ros2Transport:
         if isinstance(out, InvalidReport):
             inbox.post(Refusal(problem=out, received=received, source=self.name))
         elif isinstance(out, RobotReport):
+            if self._field is not None:
+                with self._lock:
+                    self._count_plan(out, new_plan=typename == PATH)
             inbox.post(Arrival(report=out, received=received, source=self.name))
 
     def _refuse(self, rid: str, field: str, reason: str, received: float) -> None:
