@@ -97,6 +97,9 @@ nav:
       - Warehouse study: results/warehouse.md
       - Warehouse report: results/warehouse/report.md
       - Cross-dock report: results/crossdock/report.md
+      - Traffic-flow guidance: results/flow.md
+      - Guidance, warehouse report: results/flow/warehouse/report.md
+      - Guidance, paper world report: results/flow/paper/report.md
       - ROS 2 split trials: results/ros2-split.md
   - Performance: performance.md
   - API reference:

@@ -64,6 +64,10 @@ DIAMETER_HELP = (
     " robot, its sensor range, clearances and planner inflation are scaled to it."
 )
 SPEED_HELP = "--map: the robot's top speed in map units per second (m/s for map_server)."
+GUIDANCE_HELP = (
+    "Traffic-flow guidance: every plan adds the cost of the fleet's planned flows (moving"
+    " against them costs more than following); with the map's .oneway aisles if present."
+)
 WORKLOAD_FLAGS = {
     "robot_diameter": "--robot-diameter",
     "robot_speed": "--robot-speed",

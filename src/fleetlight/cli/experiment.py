@@ -114,9 +114,17 @@ def _backend(jobs: int | None, cluster: str | None) -> Backend:
     return SerialBackend() if n == 1 else ProcessBackend(jobs=n)
 
 
-def _systems(modes: str, policies: str | None, config: RunConfig) -> tuple[System, ...]:
-    from fleetlight.experiments.plan import parse_modes, parse_policies, systems_from
+def _systems(
+    modes: str, policies: str | None, config: RunConfig, guidance: str = "off"
+) -> tuple[System, ...]:
+    from fleetlight.experiments.plan import (
+        parse_guidance,
+        parse_modes,
+        parse_policies,
+        systems_from,
+    )
 
+    settings = parse(parse_guidance, guidance, "--guidance")
     mode_list = parse(parse_modes, modes, "--modes")
     names = (
         parse(parse_policies, policies, "--policies")
@@ -125,7 +133,9 @@ def _systems(modes: str, policies: str | None, config: RunConfig) -> tuple[Syste
     )
     if policies is not None and Mode.HYBRID not in mode_list:
         raise CliError("--policies: policies apply to hybrid, which --modes leaves out")
-    chosen: tuple[System, ...] = parse(lambda _: systems_from(mode_list, names), modes, "--modes")
+    chosen: tuple[System, ...] = parse(
+        lambda _: systems_from(mode_list, names, settings), modes, "--modes"
+    )
     return chosen
 
 
@@ -142,6 +152,7 @@ def _sweep(
     config_path: Path | None,
     seed: int,
     flags: WorkloadFlags | None = None,
+    guidance: str = "off",
 ) -> tuple[SweepSummary, SweepPlan]:
     """Validate, run the sweep with a progress bar, print what it did; CliError on failure.
 
@@ -160,7 +171,7 @@ def _sweep(
     config = config_file(config_path)
     if flags is not None:
         config = dataclasses.replace(config, workload=workload(config.workload, flags))
-    chosen = tuple(systems) if systems is not None else _systems(modes, policies, config)
+    chosen = tuple(systems) if systems is not None else _systems(modes, policies, config, guidance)
     backend = _backend(jobs, cluster)
     plan = SweepPlan(robot_counts=counts, trials=trials, systems=chosen, base_seed=seed)
     try:
@@ -302,6 +313,9 @@ def experiment(
     tasks_csv: Path | None = TASKS_OPTION,
     robot_diameter: float | None = DIAMETER_OPTION,
     robot_speed: float | None = SPEED_OPTION,
+    guidance: str = typer.Option(
+        "off", "--guidance", help="Traffic-flow guidance per system: off, on, or on,off (both)."
+    ),
 ) -> None:
     """Run a sweep of trials (paired: every system shares each trial's seed), resumably.
 
@@ -338,6 +352,7 @@ def experiment(
         cluster=cluster,
         config_path=config,
         seed=seed,
+        guidance=guidance,
     )
 
 

@@ -24,6 +24,7 @@ from fleetlight.cli.common import (
     DIAMETER_OPTION,
     DURATION_OPTION,
     FOXGLOVE_HELP,
+    GUIDANCE_HELP,
     LIFELONG_OPTION,
     MAP_OPTION,
     SPEED_OPTION,
@@ -102,6 +103,7 @@ def run(
     tasks_csv: Path | None = TASKS_OPTION,
     robot_diameter: float | None = DIAMETER_OPTION,
     robot_speed: float | None = SPEED_OPTION,
+    guidance: bool = typer.Option(False, "--guidance", help=GUIDANCE_HELP),
 ) -> None:
     """Run one trial and print its per-robot table and summary.
 
@@ -112,7 +114,7 @@ def run(
     from fleetlight.viz.frames import SNAPSHOT_TIMES, AnimationRecorder, SnapshotRecorder
 
     cfg = _with_policy(config_file(config), policy, mode)
-    system = System(mode, cfg.coordinator.policy if mode is Mode.HYBRID else None)
+    system = System(mode, cfg.coordinator.policy if mode is Mode.HYBRID else None, guidance)
     gif_path = output_file(gif, "--gif", (".gif",))
     snap_path = output_file(snapshots, "--snapshots", SNAPSHOT_SUFFIXES)
     record_path = output_file(record, "--record", (".mcap",))
@@ -150,7 +152,7 @@ def run(
     observers: list[StepObserver] = [o for o in (snap, anim, recorder, live) if o is not None]
     note_compiling()
     try:
-        result, life = _simulate(ready, work, scenario, task_source, mode, cfg, observers)
+        result, life = _simulate(ready, work, scenario, task_source, system, cfg, observers)
     finally:
         if recorder is not None:
             recorder.close()  # a valid file up to where an interrupted trial got
@@ -231,7 +233,7 @@ def _simulate(
     work: Workload,
     scenario: Scenario,
     task_source: TaskSource | None,
-    mode: Mode,
+    system: System,
     cfg: RunConfig,
     observers: Sequence[StepObserver],
 ) -> tuple[TrialResult, LifelongResult | None]:
@@ -241,12 +243,16 @@ def _simulate(
     from fleetlight.sim.lifelong import lifelong_result
 
     total = ready.sim.timeout if work.duration is None else work.duration
+    mode, guidance = system.mode, system.guidance_config
     if task_source is None:
         with progress(err, "simulated", total=total, unit=" s") as advance:
-            return run_observed(scenario, mode, cfg, [*observers, _SimClock(advance)]), None
+            observing = [*observers, _SimClock(advance)]
+            return run_observed(scenario, mode, cfg, observing, guidance=guidance), None
     with progress(err, "preparing", total=None, unit=" s"):
         # A* for every robot's first task: seconds for hundreds of robots
-        sim = ready.simulation(work, scenario, task_source, mode, coordinator=cfg.coordinator)
+        sim = ready.simulation(
+            work, scenario, task_source, mode, coordinator=cfg.coordinator, guidance=guidance
+        )
     with progress(err, "simulated", total=total, unit=" s") as advance:
         observe_to_end(sim, [*observers, _SimClock(advance)])
     life = lifelong_result(sim)
