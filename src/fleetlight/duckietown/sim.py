@@ -37,6 +37,7 @@ from fleetlight.duckietown.bots import (
     pose_on,
     rectangles_overlap,
 )
+from fleetlight.duckietown.gridlock import wait_cycles
 from fleetlight.duckietown.maps import Lane, Node, Town
 
 __all__ = ["TownConfig", "TownResult", "TownSim", "run_town"]
@@ -61,12 +62,17 @@ class TownConfig:
     """Seconds: a robot still waiting for a grant after this long counts as starved."""
     spawn_spacing: float = 0.35
     """Metres between robots' centres at the start."""
+    reroute_after: float | None = 2.0
+    """Seconds a robot stands before an intersection whose exit has no room before it takes
+    another exit that has (None: never). Robots on given ``routes`` never reroute."""
 
     def __post_init__(self) -> None:
         if not (self.dt > 0 and self.coord_period >= self.dt):
             raise ValueError("TownConfig: need dt > 0 and coord_period >= dt")
         if not (self.lookahead > 0 and self.starve_after > 0 and self.spawn_spacing > 0):
             raise ValueError("TownConfig: lookahead, starve_after and spawn_spacing must be > 0")
+        if self.reroute_after is not None and not self.reroute_after >= 0:
+            raise ValueError("TownConfig: reroute_after must be >= 0 seconds or None")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -94,6 +100,16 @@ class TownResult:
     """Robots still waiting for a grant after ``starve_after`` seconds at the end."""
     distance: float
     """Metres driven by all robots."""
+    gridlocks: int
+    """Cycles of standing robots each waiting for the next (across intersections), each
+    counted once when it formed, broken or not."""
+    gridlocks_broken: int
+    """Of those, the ones broken by sending one of their robots to another exit."""
+    reroutes: int
+    """Times a robot took another exit because its exit had no room."""
+    blocked_boxes: int
+    """Times a robot granted an intersection stood at its stop line because its exit had
+    no room (the exit is reserved before a robot queues, so this stays 0)."""
     config: TownConfig
 
     def to_dict(self) -> dict[str, Any]:
@@ -114,10 +130,36 @@ class _Bot:
     stopped_waiting: bool = False
     cycle: tuple[Node, ...] | None = None
     cycle_at: int = 0
+    reserved: dict[str, tuple[int, int]] = field(default_factory=dict)
+    """Zone id -> (order, id of the exit lane) of the room this robot reserved behind that
+    zone's exit: from when it queues for the zone until it has left the zone by a robot's
+    length and gap (earlier orders first)."""
+    held_since: float | None = None
+    """Since when it stands before an approach area because its exit has no room."""
+    blocker: str | None = None
+    """The robot it waits for this step (the wait-for graph), if it waits."""
+    box_blocked: bool = False
+    _pose: tuple[int, float, Pose] | None = None
 
 
 def _key(n: Node) -> tuple[int, int, str]:
     return n[0], n[1], n[2].name
+
+
+_LINK_HORIZON = 3.0
+"""Metres behind an intersection's exit looked along for the next stop line (a longer
+link counts as this long: room enough)."""
+
+
+def _offsets(route: Sequence[Lane]) -> dict[int, float]:
+    """Metres along ``route`` to the start of each of its lanes (by lane identity; the
+    first time a lane appears)."""
+    keys: dict[int, float] = {}
+    off = 0.0
+    for ln in route:
+        keys.setdefault(id(ln), off)
+        off += ln.length
+    return keys
 
 
 def _zone_map(town: Town) -> dict[tuple[int, int], str]:
@@ -153,6 +195,14 @@ class TownSim:
         self.wait_times: list[float] = []
         self.distance = 0.0
         self._touching: set[tuple[str, str]] = set()
+        self._successors: dict[int, list[Lane]] = {}
+        self._speeds: dict[int, float] = {}
+        self.gridlocks = 0
+        self.gridlocks_broken = 0
+        self.reroutes = 0
+        self.blocked_boxes = 0
+        self._reservations = 0
+        self._cycles: set[frozenset[str]] = set()
         self._step = 0
         self._every = max(1, round(self.config.coord_period / self.config.dt))
 
@@ -189,10 +239,19 @@ class TownSim:
         return bots
 
     # -- routes -----------------------------------------------------------------------
-    def _extend(self, bot: _Bot) -> None:
+    def _next_lanes(self, lane: Lane) -> list[Lane]:
+        """The lanes a robot may take after ``lane``, in a fixed order (cached per lane:
+        nodes hash through their Enum, which is slow on a hot path)."""
+        out = self._successors.get(id(lane))
+        if out is None:
+            succ = sorted(self.town.graph.successors(lane.end), key=_key)
+            out = self._successors[id(lane)] = [self.town.lane(lane.end, e) for e in succ]
+        return out
+
+    def _extend(self, bot: _Bot, ahead_needed: float | None = None) -> None:
+        need = self.config.lookahead if ahead_needed is None else ahead_needed
         ahead = sum(ln.length for ln in bot.route) - bot.s
-        g = self.town.graph
-        while ahead < self.config.lookahead:
+        while ahead < need:
             last = bot.route[-1]
             if bot.cycle is not None:
                 nxt_i = (bot.cycle_at + 1) % len(bot.cycle)
@@ -200,14 +259,17 @@ class TownSim:
                 bot.cycle_at = nxt_i
                 lane = self.town.lane(start, end)
             else:
-                succ = sorted(g.successors(last.end), key=_key)
-                end = succ[int(self.rng.integers(len(succ)))] if len(succ) > 1 else succ[0]
-                lane = self.town.lane(last.end, end)
+                succ = self._next_lanes(last)
+                lane = succ[int(self.rng.integers(len(succ)))] if len(succ) > 1 else succ[0]
             bot.route.append(lane)
             ahead += lane.length
 
     def pose(self, bot: _Bot) -> Pose:
-        return pose_on(bot.route[0], bot.s)
+        lane = bot.route[0]
+        c = bot._pose
+        if c is None or c[0] != id(lane) or c[1] != bot.s:
+            c = bot._pose = (id(lane), bot.s, pose_on(lane, bot.s))
+        return c[2]
 
     def poses(self) -> dict[str, Pose]:
         return {b.rid: self.pose(b) for b in self.bots}
@@ -270,19 +332,18 @@ class TownSim:
             return zid, k
         return None, -1
 
-    def _leader_distance(self, bot: _Bot, keys: dict[tuple[Node, Node], float]) -> float:
-        """Metres to the robot ahead on the route, centre to centre: along the route, or,
-        when the two are not aligned (one of them in a curve), as if both were circles of
-        the robot's half diagonal, whichever is shorter (a turning robot's corners swing
-        out towards the robot behind it)."""
+    def _leader(self, bot: _Bot, keys: dict[int, float]) -> tuple[float, str | None]:
+        """Metres to the robot ahead on the route, centre to centre, and its id: along the
+        route, or, when the two are not aligned (one of them in a curve), as if both were
+        circles of the robot's half diagonal, whichever is shorter (a turning robot's
+        corners swing out towards the robot behind it)."""
         spec = self.config.spec
-        best = math.inf
+        best, who = math.inf, None
         mine: Pose | None = None
         for other in self.bots:
             if other is bot:
                 continue
-            lane = other.route[0]
-            off = keys.get((lane.start, lane.end))
+            off = keys.get(id(other.route[0]))
             if off is None:
                 continue
             d = off + other.s - bot.s
@@ -295,51 +356,157 @@ class TownSim:
                 if turn > 0.05:
                     euclid = math.hypot(theirs[0] - mine[0], theirs[1] - mine[1])
                     d = min(d, euclid - 2 * spec.radius + spec.length)
-            best = min(best, d)
-        return best
+            if d < best:
+                best, who = d, other.rid
+        return best, who
 
-    def _room(self, bot: _Bot, keys: dict[tuple[Node, Node], float], k: int) -> bool:
-        """Whether the lane out of the zone whose first lane is ``route[k]`` has room for
-        the robot behind the last robot ahead of it there (route offsets, metres)."""
-        spec, route = self.config.spec, bot.route
+    def _exit_lane(self, bot: _Bot, zid: str) -> Lane | None:
+        """The first lane after zone ``zid`` on the robot's route (None: beyond it)."""
+        seen = False
+        for ln in bot.route:
+            if self._zone_of.get(ln.tile) == zid:
+                seen = True
+            elif seen:
+                return ln
+        return None
+
+    def _room(self, bot: _Bot, k: int) -> tuple[bool, str | None]:
+        """Whether the lane behind the exit of the zone whose first lane is ``route[k]``
+        has room for this robot: for it, behind the last robot there and behind every
+        robot that reserved the same exit before it ("don't block the box"). With no
+        room, also the robot it waits for (the nearest one in the way)."""
+        spec, margin = self.config.spec, self.town.zone_margin
+        zid = self._zone_of[bot.route[k].tile]
         j = k
-        while j + 1 < len(route) and self._zone_of.get(route[j + 1].tile) == self._zone_of.get(
-            route[k].tile
-        ):
+        while j + 1 < len(bot.route) and self._zone_of.get(bot.route[j + 1].tile) == zid:
             j += 1
-        start = keys[(route[k].start, route[k].end)]
-        need = keys[(route[j].start, route[j].end)] + route[j].length
-        need += self.town.zone_margin + spec.length + spec.min_gap
-        for other in self.bots:
-            if other is bot:
+        slot = spec.length + spec.min_gap
+        exit_lane = bot.route[j + 1] if j + 1 < len(bot.route) else None
+        ahead: list[_Bot] = []
+        if exit_lane is not None:
+            mine = bot.reserved[zid][0] if zid in bot.reserved else math.inf
+            ahead = [
+                o
+                for o in self.bots
+                if o is not bot
+                and zid in o.reserved
+                and o.reserved[zid][0] < mine
+                and o.reserved[zid][1] == id(exit_lane)
+            ]
+        start = sum(ln.length for ln in bot.route[:k])
+        end = start + sum(ln.length for ln in bot.route[k : j + 1])
+        # the link behind the exit ends at the next stop line (robots queue there, never
+        # in the next box); it holds the robots on it, those that reserved it before
+        # this one, and this one, packed a length and a gap apart from the stop line back
+        self._extend(bot, end + _LINK_HORIZON - bot.s)
+        stop_at = end + _LINK_HORIZON
+        for i in range(j + 1, len(bot.route)):
+            if bot.route[i].tile in self._zone_of:
+                stop_at = sum(ln.length for ln in bot.route[:i]) - self.town.stop_distance
+                break
+        first = end + margin + spec.length / 2
+        capacity = 1 + math.floor((stop_at - first) / slot + 1e-9) if stop_at >= first else 0
+        keys = _offsets(bot.route)
+        counted = {id(o) for o in ahead}
+        on_link: list[tuple[float, str]] = []
+        for o in self.bots:
+            if o is bot or id(o) in counted:
                 continue
-            lane = other.route[0]
-            off = keys.get((lane.start, lane.end))
-            if off is not None and start <= off + other.s < need:
-                return False
-        return True
+            off = keys.get(id(o.route[0]))
+            if off is not None and start <= off + o.s <= stop_at + 1e-6:
+                on_link.append((off + o.s, o.rid))
+        if len(on_link) + len(ahead) + 1 <= capacity:
+            return True, None
+        if on_link:
+            return False, min(on_link)[1]
+        return False, max(ahead, key=lambda o: o.reserved[zid][0]).rid if ahead else None
+
+    def _reroute(self, bot: _Bot, k: int) -> bool:
+        """Send a robot standing before a zone whose exit has no room to another exit
+        of it that has room (exits tried in a random order); False if none has."""
+        if bot.cycle is not None:
+            return False
+        old = bot.route
+        first = old[k]
+        choices = [ln for ln in self._next_lanes(old[k - 1]) if ln is not first] if k else []
+        for i in self.rng.permutation(len(choices)).tolist():
+            bot.route = [*old[:k], choices[i]]
+            self._extend(bot)
+            if self._room(bot, k)[0]:
+                self.reroutes += 1
+                bot.held_since = None
+                return True
+        bot.route = old
+        return False
+
+    def _lane_speed(self, lane: Lane) -> float:
+        v = self._speeds.get(id(lane))
+        if v is None:
+            v = self._speeds[id(lane)] = lane_speed(lane, self.config.spec)
+        return v
+
+    def _release(self, bot: _Bot) -> None:
+        """Drop the reservations of zones the robot has left by a robot's length and gap
+        (until then it still takes the first place behind the exit)."""
+        here = bot.route[0]
+        for zid, (_, exit_id) in list(bot.reserved.items()):
+            in_zone = self._zone_of.get(here.tile) == zid
+            before = in_zone or any(self._zone_of.get(ln.tile) == zid for ln in bot.route)
+            if before and not (in_zone is False and id(here) == exit_id):
+                continue
+            slot = self.config.spec.length + self.config.spec.min_gap
+            if id(here) != exit_id or bot.s >= self.town.zone_margin + slot:
+                del bot.reserved[zid]
 
     def _advance(self, bot: _Bot) -> None:
         cfg, spec, town = self.config, self.config.spec, self.town
+        self._release(bot)
         self._extend(bot)
-        keys: dict[tuple[Node, Node], float] = {}
-        off = 0.0
-        for ln in bot.route:
-            keys.setdefault((ln.start, ln.end), off)
-            off += ln.length
-        lead = self._leader_distance(bot, keys)
+        keys = _offsets(bot.route)
+        lead, leader = self._leader(bot, keys)
         gap = lead - spec.length - spec.min_gap - spec.time_gap * bot.v
-        cap = min(lane_speed(bot.route[0], spec), allowed_speed(gap, spec.decel, cfg.dt))
+        # each speed limit with the robot it waits for when it binds (the wait-for graph)
+        limits: list[tuple[float, str | None]] = [
+            (self._lane_speed(bot.route[0]), None),
+            (allowed_speed(gap, spec.decel, cfg.dt), leader),
+        ]
+        reach = bot.v + spec.accel * cfg.dt
         zid, k = self._target(bot)
         hold = town.zone_margin + town.approach_length + 0.03
         if zid is not None:
-            entry = keys[(bot.route[k].start, bot.route[k].end)] - bot.s
-            if entry > hold - 1e-9 and not self._room(bot, keys, k):
-                # don't queue for an intersection whose exit is full: wait before its
-                # approach area (a robot queued there would hold up the robots behind it
-                # in first-come-first-served order; two such queues can lock each other)
-                cap = min(cap, allowed_speed(entry - hold, spec.decel, cfg.dt))
-            cap = min(cap, allowed_speed(entry - town.stop_distance, spec.decel, cfg.dt))
+            entry = keys[id(bot.route[k])] - bot.s
+            if zid not in bot.reserved and entry > hold - 1e-9:
+                # don't block the box: a robot queues for an intersection (enters its
+                # approach area) only with room reserved behind its exit, so every robot
+                # granted an intersection can leave it, and queues at two intersections
+                # whose links are full cannot hold each other up
+                at_hold = entry <= hold + 0.02
+                to_hold = allowed_speed(entry - hold, spec.decel, cfg.dt)
+                if at_hold or to_hold < reach + 1e-9:  # the hold point binds this step
+                    room, who = self._room(bot, k)
+                    waited = None if bot.held_since is None else self.t - bot.held_since
+                    if (
+                        not room
+                        and waited is not None
+                        and cfg.reroute_after is not None
+                        and waited >= cfg.reroute_after
+                        and self._reroute(bot, k)
+                    ):
+                        room, who = True, None
+                    if room:
+                        bot.held_since = None
+                        exit_lane = self._exit_lane(bot, zid)
+                        if at_hold and exit_lane is not None:
+                            self._reservations += 1
+                            bot.reserved[zid] = (self._reservations, id(exit_lane))
+                    else:
+                        limits.append((to_hold, who))
+                        if at_hold and bot.held_since is None:
+                            bot.held_since = self.t
+            holder = next(
+                (r for r, z in sorted(self.grants.items()) if z == zid and r != bot.rid), None
+            )
+            limits.append((allowed_speed(entry - town.stop_distance, spec.decel, cfg.dt), holder))
             if bot.committed is None and entry <= hold + 0.02 and bot.waiting_since is None:
                 bot.waiting_since = self.t
         if bot.committed is not None and bot.inside is None:
@@ -351,11 +518,21 @@ class TownSim:
                 ),
                 None,
             )
-            if first is not None and first > 0 and not self._room(bot, keys, first):
-                # granted, not yet in: enter only when the exit has room for the whole robot
-                entry = keys[(bot.route[first].start, bot.route[first].end)] - bot.s
-                cap = min(cap, allowed_speed(entry - town.stop_distance, spec.decel, cfg.dt))
-        v = min(bot.v + spec.accel * cfg.dt, max(cap, 0.0))
+            if first is not None and first > 0:
+                room, who = self._room(bot, first)
+                if not room:
+                    # granted, not yet in: enter only when the exit has room for the
+                    # whole robot (a reserved exit always has: counted, never expected)
+                    entry = _offsets(bot.route)[id(bot.route[first])] - bot.s
+                    limits.append(
+                        (allowed_speed(entry - town.stop_distance, spec.decel, cfg.dt), who)
+                    )
+                    if not bot.box_blocked:
+                        bot.box_blocked = True
+                        self.blocked_boxes += 1
+        cap, who = min(limits, key=lambda c: c[0])
+        bot.blocker = who if cap <= 1e-9 else None
+        v = min(reach, max(cap, 0.0))
         step = v * cfg.dt
         bot.v = v
         bot.s += step
@@ -363,6 +540,24 @@ class TownSim:
         while bot.s > bot.route[0].length and len(bot.route) > 1:
             bot.s -= bot.route[0].length
             bot.route.pop(0)
+
+    def _find_gridlocks(self) -> None:
+        """Count the wait-for cycles of standing robots that formed since the last look,
+        and break each by sending one of its robots that stands before a full exit to
+        another exit with room."""
+        standing = {b.rid: b for b in self.bots if b.v <= 1e-9}
+        waits = {r: b.blocker for r, b in standing.items() if b.blocker in standing}
+        cycles = set(wait_cycles(waits))
+        for c in sorted(cycles - self._cycles, key=sorted):
+            self.gridlocks += 1
+            for rid in sorted(c):
+                b = standing[rid]
+                zid, k = self._target(b)
+                held = b.held_since is not None and zid is not None and zid not in b.reserved
+                if held and self._reroute(b, k):
+                    self.gridlocks_broken += 1
+                    break
+        self._cycles = cycles
 
     def step(self, observe: Observe | None = None) -> None:
         """Advance the world by one ``dt``."""
@@ -374,6 +569,8 @@ class TownSim:
         self._step += 1
         self.t = self._step * self.config.dt
         self._account()
+        if self._step % self._every == 0:
+            self._find_gridlocks()
 
     def _account(self) -> None:
         poses = self.poses()
@@ -395,6 +592,8 @@ class TownSim:
                 self.crossings += 1
                 if b.committed == b.inside:
                     b.committed = None
+            if now_in is not None:
+                b.box_blocked = False
             b.inside = now_in
             target, _ = self._target(b)
             if b.committed is None and target is not None and target in near_any[b.rid]:
@@ -438,6 +637,10 @@ class TownSim:
             mean_wait=float(np.mean(waits)) if waits else 0.0,
             starved=tuple(sorted(r for r, w in ongoing.items() if w > self.config.starve_after)),
             distance=self.distance,
+            gridlocks=self.gridlocks,
+            gridlocks_broken=self.gridlocks_broken,
+            reroutes=self.reroutes,
+            blocked_boxes=self.blocked_boxes,
             config=self.config,
         )
 
