@@ -1,19 +1,35 @@
-"""Camera localisation: error and speed of ``Localizer.locate`` on rendered frames.
+"""Camera localisation: recall, pose error and speed of ``Localizer`` on rendered frames.
 
-    python bench/bench_camera.py [--frames 200] [--robots 6] [--noise 1] [--blur 0.8]
+    python bench/bench_camera.py [--frames 8] [--robots 8] [--sizes 0.10,0.125,0.15,0.175,0.20]
+        [--tilts 0,5,10] [--blurs 0,0.8,1.5] [--noises 1,3] [--jitter 1] [--json out.json]
 
-Renders 1280 x 720 frames of the shipped small town (a 4.095 m square, anchors at its
-corners, a 0.1 m marker on every robot) with random robot poses, 1 px of corner jitter,
-1 grey level of image noise and mild blur, and prints the median and p99 position error
-(cm) and heading error (degrees) and ``locate``'s frames per second, with a verdict
-against the targets (<= 1 cm and <= 2 deg median, <= 3 cm p99, >= 30 fps).
+Renders 1280 x 720 frames of the shipped small town (a 4.095 m square seen from 3 m, anchors
+at its corners) over a sweep of robot marker sizes (metres), camera tilts (degrees), blur
+(Gaussian sigma, px) and image noise (grey levels), ``--frames`` frames per condition with
+``--robots`` robots at random poses, markers on 0.1 m roofs (parallax corrected), 1 px of
+corner jitter. Each frame is located three ways:
+
+- ``single``: :meth:`Localizer.detect` alone (one image, nothing known);
+- ``tracked``: as a :class:`PoseTracker` does, with the robots' last poses as hints (each
+  the true pose moved by up to ``--hint-error`` metres, a robot's travel between frames):
+  a robot missed by the first pass is looked for again around its hint, at a larger scale;
+- ``frames/s``: ``detect`` timed on all frames, in one process (the rate is per core).
+
+Recall is markers found over markers shown (a robot whose marker is not fully in the
+image is not shown); pose error is over the markers found, so that a miss never hides
+in an error figure or the other way round. Verdict against issue 26's targets: recall
+>= 99.5 % over the sweep, position error median <= 1 cm and p99 <= 3 cm, >= 30 frames/s.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
+import json
 import math
 import time
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,66 +37,174 @@ from fleetlight.adapters.camera import Localizer
 from fleetlight.duckietown.maps import example_map, load_town
 from fleetlight.duckietown.render import CameraSpec, TownRenderer
 
+MARKER_HEIGHT = 0.1
+"""Metres: the robots' roof markers above the floor."""
 
-def random_poses(rng: np.random.Generator, n: int, size: float) -> dict[int, tuple[float, ...]]:
-    out: dict[int, tuple[float, ...]] = {}
+
+def floats(text: str) -> list[float]:
+    return [float(x) for x in text.split(",") if x.strip()]
+
+
+def random_poses(
+    rng: np.random.Generator, n: int, size: float, ren: TownRenderer, marker: float
+) -> dict[int, tuple[float, float, float]]:
+    """``n`` robots (marker ids 10..) at least 0.3 m apart, each marker fully in view."""
+    out: dict[int, tuple[float, float, float]] = {}
+    cam = ren.camera
     while len(out) < n:
-        x, y = rng.uniform(0.3, size - 0.3, 2)
-        if all(math.hypot(x - p[0], y - p[1]) > 0.3 for p in out.values()):
-            out[10 + len(out)] = (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
+        x, y = rng.uniform(0.25, size - 0.25, 2)
+        if any(math.hypot(x - p[0], y - p[1]) < 0.3 for p in out.values()):
+            continue
+        r = marker
+        box = np.array([[x + dx, y + dy, MARKER_HEIGHT] for dx in (-r, r) for dy in (-r, r)])
+        px = ren.project(box)
+        if (px < 2).any() or (px[:, 0] > cam.width - 3).any() or (px[:, 1] > cam.height - 3).any():
+            continue
+        out[10 + len(out)] = (float(x), float(y), float(rng.uniform(-math.pi, math.pi)))
     return out
+
+
+def errors(
+    got: dict[str, tuple[float, float, float]],
+    truth: dict[int, tuple[float, float, float]],
+    names: dict[int, str],
+) -> tuple[int, list[float], list[float]]:
+    missed, pos, ang = 0, [], []
+    for mid, (x, y, th) in truth.items():
+        p = got.get(names[mid])
+        if p is None:
+            missed += 1
+            continue
+        pos.append(math.hypot(p[0] - x, p[1] - y) * 100)
+        ang.append(abs(math.degrees((p[2] - th + math.pi) % (2 * math.pi) - math.pi)))
+    return missed, pos, ang
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=200)
-    ap.add_argument("--robots", type=int, default=6)
-    ap.add_argument("--noise", type=float, default=1.0, help="grey levels std")
+    ap.add_argument("--frames", type=int, default=8, help="frames per condition")
+    ap.add_argument("--robots", type=int, default=8)
+    ap.add_argument("--sizes", type=floats, default=[0.10, 0.125, 0.15, 0.175, 0.20])
+    ap.add_argument("--tilts", type=floats, default=[0.0, 5.0, 10.0], help="degrees")
+    ap.add_argument("--blurs", type=floats, default=[0.0, 0.8, 1.5], help="sigma, px")
+    ap.add_argument("--noises", type=floats, default=[1.0, 3.0], help="grey levels")
     ap.add_argument("--jitter", type=float, default=1.0, help="px std per marker corner")
-    ap.add_argument("--blur", type=float, default=0.8, help="Gaussian sigma, px")
+    ap.add_argument("--hint-error", type=float, default=0.05, help="metres")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", type=Path, default=None, help="write every figure here")
     a = ap.parse_args()
     town = load_town(example_map("small_town"))
-    cam = CameraSpec(width=1280, height=720, blur=a.blur, noise=a.noise, jitter=a.jitter)
-    ren = TownRenderer(town, camera=cam)
-    robots = {10 + i: f"duckie{i + 1}" for i in range(a.robots)}
-    loc = Localizer(anchors=ren.anchors, robots=robots, dictionary="DICT_4X4_50")
+    names = {10 + i: f"duckie{i + 1}" for i in range(a.robots)}
     rng = np.random.default_rng(a.seed)
-    frames, truths = [], []
-    for _ in range(a.frames):
-        poses = random_poses(rng, a.robots, town.size[0])
-        frames.append(ren.render(poses, rng=rng))
-        truths.append(poses)
-    pos, ang, missed = [], [], 0
-    t0 = time.perf_counter()
-    results = [loc.locate(f) for f in frames]
-    elapsed = time.perf_counter() - t0
-    for got, truth in zip(results, truths, strict=True):
-        for mid, (x, y, th) in truth.items():
-            p = got.get(robots[mid])
-            if p is None:
-                missed += 1
-                continue
-            pos.append(math.hypot(p[0] - x, p[1] - y) * 100)
-            ang.append(abs(math.degrees((p[2] - th + math.pi) % (2 * math.pi) - math.pi)))
-    fps = len(frames) / elapsed
-    med_p, p99_p = float(np.median(pos)), float(np.percentile(pos, 99))
-    med_a, p99_a = float(np.median(ang)), float(np.percentile(ang, 99))
+    rows: list[dict[str, Any]] = []
+    all_pos: list[float] = []
+    all_ang: list[float] = []
+    shown = missed_single = missed_tracked = 0
+    timed = 0.0
+    n_frames = 0
     print(
-        f"frames {len(frames)} of {cam.width}x{cam.height}, {a.robots} robots each, "
-        f"jitter {a.jitter} px, noise {a.noise} grey levels, blur sigma {a.blur} px"
+        f"{'size':>5} {'tilt':>4} {'blur':>4} {'noise':>5}  {'recall 1':>8} {'tracked':>8}"
+        f"  {'med cm':>6} {'p99 cm':>6}"
     )
-    print(f"position error: median {med_p:.2f} cm, p99 {p99_p:.2f} cm")
-    print(f"heading error:  median {med_a:.2f} deg, p99 {p99_a:.2f} deg")
-    total = len(frames) * a.robots
-    print(f"missed detections: {missed} of {total} ({100 * missed / total:.1f} %, not in errors)")
-    print(f"locate: {fps:.1f} frames/s ({1000 / fps:.1f} ms per frame)")
-    ok = med_p <= 1.0 and med_a <= 2.0 and p99_p <= 3.0 and fps >= 30
+    for size, tilt, blur, noise in itertools.product(a.sizes, a.tilts, a.blurs, a.noises):
+        cam = CameraSpec(
+            width=1280,
+            height=720,
+            tilt=math.radians(tilt),
+            marker_size=size,
+            marker_height=MARKER_HEIGHT,
+            blur=blur,
+            noise=noise,
+            jitter=a.jitter,
+        )
+        ren = TownRenderer(town, camera=cam)
+        loc = Localizer(
+            anchors=ren.anchors,
+            robots=names,
+            marker_height=MARKER_HEIGHT,
+            camera_position=ren.camera_position,
+        )
+        m1 = mt = k = 0
+        pos: list[float] = []
+        ang: list[float] = []
+        for _ in range(a.frames):
+            truth = random_poses(rng, a.robots, town.size[0], ren, size)
+            image = ren.render(truth, rng=rng)
+            t0 = time.perf_counter()
+            d = loc.detect(image)
+            timed += time.perf_counter() - t0
+            n_frames += 1
+            miss1, _, _ = errors(d.poses, truth, names)
+            hints = {}
+            for mid, (x, y, th) in truth.items():
+                r, phi = a.hint_error * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)
+                hints[names[mid]] = (x + r * math.cos(phi), y + r * math.sin(phi), th)
+            dt = loc.detect(image, expected=hints)
+            miss_t, p, an = errors(dt.poses, truth, names)
+            m1 += miss1
+            mt += miss_t
+            k += len(truth)
+            pos += p
+            ang += an
+        shown += k
+        missed_single += m1
+        missed_tracked += mt
+        all_pos += pos
+        all_ang += ang
+        row = {
+            "size": size,
+            "tilt": tilt,
+            "blur": blur,
+            "noise": noise,
+            "shown": k,
+            "missed_single": m1,
+            "missed_tracked": mt,
+            "median_cm": float(np.median(pos)) if pos else None,
+            "p99_cm": float(np.percentile(pos, 99)) if pos else None,
+        }
+        rows.append(row)
+        print(
+            f"{size:5.3f} {tilt:4.0f} {blur:4.1f} {noise:5.1f}  {100 * (1 - m1 / k):7.2f}% "
+            f"{100 * (1 - mt / k):7.2f}%  {row['median_cm'] or math.nan:6.2f} "
+            f"{row['p99_cm'] or math.nan:6.2f}",
+            flush=True,
+        )
+    fps = n_frames / timed
+    rec1 = 1 - missed_single / shown
+    rect = 1 - missed_tracked / shown
+    med, p99 = float(np.median(all_pos)), float(np.percentile(all_pos, 99))
+    med_a, p99_a = float(np.median(all_ang)), float(np.percentile(all_ang, 99))
+    print(
+        f"{n_frames} frames of 1280x720, {shown} markers shown: recall {100 * rec1:.2f} % "
+        f"(one pass, {missed_single} missed), {100 * rect:.2f} % (tracked, second pass "
+        f"around hints {a.hint_error:g} m off, {missed_tracked} missed)"
+    )
+    print(f"position error (tracked, found markers): median {med:.2f} cm, p99 {p99:.2f} cm")
+    print(f"heading error: median {med_a:.2f} deg, p99 {p99_a:.2f} deg")
+    print(f"detect (one pass): {fps:.1f} frames/s ({1000 / fps:.1f} ms per frame, one process)")
+    ok = rect >= 0.995 and med <= 1.0 and p99 <= 3.0 and fps >= 30
     print(
         "verdict:",
         "PASS" if ok else "FAIL",
-        "(targets: <= 1 cm and <= 2 deg median, <= 3 cm p99, >= 30 fps)",
+        "(targets: recall >= 99.5 %, <= 1 cm median, <= 3 cm p99, >= 30 frames/s)",
     )
+    if a.json is not None:
+        a.json.write_text(
+            json.dumps(
+                {
+                    "args": {k: v for k, v in vars(a).items() if k != "json"},
+                    "conditions": rows,
+                    "recall_single": rec1,
+                    "recall_tracked": rect,
+                    "median_cm": med,
+                    "p99_cm": p99,
+                    "median_deg": med_a,
+                    "p99_deg": p99_a,
+                    "fps": fps,
+                },
+                indent=1,
+            )
+        )
 
 
 if __name__ == "__main__":

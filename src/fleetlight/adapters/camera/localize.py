@@ -93,6 +93,19 @@ class Detection:
     on it): the frame is then a frame with nothing seen, and the run goes on."""
 
 
+def _grey(image: np.ndarray) -> np.ndarray:
+    """An 8-bit grey, BGR or BGRA image as grey; ValueError for anything else."""
+    image = np.asarray(image)
+    if image.dtype != np.uint8:
+        raise ValueError(f"expected an 8-bit image, got dtype {image.dtype}")
+    if image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 1):
+        return image.reshape(image.shape[:2])
+    if image.ndim == 3 and image.shape[2] in (3, 4):
+        code = cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+        return np.asarray(cv2.cvtColor(image, code))
+    raise ValueError(f"expected a grey, BGR or BGRA image, got shape {image.shape}")
+
+
 def opencv_reason(e: Exception) -> str:
     """OpenCV's error in one line: its assertion (``nContours.size() >= 2 ...``), without
     the source file and function it names first."""
@@ -129,6 +142,8 @@ class Localizer:
         marker_height: float = 0.0,
         camera_position: tuple[float, float, float] | None = None,
         refine: bool = True,
+        search_radius: float = 0.25,
+        rescale: float = 2.0,
     ) -> None:
         if dictionary not in _DICTS:
             raise ValueError(f"unknown ArUco dictionary {dictionary!r}")
@@ -142,6 +157,10 @@ class Localizer:
             raise ValueError("marker_height needs camera_position to correct parallax")
         if camera_position is not None and not camera_position[2] > marker_height:
             raise ValueError("the camera must be higher than the markers")
+        if not (search_radius > 0 and rescale >= 1):
+            raise ValueError("search_radius must be > 0 metres and rescale >= 1")
+        self.search_radius = float(search_radius)
+        self.rescale = float(rescale)
         self.anchors = {int(k): (float(v[0]), float(v[1])) for k, v in anchors.items()}
         self.robots = {int(k): str(v) for k, v in robots.items()}
         self.dictionary = dictionary
@@ -166,16 +185,9 @@ class Localizer:
 
     def markers(self, image: np.ndarray) -> tuple[list[FloatArray], list[int]]:
         """Raw detections: (4, 2) corners in px (OpenCV's order) and ids."""
-        image = np.asarray(image)
-        if image.dtype != np.uint8:
-            raise ValueError(f"expected an 8-bit image, got dtype {image.dtype}")
-        if image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 1):
-            grey = image.reshape(image.shape[:2])
-        elif image.ndim == 3 and image.shape[2] in (3, 4):
-            code = cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
-            grey = cv2.cvtColor(image, code)
-        else:
-            raise ValueError(f"expected a grey, BGR or BGRA image, got shape {image.shape}")
+        return self._find(_grey(image))
+
+    def _find(self, grey: np.ndarray) -> tuple[list[FloatArray], list[int]]:
         corners, ids, _ = self._detector.detectMarkers(grey)
         if ids is None:
             return [], []
@@ -183,19 +195,67 @@ class Localizer:
             int(i) for i in ids.ravel()
         ]
 
-    def detect(self, image: np.ndarray | None, homography: FloatArray | None = None) -> Detection:
+    def _look_again(
+        self, grey: np.ndarray, h: FloatArray, where: Mapping[int, Pose]
+    ) -> dict[int, FloatArray]:
+        """The second pass: each marker id of ``where`` (its robot's expected floor pose)
+        looked for in a window of ``search_radius`` metres around where the camera would
+        see it, scaled up ``rescale`` times (a small, blurred marker's cells become wide
+        enough for the thresholds and the bit sampling). Corners in full-image px."""
+        found: dict[int, FloatArray] = {}
+        to_image = np.asarray(np.linalg.inv(h), np.float64)
+        rows, cols = grey.shape[:2]
+        r = self.search_radius
+        for mid, (x, y, _) in sorted(where.items()):
+            ring = np.array([[x - r, y - r], [x + r, y - r], [x + r, y + r], [x - r, y + r]])
+            if self.marker_height and self.camera_position is not None:
+                cx, cy, ch = self.camera_position
+                k = (ch - self.marker_height) / ch  # where the camera sees a roof point
+                ring = np.array([cx, cy]) + (ring - np.array([cx, cy])) / k
+            px = _apply(to_image, ring)
+            if not np.isfinite(px).all():
+                continue
+            x0, y0 = np.floor(px.min(axis=0)).astype(int)
+            x1, y1 = np.ceil(px.max(axis=0)).astype(int)
+            x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, cols), min(y1, rows)
+            if x1 - x0 < 8 or y1 - y0 < 8:
+                continue
+            window = cv2.resize(
+                grey[y0:y1, x0:x1],
+                None,
+                fx=self.rescale,
+                fy=self.rescale,
+                interpolation=cv2.INTER_CUBIC,
+            )
+            corners, ids = self._find(window)
+            mine = [c for c, i in zip(corners, ids, strict=True) if i == mid]
+            if len(mine) == 1:
+                found[mid] = mine[0] / self.rescale + np.array([x0, y0], np.float64)
+        return found
+
+    def detect(
+        self,
+        image: np.ndarray | None,
+        homography: FloatArray | None = None,
+        expected: Mapping[str, Pose] | None = None,
+    ) -> Detection:
         """Everything one image shows; ``homography`` is a fallback used only when the
-        image has too few anchors (the tracker passes the last good one). An image that
-        could not be read (None) or that OpenCV fails on shows nothing, with ``error``
-        saying why: one bad frame must not end a run."""
+        image has too few anchors (the tracker passes the last good one). ``expected``
+        (robot id -> its last known pose, metres and radians) sends every robot the first
+        pass missed to a second pass around its expected pose, at a larger scale (the
+        tracker passes its robots' last poses). An image that could not be read (None)
+        or that OpenCV fails on shows nothing, with ``error`` saying why: one bad frame
+        must not end a run."""
         error = None
         corners: list[FloatArray] = []
         ids: list[int] = []
+        grey: np.ndarray | None = None
         if image is None:
             error = "the frame could not be read"
         else:
             try:
-                corners, ids = self.markers(image)
+                grey = _grey(image)
+                corners, ids = self._find(grey)
             except cv2.error as e:  # e.g. contour refinement's nContours.size() >= 2
                 error = f"OpenCV could not process the frame: {opencv_reason(e)}"
         counts: dict[int, int] = {}
@@ -211,6 +271,17 @@ class Localizer:
                 h = homography_from_anchors(seen, self.anchors)
             except ValueError:
                 h = homography
+        if expected and h is not None and grey is not None and error is None:
+            by_robot = {r: m for m, r in self.robots.items()}
+            where = {
+                by_robot[r]: p
+                for r, p in expected.items()
+                if r in by_robot and by_robot[r] not in counts
+            }
+            try:
+                single.update(self._look_again(grey, h, where))
+            except cv2.error as e:
+                error = f"OpenCV could not process the frame: {opencv_reason(e)}"
         poses: dict[str, Pose] = {}
         if h is not None:
             for mid, rid in self.robots.items():
@@ -294,7 +365,8 @@ class PoseTracker:
         return self._h
 
     def update(self, image: np.ndarray | None, now: float) -> Tracked:
-        d = self.localizer.detect(image, homography=self._h)
+        # robots seen before and missed now are looked for again around their last pose
+        d = self.localizer.detect(image, homography=self._h, expected=self._poses)
         if d.homography is not None:
             self._h = d.homography
         for rid, p in d.poses.items():
