@@ -17,7 +17,7 @@ its ray meets the floor, further out from the camera's foot than the robot is.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -143,7 +143,7 @@ class Localizer:
         camera_position: tuple[float, float, float] | None = None,
         refine: bool = True,
         search_radius: float = 0.25,
-        rescale: float = 2.0,
+        attempts: Sequence[tuple[float, float]] = ((2.0, 3.0), (4.0, 4.0), (6.0, 4.0)),
     ) -> None:
         if dictionary not in _DICTS:
             raise ValueError(f"unknown ArUco dictionary {dictionary!r}")
@@ -157,10 +157,12 @@ class Localizer:
             raise ValueError("marker_height needs camera_position to correct parallax")
         if camera_position is not None and not camera_position[2] > marker_height:
             raise ValueError("the camera must be higher than the markers")
-        if not (search_radius > 0 and rescale >= 1):
-            raise ValueError("search_radius must be > 0 metres and rescale >= 1")
+        if not search_radius > 0:
+            raise ValueError("search_radius must be > 0 metres")
+        if any(not (a >= 0 and k >= 1) for a, k in attempts):
+            raise ValueError("attempts: each (sharpen, scale) needs sharpen >= 0, scale >= 1")
         self.search_radius = float(search_radius)
-        self.rescale = float(rescale)
+        self.attempts = tuple((float(a), float(k)) for a, k in attempts)
         self.anchors = {int(k): (float(v[0]), float(v[1])) for k, v in anchors.items()}
         self.robots = {int(k): str(v) for k, v in robots.items()}
         self.dictionary = dictionary
@@ -200,8 +202,9 @@ class Localizer:
     ) -> dict[int, FloatArray]:
         """The second pass: each marker id of ``where`` (its robot's expected floor pose)
         looked for in a window of ``search_radius`` metres around where the camera would
-        see it, scaled up ``rescale`` times (a small, blurred marker's cells become wide
-        enough for the thresholds and the bit sampling). Corners in full-image px."""
+        see it, sharpened and scaled up (``attempts``: a small, blurred marker's cells
+        become wide and distinct enough for the thresholds and the bit sampling). Corners
+        in full-image px."""
         found: dict[int, FloatArray] = {}
         to_image = np.asarray(np.linalg.inv(h), np.float64)
         rows, cols = grey.shape[:2]
@@ -220,17 +223,18 @@ class Localizer:
             x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, cols), min(y1, rows)
             if x1 - x0 < 8 or y1 - y0 < 8:
                 continue
-            window = cv2.resize(
-                grey[y0:y1, x0:x1],
-                None,
-                fx=self.rescale,
-                fy=self.rescale,
-                interpolation=cv2.INTER_CUBIC,
-            )
-            corners, ids = self._find(window)
-            mine = [c for c, i in zip(corners, ids, strict=True) if i == mid]
-            if len(mine) == 1:
-                found[mid] = mine[0] / self.rescale + np.array([x0, y0], np.float64)
+            crop = grey[y0:y1, x0:x1]
+            soft = cv2.GaussianBlur(crop, (0, 0), 1.0)
+            # stronger each time (unsharp mask: a blurred marker's cells apart again),
+            # then larger: the first try that decodes this marker, and only it, wins
+            for amount, scale in self.attempts:
+                sharp = cv2.addWeighted(crop, 1 + amount, soft, -amount, 0) if amount else crop
+                window = cv2.resize(sharp, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+                corners, ids = self._find(window)
+                mine = [c for c, i in zip(corners, ids, strict=True) if i == mid]
+                if len(mine) == 1:
+                    found[mid] = mine[0] / scale + np.array([x0, y0], np.float64)
+                    break
         return found
 
     def detect(
