@@ -9,8 +9,9 @@ on real camera frames (registered on :data:`fleetlight.cli.app`).
 ``figure_eight``). Without ``--frames`` a seeded trial runs: the coordinator sees the true
 poses, or with ``--camera`` / ``--gif`` rendered camera frames through the ArUco pipeline
 (needs the ``[camera]`` extra); ``--json`` prints one JSON object (``contacts``,
-``crossings``, ``max_occupancy``, ...). With ``--frames DIR`` (a folder of images or a
-video) the pipeline runs over real frames and prints each frame's go/no-go per robot.
+``crossings``, ``max_occupancy``, ``gridlocks``, ...). With ``--frames DIR`` (a folder of
+images or a video) the pipeline runs over real frames and prints each frame's go/no-go
+per robot.
 """
 
 from __future__ import annotations
@@ -205,6 +206,7 @@ def duckietown(
         f"contacts {result.contacts}, crossings {result.crossings} "
         f"({result.crossings_per_minute:.1f}/min), max occupancy {result.max_occupancy}, "
         f"waits {result.waits} (longest {result.longest_wait:.1f} s), "
+        f"gridlocks {result.gridlocks} ({result.gridlocks_broken} broken), "
         f"starved {list(result.starved) or 'none'}"
     )
     if gif is not None:

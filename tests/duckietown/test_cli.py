@@ -41,6 +41,7 @@ def test_json_result_has_the_contract_keys(tmp_path: Path) -> None:
     assert d["contacts"] == 0
     assert d["max_occupancy"] <= 1
     assert d["crossings"] >= 0
+    assert d["gridlocks"] == 0  # cycles of robots waiting across intersections (issue 26)
 
 
 def test_a_map_file_is_read(tmp_path: Path) -> None:

@@ -6,12 +6,25 @@ A trial is a pure function of (town, config, seed): it owns its ``np.random.Gene
 (spawn places, exits chosen at intersections). Every ``coord_period`` seconds the robots'
 poses go to a :class:`~fleetlight.core.coordinator.Coordinator` holding only the town's
 static zones; a robot waiting at a stop line crosses once the coordinator grants it the
-zone (it is a visitor of the zone and told GO). Robots keep a safe gap to the robot ahead
-on their route and do not enter an intersection whose exit has no room for them; they do
-not even queue for it (they wait before its approach area), so that two intersections
-whose links are full cannot hold each other's queues (gridlock). Near the capacity of a
-road network (e.g. 14 robots on the small town) gridlock can still happen: first come,
-first served per intersection does not prevent it network-wide.
+zone (it is a visitor of the zone and told GO).
+
+Town-level deadlock avoidance (gridlock across intersections: first come, first served
+per intersection does not prevent a cycle of robots each waiting for the next):
+
+- *Don't block the box*: a robot queues for an intersection (enters its approach area)
+  only once it has reserved room on the link behind its exit: the link, from the exit to
+  the next stop line, holds the robots on it, those that reserved it before, and this
+  one, a length and a gap apart. So every robot granted an intersection can leave it
+  (``blocked_boxes`` counts the times one could not), and a full link never holds up the
+  queue of the intersection before it. Robots wait before the approach area meanwhile.
+- *Rerouting*: a robot that has stood ``reroute_after`` seconds before an intersection
+  whose exit has no room takes another of its exits that has (random exits, as its route
+  is; robots on given ``routes`` never reroute).
+- *Cycles found and broken*: every coordinator period the standing robots' wait-for graph
+  (each robot -> the robot it waits for: its leader, the robot in the way behind its
+  exit, or the holder of the intersection it queues for) is searched for cycles
+  (:mod:`~fleetlight.duckietown.gridlock`); each new one is counted in ``gridlocks`` and
+  broken by rerouting one of its robots standing before a full exit.
 
 Braking: robots slow down with ``spec.decel`` for stop lines and the robot ahead; the step
 never carries a robot past its stop line or into the gap it keeps (a hard stop if needed).

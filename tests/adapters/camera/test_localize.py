@@ -205,3 +205,73 @@ def test_images_that_are_not_8_bit_grey_or_bgr_are_refused() -> None:
         localizer().locate(np.zeros((10, 10), np.float32))
     with pytest.raises(ValueError, match="shape"):
         localizer().locate(np.zeros((10, 10, 2), np.uint8))
+
+
+MANY = {10 + i: f"duckie{i + 1}" for i in range(8)}
+SPOTS = [(0.6 + 0.95 * (i % 4), 1.1 + 1.9 * (i // 4)) for i in range(8)]
+
+
+def small_blurred_frames(n: int) -> list[tuple[np.ndarray, dict[int, tuple[float, float, float]]]]:
+    """Frames of eight 10 cm markers, blur sigma 1.2 px: a first pass misses some."""
+    ren = renderer(blur=1.2, noise=1.0, jitter=1.0)
+    rng = np.random.default_rng(5)
+    out = []
+    for _ in range(n):
+        truth = {
+            10 + i: (x + rng.uniform(-0.1, 0.1), y + rng.uniform(-0.1, 0.1), rng.uniform(-3, 3))
+            for i, (x, y) in enumerate(SPOTS)
+        }
+        out.append((ren.render(truth, rng=rng), truth))
+    return out
+
+
+def test_the_second_pass_finds_small_blurred_markers_the_first_pass_missed() -> None:
+    loc = camera.Localizer(anchors=ANCHORS, robots=MANY)
+    missed = found_again = 0
+    for image, truth in small_blurred_frames(6):
+        first = loc.detect(image)
+        hints = {MANY[m]: (x + 0.04, y - 0.03, th) for m, (x, y, th) in truth.items()}
+        second = loc.detect(image, expected=hints)
+        assert set(first.poses) <= set(second.poses)
+        for mid, (x, y, _) in truth.items():
+            rid = MANY[mid]
+            if rid in first.poses:
+                assert second.poses[rid] == first.poses[rid]  # the second pass adds only
+                continue
+            missed += 1
+            if rid in second.poses:
+                found_again += 1
+                px, py, _ = second.poses[rid]
+                assert math.hypot(px - x, py - y) < 0.03
+    assert missed > 0  # the case is hard enough to test anything
+    assert found_again >= 0.9 * missed
+
+
+def test_the_second_pass_looks_only_near_the_expected_pose() -> None:
+    loc = camera.Localizer(anchors=ANCHORS, robots=MANY)
+    image, truth = small_blurred_frames(1)[0]
+    first = loc.detect(image)
+    far = {r: (p[0] + 1.0, p[1], p[2]) for r, p in first.poses.items()}
+    gone = {MANY[m]: (x + 1.0, y + 1.0, th) for m, (x, y, th) in truth.items()}
+    assert loc.detect(image, expected={**gone, **far}).poses == first.poses
+
+
+def test_the_tracker_looks_again_around_its_robots_last_poses() -> None:
+    loc = camera.Localizer(anchors=ANCHORS, robots=MANY)
+    tracker = camera.PoseTracker(loc, stale_after=5.0)
+    sharp = renderer(noise=1.0)
+    frames = small_blurred_frames(4)
+    seen_plain = seen_tracked = 0
+    for k, (image, truth) in enumerate(frames):
+        tracker.update(sharp.render(truth), now=2.0 * k)  # every robot seen
+        t = tracker.update(image, now=2.0 * k + 0.1)
+        seen_plain += len(loc.detect(image).poses)
+        seen_tracked += len(t.detection.poses)
+    assert seen_tracked > seen_plain
+
+
+def test_bad_second_pass_settings_are_refused() -> None:
+    with pytest.raises(ValueError, match="search_radius"):
+        camera.Localizer(anchors=ANCHORS, robots=ROBOTS, search_radius=0.0)
+    with pytest.raises(ValueError, match="attempts"):
+        camera.Localizer(anchors=ANCHORS, robots=ROBOTS, attempts=((1.0, 0.5),))

@@ -7,7 +7,10 @@ demonstration: "a top-down camera system localized the robots using ArUco marker
 and map every robot marker to the floor: its centre is the robot's (x, y) in metres, its
 top edge (OpenCV's corner 0 -> corner 1, the marker's +x axis) the robot's heading in
 radians. Marker ids seen twice or unknown are reported and never used.
-:class:`PoseTracker` keeps a robot's last pose over frames it is not seen in, until stale.
+:class:`PoseTracker` keeps a robot's last pose over frames it is not seen in, until stale,
+and hands its robots' last poses to :meth:`Localizer.detect`: a robot the first pass
+misses (a small, blurred or tilted marker) is looked for again in a window around where it
+was, sharpened and scaled up, so that a robot once seen is not lost at an intersection.
 
 With ``marker_height`` > 0 (markers on the robots' roofs) and the camera's position on
 the floor frame, positions are corrected for parallax: the camera sees a roof marker where
