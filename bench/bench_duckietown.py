@@ -29,9 +29,16 @@ MAPS = ("small_town", "figure_eight")
 MAX_WAIT = 60.0
 
 
-def one(args: tuple[str, int, int, float]) -> tuple[str, TownResult]:
+def one(args: tuple[str, int, int, float]) -> tuple[str, TownResult | None]:
+    """One run; None when the map has no room to place that many robots."""
     name, seed, robots, duration = args
-    return name, run_town(load_town(example_map(name)), robots=robots, seed=seed, duration=duration)
+    town = load_town(example_map(name))
+    try:
+        return name, run_town(town, robots=robots, seed=seed, duration=duration)
+    except ValueError as e:
+        if "no room" not in str(e):
+            raise
+        return name, None
 
 
 def counts(text: str) -> dict[str, list[int]]:
@@ -66,7 +73,10 @@ def main() -> None:
     results: list[tuple[str, TownResult]] = []
     sink = None if a.out is None else a.out.open("w")
     with ProcessPoolExecutor(a.jobs) as pool:
-        for name, r in pool.map(one, tasks, chunksize=1):
+        for (name, _, n, _), (_, r) in zip(tasks, pool.map(one, tasks, chunksize=1), strict=True):
+            if r is None:
+                print(f"{name}: no room to place {n} robots", flush=True)
+                continue
             results.append((name, r))
             if sink is not None:
                 sink.write(json.dumps({"map": name, **r.to_dict()}) + "\n")
