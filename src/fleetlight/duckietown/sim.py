@@ -198,6 +198,7 @@ class TownSim:
         self.t = 0.0
         self._zone_of = _zone_map(town)
         self._zones = {str(z.zone_id): z for z in town.zones}
+        self._successors: dict[int, list[Lane]] = {}
         self.bots = self._spawn(robots, routes or {})
         self.grants: dict[str, str] = {}
         self.signals: dict[str, Signal] = {}
@@ -208,7 +209,6 @@ class TownSim:
         self.wait_times: list[float] = []
         self.distance = 0.0
         self._touching: set[tuple[str, str]] = set()
-        self._successors: dict[int, list[Lane]] = {}
         self._speeds: dict[int, float] = {}
         self.gridlocks = 0
         self.gridlocks_broken = 0
@@ -227,6 +227,7 @@ class TownSim:
             key=lambda ln: (_key(ln.start), _key(ln.end)),
         )
         spec = self.config.spec
+        hold = town.zone_margin + town.approach_length + 0.03
         bots: list[_Bot] = []
         placed: list[tuple[float, float]] = []
         for i in range(n):
@@ -243,7 +244,11 @@ class TownSim:
                     math.hypot(x - px, y - py) >= self.config.spawn_spacing for px, py in placed
                 )
                 near_zone = any(bool(z.contains(np.array([[x, y]]))[1][0]) for z in town.zones)
-                if far and not near_zone and spec.length / 2 < s:
+                # nor past the point where a robot reserves room behind the next exit
+                # (it would queue without a reservation)
+                into_zone = self._next_lanes(lane)[0].tile in self._zone_of
+                late = into_zone and lane.length - s < hold + 0.02
+                if far and not near_zone and not late and spec.length / 2 < s:
                     break
             else:
                 raise ValueError(f"no room to place {n} robots on this map")
