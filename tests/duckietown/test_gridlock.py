@@ -83,3 +83,33 @@ def test_issue_26_seed_6_no_longer_gridlocks() -> None:
     assert r.longest_wait <= 60
     assert not r.starved
     assert r.crossings > 300
+
+
+def test_a_new_cycle_of_standing_robots_is_counted_once_and_broken_by_a_reroute() -> None:
+    sim = TownSim(SMALL_TOWN, robots=6, seed=2)
+    for _ in range(4):
+        sim.step()
+    a, b, c, *rest = sim.bots
+    for bot, nxt in ((a, b), (b, c), (c, a)):
+        bot.v, bot.blocker = 0.0, nxt.rid
+    for bot in rest:
+        bot.v = 0.2
+    rerouted: list[str] = []
+
+    def reroute(bot: object, k: int) -> bool:
+        rerouted.append(bot.rid)  # type: ignore[attr-defined]
+        return True
+
+    sim._reroute = reroute  # type: ignore[method-assign]
+    sim._find_gridlocks()
+    assert (sim.gridlocks, sim.gridlocks_broken) == (1, 0)  # nobody stands before a full exit
+    b.held_since = sim.t
+    sim._cycles = set()
+    sim._find_gridlocks()
+    assert (sim.gridlocks, sim.gridlocks_broken) == (2, 1)
+    assert rerouted == [b.rid]
+    sim._find_gridlocks()  # the same cycle, still standing: not counted again
+    assert sim.gridlocks == 2
+    c.v = 0.1  # one of them moves: no cycle of standing robots
+    sim._find_gridlocks()
+    assert sim._cycles == set()
