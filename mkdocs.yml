@@ -97,6 +97,7 @@ nav:
       - Warehouse study: results/warehouse.md
       - Warehouse report: results/warehouse/report.md
       - Cross-dock report: results/crossdock/report.md
+      - Duckietown: results/duckietown.md
       - Traffic-flow guidance: results/flow.md
       - Guidance, warehouse report: results/flow/warehouse/report.md
       - Guidance, paper world report: results/flow/paper/report.md
