@@ -22,6 +22,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import fleetlight
 from fleetlight.duckietown.maps import example_map, load_town
 from fleetlight.duckietown.sim import TownResult, run_town
 
@@ -61,6 +62,9 @@ def counts(text: str) -> dict[str, list[int]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=100, help="seeded runs per map and count")
+    ap.add_argument(
+        "--first-seed", type=int, default=0, help="seeds first-seed .. first-seed + runs - 1"
+    )
     ap.add_argument("--robots", default="6", help="N, MAP=N,... or A-B[:STEP]")
     ap.add_argument("--duration", type=float, default=120.0, help="simulated seconds per run")
     ap.add_argument("--jobs", type=int, default=2)
@@ -68,7 +72,12 @@ def main() -> None:
     a = ap.parse_args()
     plan = counts(a.robots)
     # seeds outermost: a sweep stopped early has covered every map and count alike
-    tasks = [(m, s, n, a.duration) for s in range(a.runs) for m, ns in plan.items() for n in ns]
+    tasks = [
+        (m, s, n, a.duration)
+        for s in range(a.first_seed, a.first_seed + a.runs)
+        for m, ns in plan.items()
+        for n in ns
+    ]
     t0 = time.perf_counter()
     results: list[tuple[str, TownResult]] = []
     sink = None if a.out is None else a.out.open("w")
@@ -79,7 +88,8 @@ def main() -> None:
                 continue
             results.append((name, r))
             if sink is not None:
-                sink.write(json.dumps({"map": name, **r.to_dict()}) + "\n")
+                line = {"map": name, **r.to_dict(), "version": fleetlight.__version__}
+                sink.write(json.dumps(line) + "\n")
                 sink.flush()
     if sink is not None:
         sink.close()

@@ -200,6 +200,12 @@ def test_four_agvs_through_four_crossings(site: Site) -> None:
     for a in run.paused_agvs():
         assert run.moved_while_paused(a) < 1e-6
         assert not run.pos[a][-1]["paused"]
+    # steady signals (issue 19): at most one pause per AGV in the whole crossing
+    pauses = {
+        a: len({aid for kind, aid in run.pause_action_ids(a) if kind == "startPause"})
+        for a in names
+    }
+    assert max(pauses.values()) <= 1, pauses
     assert run.errors_seen() == []
 
 

@@ -153,6 +153,14 @@ class FleetRun:
         out += [err for e in self.of("final") for err in e["errors"]]
         return out
 
+    def pause_action_ids(self, agv: str) -> list[tuple[str, str]]:
+        """(actionType, actionId) of every startPause / stopPause status change."""
+        return [
+            (e["type"], e["id"])
+            for e in self.of("action", agv)
+            if e["type"] in ("startPause", "stopPause")
+        ]
+
     def pause_actions(self, agv: str) -> list[tuple[str, str]]:
         """(actionType, status) of every startPause / stopPause status change."""
         return [
