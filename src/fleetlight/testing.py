@@ -18,6 +18,10 @@ no path), and check at every update:
 * decisions do not depend on the order of the reports;
 * optionally (``contacts=True``), ideal followers never touch.
 
+:func:`check_transport` does the same for a :class:`~fleetlight.service.Transport`: it
+drives one through a :class:`TransportPeer` (the robots' side of its middleware) and
+checks what the Protocol promises (see its docstring).
+
 >>> import fleetlight as fl
 >>> from fleetlight.testing import check_policy
 >>> check_policy("precedence", cases=3, updates=40)
@@ -25,9 +29,11 @@ no path), and check at every update:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -37,12 +43,16 @@ from fleetlight.core.coordinator import Coordinator
 from fleetlight.core.geometry import cumulative_length
 from fleetlight.core.precedence import PrecedencePolicy
 from fleetlight.core.resolution import ResolutionPolicy
-from fleetlight.core.types import RobotReport, Signal
+from fleetlight.core.types import RobotReport, Signal, SignalMap
+from fleetlight.service.transport import Arrival, Inbox, Item, Refusal, Tick, Transport
 
 __all__ = [
     "Follower",
     "PolicyViolation",
+    "TransportPeer",
+    "TransportViolation",
     "check_policy",
+    "check_transport",
     "drive",
     "follower_fleets",
     "random_fleet",
@@ -315,3 +325,156 @@ def check_policy(
                 label=f"case {case}, {followers[0].robot_id} disobeying: ",
                 disobey=(followers[0].robot_id,),
             )
+
+
+class TransportViolation(AssertionError):
+    """A transport broke a promise of the Transport Protocol (:func:`check_transport`)."""
+
+
+class TransportPeer(Protocol):
+    """The robots' side of a transport's middleware, for :func:`check_transport`: it
+    speaks as robots and hears what the transport publishes to them (thread-safe)."""
+
+    def send_report(self, robot_id: str, x: float, y: float) -> None:
+        """Publish a good message placing ``robot_id`` at (x, y) (metres), with whatever
+        else the middleware needs for a complete report."""
+
+    def send_bad(self, robot_id: str) -> None:
+        """Publish a message of ``robot_id`` that the transport must refuse."""
+
+    def heard(self, robot_id: str) -> list[Signal]:
+        """The signals ``robot_id`` received so far, oldest first."""
+
+
+def check_transport(
+    make_transport: Callable[[], Transport],
+    peer: TransportPeer,
+    *,
+    robots: tuple[str, str] = ("r1", "r2"),
+    timeout: float = 10.0,
+    every: float = 0.05,
+) -> None:
+    """Check the promises of :class:`~fleetlight.service.Transport` on a fresh transport
+    from ``make_transport``, with ``peer`` speaking as the two ``robots`` (their ids as
+    the transport names them). Waits on conditions, each for at most ``timeout`` s,
+    polling every ``every`` s (a message may be resent while the link comes up):
+
+    * it is a ``Transport`` with a name; ``open`` starts posting to the inbox;
+    * a robot's report arrives as an :class:`~fleetlight.service.Arrival` of that robot,
+      at that position, from the transport (``source``), stamped on the inbox's clock;
+    * reports arrive in the order sent: never an older one after a newer one, and the
+      newest is not lost; ``robots()`` then knows the robot;
+    * a message it cannot use arrives as a :class:`~fleetlight.service.Refusal` naming
+      the robot and a field with a reason, and the other robot's input still arrives,
+      as does the refused robot's next good report;
+    * ``send`` publishes STOP and GO to a robot it knows, STOP to all on the final tick,
+      and a tick naming a robot it never heard of neither fails nor adds that robot;
+    * ``close`` can be called twice.
+
+    Raises :class:`TransportViolation` naming the broken promise.
+    """
+    a, b = robots
+    inbox = Inbox()
+    transport = make_transport()
+    _expect(isinstance(transport, Transport), "it does not implement the Transport Protocol")
+    _expect(isinstance(transport.name, str) and bool(transport.name), "it has no name")
+    items: list[Item] = []
+
+    def seen(want: Callable[[Item], bool], send: Callable[[], None] | None = None) -> Item | None:
+        """The first item (drained in order into ``items``) matching ``want``."""
+        end = time.monotonic() + timeout
+        while True:
+            if send is not None:
+                send()
+            inbox.wait(every)
+            items.extend(inbox.drain())
+            hit = next((i for i in items if want(i)), None)
+            if hit is not None or time.monotonic() > end:
+                return hit
+
+    def report_at(rid: str, x: float) -> Callable[[Item], bool]:
+        return lambda i: (
+            isinstance(i, Arrival)
+            and i.report.robot_id == rid
+            and math.isclose(i.report.position[0], x, abs_tol=1e-6)
+        )
+
+    transport.open(inbox)
+    try:
+        start = inbox.clock()
+        first = seen(report_at(a, 1.0), lambda: peer.send_report(a, 1.0, 2.0))
+        _expect(first is not None, f"no report of {a} arrived within {timeout} s")
+        assert isinstance(first, Arrival)
+        _expect(first.source == transport.name, f"source {first.source!r} is not its name")
+        _expect(
+            math.isclose(first.report.position[1], 2.0, abs_tol=1e-6),
+            f"{a} reported at {first.report.position}, sent at (1.0, 2.0)",
+        )
+        _expect(start <= first.received <= inbox.clock(), "received is not on the inbox clock")
+        _expect(a in transport.robots(), f"robots() does not know {a} after its report")
+
+        items.clear()
+        for k in range(2, 7):
+            peer.send_report(a, float(k), 2.0)
+        _expect(seen(report_at(a, 6.0)) is not None, f"the newest report of {a} was lost")
+        xs = [i.report.position[0] for i in items if isinstance(i, Arrival)]
+        _expect(xs == sorted(xs), f"reports of {a} arrived out of order: x = {xs}")
+
+        items.clear()
+        peer.send_bad(b)
+        refusal = seen(lambda i: isinstance(i, Refusal) and i.robot_id == b)
+        _expect(refusal is not None, f"bad input of {b} was not refused within {timeout} s")
+        assert isinstance(refusal, Refusal)
+        _expect(refusal.source == transport.name, "the refusal's source is not its name")
+        p = refusal.problem
+        _expect(bool(p.field) and bool(p.reason), f"the refusal names no field or reason: {p}")
+        peer.send_report(a, 7.0, 2.0)
+        _expect(seen(report_at(a, 7.0)) is not None, f"{a}'s report was lost after {b}'s refusal")
+        peer.send_report(b, 20.0, 2.0)
+        _expect(seen(report_at(b, 20.0)) is not None, f"{b} did not recover with a good report")
+
+        def tick(signals: dict[str, Signal], *, final: bool = False) -> Tick:
+            result = SignalMap(signals)
+            return Tick(
+                now=inbox.clock(), signals=signals, result=result, zones=(),
+                fresh=frozenset(signals), changed=frozenset(signals), final=final,
+            )  # fmt: skip
+
+        for want in (Signal.STOP, Signal.GO):
+            ok = _heard(peer, a, want, transport, tick({a: want, b: Signal.STOP}), timeout, every)
+            _expect(ok, f"{a} did not hear {want.name} within {timeout} s")
+        transport.send(tick({a: Signal.GO, b: Signal.GO, "never-heard-of": Signal.GO}))
+        _expect("never-heard-of" not in transport.robots(), "a tick added a robot unheard of")
+        final = tick({a: Signal.STOP, b: Signal.STOP}, final=True)
+        _expect(_heard(peer, a, Signal.STOP, transport, final, timeout, every),
+                f"{a} did not hear STOP on the final tick")  # fmt: skip
+    finally:
+        transport.close()
+    transport.close()
+
+
+def _heard(
+    peer: TransportPeer,
+    rid: str,
+    want: Signal,
+    transport: Transport,
+    tick: Tick,
+    timeout: float,
+    every: float,
+) -> bool:
+    """Send ``tick`` (again, with ``now`` advanced) until ``rid`` hears ``want``."""
+    end = time.monotonic() + timeout
+    start = time.monotonic()
+    while True:
+        transport.send(replace(tick, now=tick.now + time.monotonic() - start))
+        heard = peer.heard(rid)
+        if heard and heard[-1] is want:
+            return True
+        if time.monotonic() > end:
+            return False
+        time.sleep(every)
+
+
+def _expect(ok: bool, broken: str) -> None:
+    if not ok:
+        raise TransportViolation(broken)
