@@ -46,36 +46,29 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import math
-from dataclasses import dataclass, field
 from typing import Any
-
-import numpy as np
 
 from fleetlight.adapters.vda5050 import commands
 from fleetlight.adapters.vda5050.config import Vda5050Config
 from fleetlight.adapters.vda5050.messages import (
     Footprint,
-    StateInfo,
-    ZoneRequest,
-    apply_compat,
     connection_from_json,
     footprint_from_factsheet,
-    instant_actions_to_json,
     new_action_id,
     pause_action,
     replan_action,
-    responses_to_json,
     state_from_json,
     visualization_from_json,
 )
-from fleetlight.adapters.vda5050.topics import Topic, TopicError, topic
+from fleetlight.adapters.vda5050.outgoing import Outbox, Outgoing
+from fleetlight.adapters.vda5050.record import RobotRecord, moved_report
+from fleetlight.adapters.vda5050.topics import Topic, TopicError
 from fleetlight.adapters.vda5050.validate import problem_field, validate
-from fleetlight.adapters.vda5050.zones import ZoneBook, answer_requests, release_zones
+from fleetlight.adapters.vda5050.zones import ZoneBook, release_zones
 from fleetlight.core.types import InvalidReport, RobotReport, Signal
 from fleetlight.service.transport import Arrival, Item, Refusal, Tick
 
-__all__ = ["Outgoing", "Vda5050Fleet"]
+__all__ = ["Vda5050Fleet"]
 
 log = logging.getLogger("fleetlight.vda5050")
 
@@ -83,40 +76,6 @@ REFRESH_EVERY = 0.5
 """Seconds between re-stamped reports of a standing robot (well inside any stale_after)."""
 REPEAT_FAULT_EVERY = 10.0
 """Seconds between repeats of the error log of a refused STOP that persists."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Outgoing:
-    """A message to publish: valid for the fleet's release, ``payload`` as it goes on
-    the wire (the stack's deviation applied, compact JSON)."""
-
-    topic: str
-    message: dict[str, Any]
-    """As validated (before the stack's deviation)."""
-    payload: str
-
-
-@dataclass(slots=True)
-class _Robot:
-    manufacturer: str
-    serial_number: str
-    footprint: Footprint | None = None
-    connection: str | None = None
-    last_timestamp: float | None = None
-    info: StateInfo | None = None
-    heard_state: bool = False
-    """A state came in (good or refused): only then is the robot commanded."""
-    pause: commands.PauseState = field(default_factory=commands.PauseState)
-    state_received: float = -math.inf
-    """When the last good state arrived (loop clock)."""
-    report: RobotReport | None = None
-    """The last report posted (from a state, or a visualization on top of it)."""
-    posted_at: float = -math.inf
-    refused_input: bool = False
-    """Its last message was refused: nothing is re-posted until a good state."""
-    fault_logged_at: float = -math.inf
-    fault_logged: commands.StopRefusal | None = None
-    errors_seen: frozenset[tuple[str, str]] = frozenset()
 
 
 class Vda5050Fleet:
@@ -131,9 +90,9 @@ class Vda5050Fleet:
         """The source of the items it makes (the transport's name)."""
         self.config = config
         self.profile = config.profile
-        self._robots: dict[str, _Robot] = {}
+        self._robots: dict[str, RobotRecord] = {}
         self._maps: dict[str, int] = {}
-        self._headers: dict[str, int] = {}
+        self._outbox = Outbox(config)
         self._zones = ZoneBook().with_zones(config.zone_sets)
         self.refused = 0
         """Messages refused so far."""
@@ -196,7 +155,7 @@ class Vda5050Fleet:
             if before != robot.pause.refused and robot.report is not None:
                 reports = robot.report.stop_refused != robot.pause.stop_refused
                 if reports and not tick.final and not robot.refused_input:
-                    reposts.append(self._restamped(robot, now, refresh=False))
+                    reposts.append(robot.restamped(now, refresh=False))
             actions = []
             if cmd is not None:
                 actions.append(pause_action(cmd.pause, cmd.action_id))
@@ -212,24 +171,29 @@ class Vda5050Fleet:
                 offset = self._offset(robot.info.map_id) if robot.info else (0.0, 0.0)
                 actions.append(replan_action(req, new_action_id(), offset))
             if actions:
-                t, msg = self._message(robot, "instantActions", actions, now_wall)
+                t, msg = self._outbox.instant_actions(robot, actions, now_wall)
                 if cmd is not None:
                     robot.pause = commands.carried(robot.pause, msg["headerId"])
                 out.append((t, msg))
             if (
                 not tick.final
-                and self._standing_fresh(robot, tick.now)
+                and robot.standing_fresh(
+                    tick.now, limit=cfg.state_max_age, down_states=self.profile.down_states
+                )
                 and tick.now - robot.posted_at >= REFRESH_EVERY
             ):
-                reposts.append(self._restamped(robot, now, refresh=True))
+                reposts.append(robot.restamped(now, refresh=True))
         if self.profile.zones:
-            out.extend(self._zone_responses(tick.now, now_wall))
+            self._zones, responses = self._outbox.zone_responses(
+                self._zones, self._robots, self._offset, now=tick.now, now_wall=now_wall
+            )
+            out.extend(responses)
         items: list[Item] = [
             Arrival(report=report, received=report.stamp, source=self.name) for report in reposts
         ]
-        return items, [m for t, msg in out if (m := self._outgoing(t, msg)) is not None]
+        return items, [m for t, msg in out if (m := self._outbox.encode(t, msg)) is not None]
 
-    def _judge(self, rid: str, robot: _Robot, now: float) -> None:
+    def _judge(self, rid: str, robot: RobotRecord, now: float) -> None:
         """Log a refused STOP loudly when it starts, while it lasts, and when it ends."""
         fault = robot.pause.refused
         if fault is not None and fault != robot.fault_logged:
@@ -248,34 +212,6 @@ class Vda5050Fleet:
         elif fault is None and robot.fault_logged is not None:
             robot.fault_logged = None
             log.warning("robot %s obeys its STOP again (seen paused, or released)", rid)
-
-    def _standing_fresh(self, robot: _Robot, now: float) -> bool:
-        """The robot stands and its last state is within the cadence: its position and
-        path are still what it said."""
-        info, report = robot.info, robot.report
-        if info is None or report is None or robot.refused_input:
-            return False
-        if robot.connection in self.profile.down_states:
-            return False
-        if info.driving or report.speed > 1e-6:
-            return False
-        return now - robot.state_received <= self._state_max_age(robot)
-
-    def _state_max_age(self, robot: _Robot) -> float:
-        interval = robot.footprint.state_interval if robot.footprint else None
-        limit = self.config.state_max_age
-        return max(limit, 1.5 * interval) if interval else limit
-
-    def _restamped(self, robot: _Robot, now: float, *, refresh: bool) -> RobotReport:
-        """The robot's last report with its stop_refused brought up to date, stamped
-        ``now`` (``refresh``: a standing robot's position is still valid) or as it was."""
-        assert robot.report is not None
-        old = robot.report
-        stamp = max(old.stamp, now) if refresh else old.stamp
-        report = dataclasses.replace(old, stamp=stamp, stop_refused=robot.pause.stop_refused)
-        robot.report = report
-        robot.posted_at = now
-        return report
 
     def receive(
         self, topic_name: str, payload: bytes | bytearray, *, received: float
@@ -316,10 +252,10 @@ class Vda5050Fleet:
             self._on_zone_set(t, data)
         return out
 
-    def _robot(self, t: Topic) -> _Robot:
+    def _robot(self, t: Topic) -> RobotRecord:
         r = self._robots.get(t.robot_id)
         if r is None:
-            r = self._robots[t.robot_id] = _Robot(t.manufacturer, t.serial_number)
+            r = self._robots[t.robot_id] = RobotRecord(t.manufacturer, t.serial_number)
         return r
 
     def _on_state(self, out: list[Item], t: Topic, data: Any, received: float) -> None:
@@ -363,7 +299,7 @@ class Vda5050Fleet:
             )
             if robot.pause.confirmed and not was_confirmed and robot.pause.sent:
                 self.confirmed += 1
-            self._errors_about_us(t.robot_id, robot, info)
+            robot.note_errors(t.robot_id, info)
             self._judge(t.robot_id, robot, received)
             report = dataclasses.replace(info.report, stop_refused=robot.pause.stop_refused)
             robot.report = report
@@ -372,27 +308,6 @@ class Vda5050Fleet:
             self._refuse(out, problem, received)
         else:
             out.append(Arrival(report=report, received=received, source=self.name))
-
-    def _errors_about_us(self, rid: str, robot: _Robot, info: StateInfo) -> None:
-        """Log, once each, the robot's errors about fleetlight's instantActions."""
-        seen = set()
-        for e in info.errors:
-            refs = dict(e.references)
-            if refs.get("topic") != "instantActions":
-                continue
-            key = (e.error_type, refs.get("actionId") or refs.get("headerId") or "")
-            seen.add(key)
-            if key not in robot.errors_seen:
-                log.warning(
-                    "robot %s reports an error about an instantActions message: %s (%s): %s %s",
-                    rid,
-                    e.error_type,
-                    e.level,
-                    e.description,
-                    dict(e.references),
-                    extra={"robot_id": rid},
-                )
-        robot.errors_seen = frozenset(seen)
 
     def _on_visualization(self, out: list[Item], t: Topic, data: Any, received: float) -> None:
         try:
@@ -414,32 +329,15 @@ class Vda5050Fleet:
             or robot.refused_input
             or robot.connection in self.profile.down_states
             or vis.map_id != robot.info.map_id
-            or received - robot.state_received > self._state_max_age(robot)
+            or received - robot.state_received > robot.state_max_age(self.config.state_max_age)
         ):
             return  # nothing to add to: the next state places the robot
-        dx, dy = self._offset(vis.map_id)
-        old = robot.report
-        xy = (vis.position[0] + dx, vis.position[1] + dy)
-        path = old.path
-        times = old.path_times
-        if path is not None:
-            path = np.array(path, dtype=np.float64)
-            path[0] = xy
-            if np.allclose(path[0], path[1]):
-                path = None if len(path) == 2 else path[1:]
-                times = None if (path is None or times is None) else times[1:]
-            if times is not None:
-                times = np.array(times, dtype=np.float64)
-                times[0] = min(received, times[1]) if len(times) > 1 else received
         try:
-            report = dataclasses.replace(
-                old,
-                position=xy,
-                heading=vis.theta,
-                speed=old.speed if vis.speed is None else vis.speed,
-                path=path,
-                path_times=times,
-                stamp=received,
+            report = moved_report(
+                robot.report,
+                vis,
+                self._offset(vis.map_id),
+                received=received,
                 stop_refused=robot.pause.stop_refused,
             )
         except (InvalidReport, OverflowError):
@@ -526,7 +424,7 @@ class Vda5050Fleet:
         )
         manufacturer, _, serial = problem.robot_id.partition("/")
         if problem.robot_id not in self._robots and serial:
-            self._robots[problem.robot_id] = _Robot(manufacturer, serial)
+            self._robots[problem.robot_id] = RobotRecord(manufacturer, serial)
         robot = self._robots.get(problem.robot_id)
         if robot is not None:
             robot.refused_input = True
@@ -535,74 +433,6 @@ class Vda5050Fleet:
     def _offset(self, map_id: str) -> tuple[float, float]:
         k = self._maps.setdefault(map_id, len(self._maps))
         return (k * self.config.map_spacing, 0.0)
-
-    def _message(
-        self, robot: _Robot, name: str, actions: list[Any], now_wall: float
-    ) -> tuple[str, dict[str, Any]]:
-        cfg = self.config
-        t = topic(cfg.interface, self.profile.major, robot.manufacturer, robot.serial_number, name)
-        header = self._headers[t] = self._headers.get(t, -1) + 1
-        msg = instant_actions_to_json(
-            header_id=header,
-            timestamp=now_wall,
-            manufacturer=robot.manufacturer,
-            serial_number=robot.serial_number,
-            actions=actions,
-            version=self.profile,
-        )
-        return t, msg
-
-    def _zone_responses(self, now: float, now_wall: float) -> list[tuple[str, dict[str, Any]]]:
-        requests: dict[str, tuple[ZoneRequest, ...]] = {}
-        positions: dict[str, tuple[str, tuple[float, float]]] = {}
-        for rid, r in self._robots.items():
-            if r.info is None or not r.info.zone_requests:
-                continue
-            requests[rid] = r.info.zone_requests
-            dx, _ = self._offset(r.info.map_id)
-            x, y = r.info.report.position
-            positions[rid] = (r.info.map_id, (x - dx, y))
-        if not requests and not self._zones.answered:
-            return []
-        self._zones, answers = answer_requests(
-            self._zones, requests, positions, now=now, resend_after=self.config.resend_after
-        )
-        out = []
-        cfg = self.config
-        for rid, responses in sorted(answers.items()):
-            robot = self._robots[rid]
-            t = topic(
-                cfg.interface,
-                self.profile.major,
-                robot.manufacturer,
-                robot.serial_number,
-                "responses",
-            )
-            header = self._headers[t] = self._headers.get(t, -1) + 1
-            out.append(
-                (
-                    t,
-                    responses_to_json(
-                        header_id=header,
-                        timestamp=now_wall,
-                        manufacturer=robot.manufacturer,
-                        serial_number=robot.serial_number,
-                        responses=responses,
-                        version=self.profile,
-                    ),
-                )
-            )
-        return out
-
-    def _outgoing(self, t: str, msg: dict[str, Any]) -> Outgoing | None:
-        """``msg`` for the wire, or None (logged as an error) if it is not valid."""
-        schema = t.rsplit("/", 1)[1]
-        problem = validate(schema, msg, self.profile.release)
-        if problem is not None:
-            log.error("not sending an invalid %s message on %s: %s", schema, t, problem)
-            return None
-        wire = apply_compat(schema, msg, self.profile)
-        return Outgoing(topic=t, message=msg, payload=json.dumps(wire, separators=(",", ":")))
 
 
 def _map_of(data: Any) -> str | None:

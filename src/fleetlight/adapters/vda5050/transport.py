@@ -24,7 +24,8 @@ from paho.mqtt.enums import CallbackAPIVersion
 
 from fleetlight.adapters.vda5050 import commands
 from fleetlight.adapters.vda5050.config import BrokerUrl, Vda5050Config, parse_broker_url
-from fleetlight.adapters.vda5050.fleet import Outgoing, Vda5050Fleet, log
+from fleetlight.adapters.vda5050.fleet import Vda5050Fleet, log
+from fleetlight.adapters.vda5050.outgoing import Outgoing
 from fleetlight.adapters.vda5050.topics import subscription
 from fleetlight.service.health import CommandCounts, LinkState
 from fleetlight.service.transport import Inbox, Item, Tick
