@@ -4,9 +4,12 @@ Needs the ``vda5050`` extra (``pip install "fleetlight[vda5050]"``): paho-mqtt 2
 fastjsonschema. Pure modules: :mod:`.topics`, :mod:`.profiles` (releases 2.0.0, 2.1.0 and
 3.0.0 as fleets speak them, and known stacks' deviations), :mod:`.validate` (the official
 schemas of each release, shipped in ``schemas/``), :mod:`.messages`, :mod:`.nurbs`, :mod:`.v2`,
-:mod:`.zones` (RELEASE zones, first come first served) and :mod:`.commands` (pause
-commands: change only, confirmation, re-send). The MQTT shell: :mod:`.transport` (the
-service loop's transport, ``fleetlight serve --vda5050 URL``). The simulator's robots as
+:mod:`.zones` (RELEASE zones, first come first served), :mod:`.commands` (pause
+commands: change only, confirmation, re-send), and the fleet as the coordinator sees it:
+:mod:`.fleet` (message in -> mailbox items, tick -> messages out, no I/O), with
+:mod:`.record` (one robot's record) and :mod:`.outgoing` (the messages it sends). The MQTT
+shell: :mod:`.transport` (paho, one lock, the service loop's transport, ``fleetlight serve
+--vda5050 URL``). The simulator's robots as
 AGVs (``fleetlight sim --vda5050 URL``) are :mod:`fleetlight.wire_sim.vda5050`, above both
 this adapter and the simulator: nothing here imports the simulator or numba.
 """
