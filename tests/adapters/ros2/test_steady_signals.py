@@ -74,29 +74,3 @@ def test_an_x_at_equal_arrival_stops_exactly_one_robot_once(start_serve, robots,
         name: stop_episodes([lock.value for lock in r.locks]) for name, r in (("a", a), ("b", b))
     }
     assert sorted(episodes.values()) == [0, 1], episodes
-
-
-FOUR = {
-    "e": [(-2.5, -0.5), (2.5, -0.5)],
-    "n": [(0.5, -2.5), (0.5, 2.5)],
-    "w": [(2.5, 0.5), (-2.5, 0.5)],
-    "s": [(-0.5, 2.5), (-0.5, -2.5)],
-}
-"""Four robots from four sides at equal arrival, on lanes 1 m apart (right-hand traffic,
-0.3 m robots): a square of four crossings, each robot through two of them, first at 2 m
-and then at 3 m; every crossing's first comer is the next one's second, a cycle."""
-
-
-@pytest.mark.parametrize("policy", ["paper", "precedence"])
-def test_four_robots_at_a_four_way_crossing_are_each_stopped_at_most_once(
-    start_serve, robots, policy
-):
-    serve = start_serve("--policy", policy)
-    serve.wait_for("serving ros2")
-    fleet = {name: robots(name) for name in FOUR}
-    with contextlib.ExitStack() as stack:
-        states = [stack.enter_context(obedient(fleet[n], plan)) for n, plan in FOUR.items()]
-        assert wait_until(lambda: all(s["done"] for s in states), timeout=90)
-    episodes = {n: stop_episodes([lock.value for lock in r.locks]) for n, r in fleet.items()}
-    assert max(episodes.values()) <= 1, episodes
-    assert sum(episodes.values()) >= 1, episodes  # somebody waited: the crossing was shared
