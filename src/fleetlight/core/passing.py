@@ -285,20 +285,21 @@ def holds(
 
 
 def keep_held(t: PairTable, r: Resolution) -> None:
-    """Release hysteresis across time (with ``Resolution.was_held``): a robot held at the
-    last update is released only if it will not have to stop again for the leaders it
-    follows. It stays held while, for some conflict still ahead of it, it would reach its
-    release point (``Motion.release_distance`` before the region) sooner than that leader
-    could leave the region, driving at its top speed from where it is now (a leader that
-    is itself held does not get nearer: its follower waits with it). Only crossings
-    count: regions at most four summed radii long on the leader's path. Where the two
-    share a stretch of path, the region moves up as its leader drives, and the follower
-    follows (holding it until the leader left the whole stretch would cost more than the
-    pulses it saves). Released
+    """Release hysteresis across crossings (with ``Resolution.was_held``): a robot held
+    at the last update is released only if it will not have to stop again at once for the
+    leaders it follows. It stays held while, for some conflict still ahead of it, it would
+    reach its release point (``Motion.release_distance`` before the region) sooner than
+    that leader could leave the region, driving at its top speed from where it is now (a
+    leader that is itself held gets no nearer, so its follower waits with it). Released
     earlier it would drive up to the region and be stopped again: a STOP pulse, or two
-    STOP episodes where one will do (four robots at a four-way crossing). It only ever
-    holds longer, never lets a robot go; its waits name the pairs, so the repairs see
-    them (a cycle they close is broken like any other)."""
+    STOP episodes where one will do (four robots at a four-way crossing).
+
+    Only crossings count: regions at most four summed radii long on the leader's path.
+    Where the two share a stretch of path, the region moves up as its leader drives and
+    the follower follows (holding it until the leader left the whole stretch would cost
+    more than the pulses it saves). It only ever holds longer, never lets a robot go; its
+    waits name the pairs, so the repairs see them (a cycle they close is broken like any
+    other)."""
     if not r.was_held:
         return
     m = t.motion
@@ -310,35 +311,31 @@ def keep_held(t: PairTable, r: Resolution) -> None:
         f = t.other(k, lead)
         if f in r.was_held and not m.occupant[f] and not m.occupant[lead]:
             follows.setdefault(f, []).append(k)
-    changed = True
-    while changed:  # holding one may hold the robots that follow it
-        changed = False
-        for f, ks in sorted(follows.items()):
-            if f in r.held:
-                continue
-            p, v = float(m.progress[f]), float(m.max_speed[f])
-            if v <= 0.0:
-                continue  # it cannot move anyway
-            behind = []
-            for k in ks:
-                lead = r.leader_of[k]
-                ahead = float(regions[k, t.side(k, f)]) - p - float(release[f])
-                if float(regions[k, t.side(k, f)]) <= p:
-                    continue  # already at or in the region: not held back from it
-                lead_v = float(m.max_speed[lead])
-                side = t.side(k, lead)
-                if float(ends[k, side] - regions[k, side]) > crossing * float(
-                    m.radius[f] + m.radius[lead]
-                ):
-                    continue  # a shared stretch: the region moves up as its leader drives
-                out = float(ends[k, side]) - float(m.progress[lead])
-                if lead_v <= 0.0 or ahead / v < out / lead_v:
-                    behind.append(k)
-            if behind:
-                r.held.add(f)
-                r.waits[f] = behind
-                r.stops.setdefault(f, min(float(regions[k, t.side(k, f)]) for k in behind))
-                changed = True
+    for f, ks in sorted(follows.items()):
+        if f in r.held:
+            continue
+        p, v = float(m.progress[f]), float(m.max_speed[f])
+        if v <= 0.0:
+            continue  # it cannot move anyway
+        behind = []
+        for k in ks:
+            lead = r.leader_of[k]
+            ahead = float(regions[k, t.side(k, f)]) - p - float(release[f])
+            if float(regions[k, t.side(k, f)]) <= p:
+                continue  # already at or in the region: not held back from it
+            lead_v = float(m.max_speed[lead])
+            side = t.side(k, lead)
+            if float(ends[k, side] - regions[k, side]) > crossing * float(
+                m.radius[f] + m.radius[lead]
+            ):
+                continue  # a shared stretch: the region moves up as its leader drives
+            out = float(ends[k, side]) - float(m.progress[lead])
+            if lead_v <= 0.0 or ahead / v < out / lead_v:
+                behind.append(k)
+        if behind:
+            r.held.add(f)
+            r.waits[f] = behind
+            r.stops.setdefault(f, min(float(regions[k, t.side(k, f)]) for k in behind))
 
 
 def holds_reference(
