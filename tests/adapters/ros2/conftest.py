@@ -102,13 +102,17 @@ def router() -> Iterator[Router]:
 
 @pytest.fixture
 def start_serve(router: Router) -> Iterator[Callable[..., Proc]]:
-    """Start ``fleetlight serve --ros2`` against the test's router (stopped at the end)."""
+    """Start ``fleetlight serve --ros2`` against the test's router (stopped at the end),
+    and wait until it says it is serving: the tests' bounds (15 s) are for what the
+    service does, not for its start-up (imports and numba's cache, longer on a cold
+    clone or a loaded machine)."""
     procs: list[Proc] = []
 
     def start(*extra: str) -> Proc:
         args = [sys.executable, "-m", "fleetlight", "serve", "--ros2", "--connect", router.endpoint]
         p = Proc([*args, "--status-every", "1", *extra])
         procs.append(p)
+        p.wait_for("serving ros2")
         return p
 
     yield start
