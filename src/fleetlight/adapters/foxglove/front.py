@@ -14,7 +14,9 @@ every frame unchanged, text as text and binary as binary, to and from the SDK's 
 loopback port of its own: one upstream connection for each client.
 
 It runs an asyncio loop on one thread of its own; :meth:`Front.close` closes every client
-(1001, going away) and returns once the thread has ended and the port is free.
+(1001, going away) and returns once the thread has ended and the port is free. The SDK's
+server drops what it has queued when it stops, so a view that wants its last scene seen
+waits first, with :meth:`Front.wait_forwarded`, until the front has passed it on.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import asyncio
 import contextlib
 import logging
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from websockets.asyncio.client import ClientConnection, connect
 from websockets.asyncio.server import Server, ServerConnection, serve
@@ -101,6 +103,8 @@ class Front:
         self._loop: asyncio.AbstractEventLoop | None = None
         self._stop: asyncio.Event | None = None
         self._lock = threading.Lock()
+        self._forwarded = threading.Condition(self._lock)
+        self._binary = 0
         self._clients = 0
         self.served = 0
         """Clients connected so far (each through to the upstream server)."""
@@ -121,6 +125,28 @@ class Front:
         """Clients connected now."""
         with self._lock:
             return self._clients
+
+    @property
+    def forwarded(self) -> int:
+        """Binary frames (the protocol's messageData, one per message and subscriber)
+        passed on to clients so far."""
+        with self._lock:
+            return self._binary
+
+    def wait_forwarded(self, n: int, timeout: float) -> bool:
+        """Wait until ``n`` binary frames in all have been passed on to clients, or no
+        client is left to pass them to, at most ``timeout`` seconds; whether they have."""
+        with self._forwarded:
+            done = self._forwarded.wait_for(
+                lambda: self._binary >= n or self._clients == 0, timeout
+            )
+            return done and self._binary >= n
+
+    def _passed_on(self, message: str | bytes) -> None:
+        if isinstance(message, bytes):
+            with self._forwarded:
+                self._binary += 1
+                self._forwarded.notify_all()
 
     def close(self) -> None:
         """Close every client and stop listening; idempotent. Returns when the thread has
@@ -187,12 +213,13 @@ class Front:
         try:
             await self._both_ways(client, upstream)
         finally:
-            with self._lock:
+            with self._forwarded:
                 self._clients -= 1
+                self._forwarded.notify_all()
             log.info("live view: %s left", peer)
 
     async def _both_ways(self, client: ServerConnection, upstream: ClientConnection) -> None:
-        down = asyncio.create_task(_copy(upstream, client))
+        down = asyncio.create_task(_copy(upstream, client, self._passed_on))
         up = asyncio.create_task(_copy(client, upstream))
         try:
             done, _ = await asyncio.wait((down, up), return_when=asyncio.FIRST_COMPLETED)
@@ -215,9 +242,14 @@ def _name(address: object) -> str:
 
 
 async def _copy(
-    source: ServerConnection | ClientConnection, sink: ServerConnection | ClientConnection
+    source: ServerConnection | ClientConnection,
+    sink: ServerConnection | ClientConnection,
+    sent: Callable[[str | bytes], None] | None = None,
 ) -> None:
-    """Every message of ``source`` on to ``sink`` as it came (str: text, bytes: binary)."""
+    """Every message of ``source`` on to ``sink`` as it came (str: text, bytes: binary),
+    each one then given to ``sent``."""
     with contextlib.suppress(ConnectionClosed):
         async for message in source:
             await sink.send(message)
+            if sent is not None:
+                sent(message)

@@ -97,6 +97,9 @@ class Address:
 
 DEFAULT_ADDRESS = Address()
 
+_LAST_SCENE_S = 2.0
+"""Longest wait, on closing, for what was published to have reached the clients."""
+
 
 def sim_poses(sim: Simulation) -> list[RobotPose]:
     """The simulation's robots as the view sees them (finished robots have no path)."""
@@ -196,6 +199,7 @@ class LiveView:
         self._cell = cell
         self._lock = threading.Lock()
         self._subscribers: dict[str, int] = {}
+        self._messages = 0  # messageData frames the server was given for its subscribers
         self._map_due = threading.Event()
         self._ids: frozenset[str] = frozenset()
         self._poses: dict[str, RobotPose] = {}
@@ -318,9 +322,11 @@ class LiveView:
             self._map.log(
                 map_grid(self._occupied, t=t, frame=self.frame, cell=self._cell), log_time=ns
             )
+            self._count_sent(MAP_TOPIC)
         update, self._ids = scene_update(scene, self._ids)
         self._scene.log(update, log_time=ns)
         self._status.log(scene.status.to_json(), log_time=ns)
+        self._count_sent(SCENE_TOPIC, STATUS_TOPIC)
         self.scenes += 1
         self.last = scene
         return scene
@@ -331,8 +337,12 @@ class LiveView:
         if self._closed:
             return
         self._closed = True
-        # the SDK's server first: it closes each upstream connection after what it has
-        # sent, so each client gets the last scene before the front passes the close on
+        # the SDK's server drops what it still has queued when it stops: first wait (a
+        # bounded time: a client may have left or lagged, its messages dropped) until the
+        # front has passed on every message published, so each client gets the last scene
+        with self._lock:
+            published = self._messages
+        self._front.wait_forwarded(published, timeout=_LAST_SCENE_S)
         try:
             self._server.stop()
         finally:
@@ -352,6 +362,12 @@ class LiveView:
     def _due(self) -> bool:
         # nobody looking: nothing to build (the events are still collected)
         return self._watched() and self._limit.due(self.clock())
+
+    def _count_sent(self, *topics: str) -> None:
+        """A message was logged on each of ``topics``: the server sends one to each of
+        the topic's subscribers."""
+        with self._lock:
+            self._messages += sum(self._subscribers.get(t, 0) for t in topics)
 
     def _subscribed(self, topic: str, delta: int) -> None:
         with self._lock:
