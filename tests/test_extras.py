@@ -1,11 +1,13 @@
 """Each extra installs and runs its commands on its own, in a fresh venv (issue 21).
 
-One venv holds fleetlight with no extra (the core); each extra gets a venv of its own that
-sees the core's packages through a ``.pth`` file and installs ``fleetlight[extra]`` with
-pip: pip then installs only what the extra adds, which is what it must bring. A command of
-another extra then ends in one line naming ``pip install 'fleetlight[...]'``.
+One venv holds fleetlight with no extra (the core); each extra gets a venv of its own with
+``fleetlight[extra]`` and nothing else. A command of another extra then ends in one line
+naming ``pip install 'fleetlight[...]'``.
 
-Slow (pip installs; PyPI or a pip cache); each venv is made once per session.
+The venvs are made with uv (a dev dependency: seconds each, from its cache) where it is
+installed, else with ``venv`` and pip, each extra's venv then seeing the core's packages
+through a ``.pth`` file so pip installs only what the extra adds (over a minute for the
+core alone). Slow either way (PyPI or a cache); each venv is made once per session.
 """
 
 from __future__ import annotations
@@ -52,7 +54,11 @@ class Venv:
         return Path(out.stdout.strip())
 
     def run(self, *args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-        env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+        # bytecode is written (uv does not compile it on install, and where
+        # PYTHONDONTWRITEBYTECODE is set each command would compile numpy, scipy and
+        # pandas again: seconds each)
+        drop = ("PYTHONPATH", "VIRTUAL_ENV", "PYTHONDONTWRITEBYTECODE")
+        env = {k: v for k, v in os.environ.items() if k not in drop}
         env["COLUMNS"] = "200"
         return subprocess.run(
             [str(self.python), *args],
@@ -68,9 +74,29 @@ class Venv:
         return self.run("-m", "fleetlight", *args, cwd=cwd)
 
 
+def _uv() -> str | None:
+    try:
+        import uv
+    except ImportError:
+        return shutil.which("uv")
+    return str(uv.find_uv_bin())
+
+
 def _make(root: Path, target: str, core: Venv | None = None) -> Venv:
-    subprocess.run([sys.executable, "-m", "venv", str(root)], check=True, timeout=INSTALL_TIMEOUT)
+    uv = _uv()
     venv = Venv(root)
+    if uv is not None:
+        for args in (
+            ["venv", "-q", "--python", sys.executable, str(root)],
+            ["pip", "install", "-q", "--python", str(venv.python), "-e", target],
+        ):
+            proc = subprocess.run(
+                [uv, *args], capture_output=True, text=True, timeout=INSTALL_TIMEOUT, check=False
+            )
+            if proc.returncode != 0:
+                pytest.fail(f"uv {' '.join(args)} failed:\n{proc.stderr[-3000:]}")
+        return venv
+    subprocess.run([sys.executable, "-m", "venv", str(root)], check=True, timeout=INSTALL_TIMEOUT)
     if core is not None:
         (venv.site / "_fleetlight_core.pth").write_text(f"{core.site}\n")
     proc = venv.run("-m", "pip", "install", "-q", "-e", target)
