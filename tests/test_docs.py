@@ -116,7 +116,8 @@ def test_the_readme_is_a_short_front_page_that_starts_with_the_two_commands() ->
     commands = [line.split("#", 1)[0].strip() for line in first.group(1).splitlines()]
     assert commands == [
         "pip install . && fleetlight reproduce",
-        'pip install -e ".[test]" && python -m pytest',
+        'pip install -e ".[test]" && python -m pytest -n auto -m "not network"'
+        " && python -m pytest -m network",
     ]
     # nothing but prose before them: they are the first thing a newcomer types
     assert text.index("```bash") == text.index("```")
