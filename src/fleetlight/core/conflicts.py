@@ -27,7 +27,7 @@ from fleetlight.core import _kernels
 from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
 from fleetlight.core.entries import EntryTable
-from fleetlight.core.geometry import segment_segment
+from fleetlight.core.near_pairs import near_segment_pairs, within_reach
 from fleetlight.core.paths import PathGeometry, TimeTables
 from fleetlight.core.segments import SegmentTable
 from fleetlight.core.spatial_hash import SpatialHash
@@ -45,67 +45,6 @@ class Conflict:
     distances: tuple[float, float] = (0.0, 0.0)
     """How far each robot still is, along its own path, from where the conflict region
     begins for it (length units; <= 0: it is in the region)."""
-
-
-def near_segment_pairs(
-    seg: SegmentTable, query: IntArray
-) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray]:
-    """Every pair (query segment, any segment of the table) closer than the sum of their
-    owners' radii, found at once with a uniform grid over segment midpoints (cell =
-    the largest reach plus the longest segment, so near pairs lie in neighbouring cells).
-
-    Returns global segment indices (q, d), distances and the closest-point parameters
-    along each; pairs of a robot with itself are included (the caller drops them).
-    """
-    if len(query) == 0 or len(seg.owner) == 0:
-        zi, zf = np.zeros(0, dtype=np.int64), np.zeros(0)
-        return zi, zi, zf, zf, zf
-    a, b = seg.a, seg.b
-    rad = seg.radius[seg.owner]
-    seg_len = np.hypot(*(b - a).T)
-    cell = float(2 * rad.max() + seg_len.max()) + 1e-9
-    mid = (a + b) / 2
-    cxy = np.floor(mid / cell).astype(np.int64)
-    cxy -= cxy.min(axis=0)
-    width = int(cxy[:, 1].max()) + 3
-    key = (cxy[:, 0] + 1) * width + (cxy[:, 1] + 1)
-    order = np.argsort(key, kind="stable")
-    skey = key[order]
-    qk = key[query]
-    qs, ds = [], []
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            k = qk + dx * width + dy
-            lo = np.searchsorted(skey, k, side="left")
-            hi = np.searchsorted(skey, k, side="right")
-            cnt = hi - lo
-            tot = int(cnt.sum())
-            if tot == 0:
-                continue
-            rep = np.repeat(np.arange(len(query)), cnt)
-            pos = np.repeat(lo - (np.cumsum(cnt) - cnt), cnt) + np.arange(tot)
-            qs.append(query[rep])
-            ds.append(order[pos])
-    if not qs:
-        zi, zf = np.zeros(0, dtype=np.int64), np.zeros(0)
-        return zi, zi, zf, zf, zf
-    return within_reach(seg, np.concatenate(qs), np.concatenate(ds))
-
-
-def within_reach(
-    seg: SegmentTable, qi: IntArray, di: IntArray
-) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray]:
-    """Of candidate segment pairs (rows ``qi``, ``di``), those of two different robots
-    closer than the sum of their radii, with distances and closest-point parameters
-    (boxes within reach first, in a kernel; then the exact distance on the few left)."""
-    a, b = seg.a, seg.b
-    owner = seg.owner
-    box = _kernels.reach_boxes(qi, di, owner, seg.radius, a[:, 0], a[:, 1], b[:, 0], b[:, 1])
-    qi, di = qi[box], di[box]
-    reach = seg.radius[owner[qi]] + seg.radius[owner[di]]
-    d, s, t = segment_segment(a[qi], b[qi], a[di], b[di])
-    near = d < reach
-    return qi[near], di[near], d[near], s[near], t[near]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -380,26 +319,45 @@ class ConflictIndex:
         """Conflicts now. Arrays are indexed by slot: progress is the arc length of each
         robot along its path, speeds its current and nominal speed. ``timed``: robots (by
         slot) that reported their own arrival times; they replace ``estimator`` for them."""
-        entries = self._entries
-        if entries.live == 0:
+        if self._entries.live == 0:
             return ConflictSet.empty()
-        a, b = entries.a, entries.b
-        occ = self.segments.occupant
+        active, hit, ta, tb, groups = self._hits(
+            progress, speed, max_speed, threshold, estimator, latch, timed
+        )
+        if not len(groups):
+            return ConflictSet.empty()
+        return self._regions(groups, active, hit, ta, tb, progress)
+
+    def _hits(
+        self,
+        progress: FloatArray,
+        speed: FloatArray,
+        max_speed: FloatArray,
+        threshold: float,
+        estimator: ArrivalEstimator,
+        latch: bool,
+        timed: TimeTables | None,
+    ) -> tuple[BoolArray, BoolArray, FloatArray, FloatArray, IntArray]:
+        """Per entry: still ahead of both robots (``active``), in conflict now (``hit``),
+        and the two arrival times; and the pairs' blocks with a hit (``groups``). The
+        compiled pass for the nominal-speed estimator, numpy for any other or for robots
+        with their own arrival times."""
+        entries = self._entries
         if type(estimator) is NominalSpeedArrival and not timed:
             m = entries.used
             active, hit = np.empty(m, dtype=bool), np.empty(m, dtype=bool)
             ta, tb = np.empty(m), np.empty(m)
             hit_groups = np.empty(entries.n_blocks, dtype=np.int64)
             n_hit = _kernels.entry_pass(
-                a,
-                b,
+                entries.a,
+                entries.b,
                 entries.sa,
                 entries.sb,
                 entries.end_a,
                 entries.end_b,
                 entries.alive,
                 entries.latched,
-                occ,
+                self.segments.occupant,
                 progress,
                 max_speed,
                 threshold,
@@ -411,16 +369,28 @@ class ConflictIndex:
                 entries.group,
                 hit_groups,
             )
-            groups = hit_groups[:n_hit]
-        else:
-            active, hit, ta, tb = self._entry_pass(
-                progress, speed, max_speed, threshold, estimator, latch, timed
-            )
-            groups = np.unique(entries.group[hit])
-            if latch:
-                entries.set_latched(hit)
-        if not len(groups):
-            return ConflictSet.empty()
+            return active, hit, ta, tb, hit_groups[:n_hit]
+        active, hit, ta, tb = self._entry_pass(
+            progress, speed, max_speed, threshold, estimator, latch, timed
+        )
+        groups = np.unique(entries.group[hit])
+        if latch:
+            entries.set_latched(hit)
+        return active, hit, ta, tb, groups
+
+    def _regions(
+        self,
+        groups: IntArray,
+        active: BoolArray,
+        hit: BoolArray,
+        ta: FloatArray,
+        tb: FloatArray,
+        progress: FloatArray,
+    ) -> ConflictSet:
+        """The conflicts of the pairs in ``groups`` (blocks with a hit), from the entries'
+        flags and arrival times of :meth:`_hits`."""
+        entries = self._entries
+        a, b = entries.a, entries.b
         # The conflict's box covers the whole overlap the timely entries belong to: the
         # run of consecutive segments of a (ahead of both robots) around them. Boxes of
         # only the timely entries would breathe with the estimates from step to step.

@@ -63,6 +63,33 @@ class Fleet:
         return bool(dist < reach and arc > after + 0.5 * seg.radius[y])
 
 
+def _members_at(
+    clusters: Clusters,
+    stops: FloatArray,
+    pos: FloatArray,
+    names: Sequence[str | None],
+    held: Sequence[frozenset[str]],
+) -> tuple[IntArray, IntArray, BoolArray, BoolArray, FloatArray, BoolArray]:
+    """Where each cluster member is: its slot and cluster; inside its zone's stop area
+    (or ``held`` there at the last update); inside the box; its distance to the box's
+    centre; and per cluster, whether any member is inside the box (occupied)."""
+    boxes = clusters.boxes
+    mem = np.flatnonzero(clusters.label >= 0)
+    lab = clusters.label[mem]
+    p = pos[mem]
+    in_stop = inside(p, stops[lab])
+    in_stop |= np.array(
+        [str(names[m]) in held[c] for m, c in zip(mem.tolist(), lab.tolist(), strict=True)],
+        dtype=bool,
+    )
+    in_box = inside(p, boxes[lab])
+    centre = (boxes[:, :2] + boxes[:, 2:]) / 2
+    dist = np.hypot(*(p - centre[lab]).T)
+    occupied = np.zeros(len(clusters.members), dtype=bool)
+    np.logical_or.at(occupied, lab, in_box)
+    return mem, lab, in_stop, in_box, dist, occupied
+
+
 def zone_queues(
     clusters: Clusters,
     found: ConflictSet,
@@ -95,21 +122,9 @@ def zone_queues(
         stop_margin_diameters=stop_margin_diameters,
         reach=fleet.brake_reach,
     )
-    mem = np.flatnonzero(clusters.label >= 0)
-    lab = clusters.label[mem]
-    p = pos[mem]
-    in_stop = inside(p, stops[lab])
-    held = [held_before.get(zone_ids[c], frozenset()) for c in range(nc)]
-    in_stop |= np.array(
-        [str(names[m]) in held[c] for m, c in zip(mem.tolist(), lab.tolist(), strict=True)],
-        dtype=bool,
+    mem, lab, in_stop, in_box, dist, occupied = _members_at(
+        clusters, stops, pos, names, [held_before.get(z, frozenset()) for z in zone_ids[:nc]]
     )
-    in_box = inside(p, boxes[lab])
-    centre = (boxes[:, :2] + boxes[:, 2:]) / 2
-    dist = np.hypot(*(p - centre[lab]).T)
-    occupied = np.zeros(nc, dtype=bool)
-    np.logical_or.at(occupied, lab, in_box)
-
     cand = mem[in_stop]
     cand_lab = lab[in_stop]
     reach = np.maximum(horizon * fleet.max_speed, 2 * seg.radius)
