@@ -25,39 +25,27 @@ A trial is a pure function of (scenario, mode, configs); nothing here is random.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import time
 from collections.abc import Callable, Collection, Mapping
-from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
 from fleetlight.core import Coordinator, CoordinatorConfig, Signal, Zone
-from fleetlight.core._typing import Box, FloatArray, readonly
+from fleetlight.core._typing import Box, FloatArray
 from fleetlight.core.guidance import GuidanceConfig, TrafficField
-from fleetlight.nav import (
-    DWA,
-    MoveCosts,
-    brake,
-    mark_boxes,
-    mark_discs,
-    path_length,
-    plan_path,
-    scan_points,
-)
-from fleetlight.nav import step as unicycle_step
+from fleetlight.nav import DWA, MoveCosts, path_length
 from fleetlight.sim.config import SimConfig
 from fleetlight.sim.lifelong import TaskLedger, TaskSource
 from fleetlight.sim.metrics import ContactTracker, DeadlockDetector, RobotTotals, trial_result
+from fleetlight.sim.navigation import _Clock, _RobotNavigation
 from fleetlight.sim.results import Mode, TrialResult
 from fleetlight.sim.scenario import Scenario
+from fleetlight.sim.static_layer import StaticLayer, _static_layer
+from fleetlight.sim.views import RobotView
 from fleetlight.sim.world import World
 
 __all__ = ["PHASES", "RobotView", "Simulation", "StaticLayer", "run"]
-
-_Clock = Callable[[], float]
 
 PHASES = ("coordination", "lidar", "dwa", "kinematics", "planning", "metrics")
 """Phases whose wall time ``Simulation(timing=True)`` accumulates in ``phase_times``."""
@@ -71,94 +59,12 @@ def _steps(seconds: float, dt: float) -> int:
     return max(0, math.ceil(seconds / dt - _EPS))
 
 
-class StaticLayer:
-    """The static map's obstacle boxes near a position, for DWA (a Nav2 costmap's static layer).
-
-    The 90-degree LIDAR cannot see a pillar corner beside a turning robot, so robots clipped
-    pillars. A robot has the static map (it plans A* on it), so DWA also gets the map's
-    boxes (``world.boxes``, exact geometry) within its ``reach``, like the static layer of a
-    Nav2 local costmap. For every grid cell the boxes that come within ``reach`` of the
-    cell (a superset of those within ``reach`` of any position in it) are precomputed once,
-    stored contiguously, so a query is a slice (a view, no copy); DWA keeps the exact ones.
-
-    >>> layer = StaticLayer(World.paper(), reach=7.5)
-    >>> layer.near(14.5, 14.5).shape[1], len(layer.near(14.5, 14.5)) < len(World.paper().boxes)
-    (4, True)
-    """
-
-    __slots__ = ("_boxes", "_first", "_height", "_width", "boxes", "reach")
-
-    def __init__(self, world: World, reach: float) -> None:
-        if not reach >= 0.0:
-            raise ValueError(f"reach must be >= 0, got {reach}")
-        self.boxes = readonly(np.ascontiguousarray(world.boxes, dtype=np.float64))
-        """Every box of the world, ``(K, 4)`` ``xmin, ymin, xmax, ymax``."""
-        self.reach = reach
-        w, h = self._width, self._height = world.width, world.height
-        # Box b grown by `reach` on every side covers cells [c0, c1] x [r0, r1]: the cells
-        # from which it may lie within `reach` (a square, so a superset of the disc).
-        b = self.boxes
-        c0 = np.clip(np.floor(b[:, 0] - reach), 0, w - 1).astype(np.int64)
-        c1 = np.clip(np.floor(b[:, 2] + reach), 0, w - 1).astype(np.int64)
-        r0 = np.clip(np.floor(b[:, 1] - reach), 0, h - 1).astype(np.int64)
-        r1 = np.clip(np.floor(b[:, 3] + reach), 0, h - 1).astype(np.int64)
-        cells = [
-            (np.arange(ra, rb + 1)[:, None] * w + np.arange(ca, cb + 1)[None, :]).ravel()
-            for ca, cb, ra, rb in zip(
-                c0.tolist(), c1.tolist(), r0.tolist(), r1.tolist(), strict=True
-            )
-        ]
-        cell = np.concatenate(cells) if cells else np.empty(0, dtype=np.int64)
-        box = np.repeat(np.arange(len(b)), [len(c) for c in cells])
-        order = np.argsort(cell, kind="stable")  # by cell, boxes in world order within it
-        self._first = np.searchsorted(cell[order], np.arange(w * h + 1))
-        self._boxes = readonly(np.ascontiguousarray(b[box[order]]))
-
-    def near(self, x: float, y: float) -> FloatArray:
-        """Boxes ``(m, 4)``, read-only, including every box within ``reach`` of ``(x, y)``."""
-        col, row = math.floor(x), math.floor(y)
-        if not (0 <= col < self._width and 0 <= row < self._height):
-            return self.boxes  # off the map (not possible inside border walls): all of them
-        c = row * self._width + col
-        return self._boxes[self._first[c] : self._first[c + 1]]
-
-
-@functools.lru_cache(maxsize=16)
-def _static_layer(world: World, reach: float) -> StaticLayer:
-    # Worlds are immutable and hashable: every trial on the same map shares one layer.
-    return StaticLayer(world, reach)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
-class RobotView:
-    """A read-only snapshot of one robot for viewers (cells, radians, cells/s)."""
-
-    index: int
-    robot_id: str
-    """The id it reports to the coordinator."""
-    x: float
-    y: float
-    theta: float
-    v: float
-    omega: float
-    radius: float
-    goal: tuple[float, float]
-    path: FloatArray
-    """Its current global path (n, 2), read-only."""
-    reached: bool
-    signal: Signal | None
-    """The coordinator's last answer; None without a coordinator."""
-    held: bool
-    """Held by STOP this step (braking or waiting)."""
-    replans: int
-
-
 SignalSource = Callable[["Simulation"], Mapping[str, Signal]]
 """Where a hybrid trial's signals come from when its coordinator runs elsewhere: called
 once per step with the simulation (read ``robots``), returns the signal per robot id."""
 
 
-class Simulation:
+class Simulation(_RobotNavigation):
     """One trial of ``scenario`` under ``mode``, advanced step by step.
 
     >>> sim = Simulation(Scenario.paper(2, seed=1), "hybrid")
@@ -488,111 +394,6 @@ class Simulation:
         if clock:
             self.phase_times["coordination"] += clock() - t0
 
-    def _drive(self, clock: _Clock | None) -> FloatArray:
-        """Each unfinished robot's command and unicycle step; returns the new (n, 5) state."""
-        s = self._state
-        new = s.copy()
-        discs = np.column_stack([s[:, :2], self._radius])
-        lid = self._config.lidar
-        dt, limits = self._dt, self._limits
-        parked = s[self._reached, :2]
-        r_parked = self._radius[self._reached][:, None]
-        parked_boxes = np.hstack([parked - r_parked, parked + r_parked])
-        # Robots the LIDAR can see at all: centres within range plus both radii. One (n, n)
-        # distance pass per step (a few microseconds per robot at 200 robots).
-        rel = s[:, None, :2] - s[None, :, :2]
-        seen = np.hypot(rel[..., 0], rel[..., 1]) < (
-            lid.max_range + self._radius[:, None] + self._radius[None, :]
-        )
-        for i in np.flatnonzero(~self._reached).tolist():
-            si = s[i]
-            if self._held[i]:
-                # STOP: brake within the acceleration limits and hold (Section 3).
-                v, w = brake(si, dt, limits)
-            else:
-                t0 = clock() if clock else 0.0
-                others = self._others[i]
-                pts = scan_points(
-                    si[0], si[1], si[2], np.array(self._lidar_boxes.near(si[0], si[1])),
-                    discs[others[seen[i, others]]], lid.n_rays, lid.fov, lid.max_range,
-                )  # fmt: skip
-                near = None if self._static is None else self._static.near(si[0], si[1])
-                if near is not None and len(parked):
-                    # robots parked at their goal are part of the static picture too (a
-                    # costmap's obstacle layer keeps what it has seen): beside the robot,
-                    # in the LIDAR's blind spot, DWA still avoids them
-                    d = np.hypot(parked[:, 0] - si[0], parked[:, 1] - si[1])
-                    close = (d < self._dwa.reach + 3 * self._radius.max()) & (d > 1e-9)
-                    if close.any():
-                        near = np.vstack([near, parked_boxes[close]])
-                t1 = clock() if clock else 0.0
-                cmd = self._dwa.control(si, self._paths[i], pts, near)
-                v, w = cmd.v, cmd.omega
-                if clock:
-                    t2 = clock()
-                    self.phase_times["lidar"] += t1 - t0
-                    self.phase_times["dwa"] += t2 - t1
-            t3 = clock() if clock else 0.0
-            new[i] = unicycle_step(si, v, w, dt, limits)
-            if clock:
-                self.phase_times["kinematics"] += clock() - t3
-        return new
-
-    def _check_goals(self) -> None:
-        """Goal reached: centre within ``goal_tolerance`` (the public baseline); it stops."""
-        active = ~self._reached
-        d = self._state[:, :2] - self._goal
-        now_reached = active & (np.hypot(d[:, 0], d[:, 1]) < self._config.goal_tolerance)
-        if now_reached.any():
-            self._reached |= now_reached
-            self._reach_step[now_reached] = self._step_count
-            if self._tasks is not None:
-                self._next_tasks(now_reached)
-                now_reached &= self._reached  # those left without a task park
-            # Arrived: stands still where it is from now on (an obstacle for the others).
-            self._state[now_reached, 3:] = 0.0
-
-    def _next_tasks(self, reached: npt.NDArray[np.bool_]) -> None:
-        """Lifelong: every robot in ``reached`` finishes its task and takes the next one,
-        planned on the static map (a new task, not a replan); without one it parks."""
-        assert self._tasks is not None
-        assert self._ledger is not None
-        for i in np.flatnonzero(reached).tolist():
-            self._ledger.finish(i, self._step_count)
-            s = self._state[i]
-            goal = self._tasks.next_goal(i, float(s[0]), float(s[1]))
-            if goal is None:
-                continue
-            self._goal[i] = goal
-            self._reached[i] = False
-            self._paths[i] = self._initial_plan(i)
-            self._plans[i] += 1
-            self._count_plan(i)
-            self._stuck[i] = 0
-            self._ledger.start(
-                i, goal, self._step_count, length=self._free_length(i, self._paths[i])
-            )
-        self._views = None
-
-    def _patience(self, clock: _Clock | None) -> None:
-        """Replan every robot stuck for its patience (paper Section 4.1: 3-6 s).
-
-        Stuck = slower than ``stuck_speed`` with a goal left and not held by STOP; waiting on
-        STOP resets the timer, so a held robot never replans.
-        """
-        still = np.abs(self._state[:, 3]) < self._config.stuck_speed
-        stuck = still & ~self._reached & ~self._held
-        self._stuck = np.where(stuck, self._stuck + 1, 0)
-        due = np.flatnonzero(self._stuck >= self._patience_steps)
-        if due.size == 0:
-            return
-        t0 = clock() if clock else 0.0
-        for i in due.tolist():
-            self._replan(i)
-            self._patience_replans[i] += 1
-        if clock:
-            self.phase_times["planning"] += clock() - t0
-
     def replan(self, robot_id: str, avoid: tuple[Box, ...]) -> None:
         """A coordinator's replan request reaching robot ``robot_id`` from elsewhere (a
         wire): a new path around ``avoid`` now, counted as a requested replan. Ignored for
@@ -601,118 +402,6 @@ class Simulation:
         if not self._reached[i]:
             self._replan(i, avoid=avoid)
             self._requested_replans[i] += 1
-
-    def _replan(self, i: int, avoid: tuple[Box, ...] = ()) -> None:
-        """A* around the other robots' current discs (radius ``planner.robot_block_radius``)
-        and the boxes ``avoid`` (a coordinator's replan request; the cells around the robot
-        itself stay free so that it can leave); if that finds none, around ``avoid`` on the
-        static map alone, then around the discs alone, then the static-map path (the public
-        baseline's rule). Always counted by the caller."""
-        others = self._state[self._others[i], :2]
-        discs = np.column_stack(
-            [others, np.full(len(others), self._config.planner.robot_block_radius)]
-        )
-        around = mark_discs(self._inflated, discs)
-        path = None
-        if avoid:
-            blocked = mark_boxes(around, np.array(avoid, dtype=np.float64))
-            s = self._state[i]
-            # the robot's own surroundings stay as the static map has them, so it can leave
-            free = mark_discs(np.zeros_like(blocked), np.array([[s[0], s[1], self._radius[i]]]))
-            path = self._plan(i, np.where(free, self._inflated, blocked))
-            if path is None:  # the other robots' discs close every way round: moving
-                # robots make way, so plan around the region on the static map alone
-                alone = mark_boxes(self._inflated, np.array(avoid, dtype=np.float64))
-                path = self._plan(i, np.where(free, self._inflated, alone))
-        if path is None:
-            path = self._plan(i, around)
-        if path is None:
-            path = self._plan(i, self._inflated)
-        if path is not None:  # else the goal is walled off: keep following the old path
-            self._paths[i] = path
-        self._plans[i] += 1
-        self._count_plan(i)
-        self._stuck[i] = 0
-        self._views = None
-
-    def _plan(self, i: int, blocked: npt.NDArray[np.bool_]) -> FloatArray | None:
-        """A* (8-connected, octile; the public baseline) from robot ``i``'s position to its goal
-        on ``blocked``, as a read-only (n, 2) polyline; None if the goal is unreachable."""
-        s = self._state[i]
-        path = plan_path(
-            blocked,
-            (float(s[0]), float(s[1])),
-            (float(self._goal[i, 0]), float(self._goal[i, 1])),
-            self._move_costs(i),
-        )
-        return None if path is None else readonly(path)
-
-    def _move_costs(self, i: int) -> MoveCosts | None:
-        """Robot ``i``'s extra move costs: the one-way rules and the traffic field's price
-        of the others' planned flows (not its own), by window of arrival at its top speed."""
-        if self._field is None or self._guidance is None:
-            return self._one_way
-        return MoveCosts(
-            cell=self._guidance.cell,
-            dynamic=self._field.cost(exclude=self._ids[i]),
-            static=None if self._one_way is None else self._one_way.static,
-            window_length=self._guidance.window * self._limits.max_speed,
-        )
-
-    def _count_plan(self, i: int) -> None:
-        """Guidance: robot ``i``'s new plan counted in the traffic field at once (the
-        robots planning after it in the same step see it)."""
-        if self._field is None:
-            return
-        s = self._state[i]
-        self._field.set_path(
-            self._ids[i],
-            self._paths[i],
-            now=self.t,
-            speed=self._limits.max_speed,
-            version=int(self._plans[i]),
-            position=(float(s[0]), float(s[1])),
-        )
-
-    def _count_flows(self, clock: _Clock | None) -> None:
-        """Guidance: the traffic field brought up to date with every robot's report (its
-        position and plan; robots at their goal have none)."""
-        if self._field is None:
-            return
-        t0 = clock() if clock else 0.0
-        n = len(self._ids)
-        self._field.update(
-            self._ids,
-            self._state[:, :2],
-            [None if self._reached[i] else self._paths[i] for i in range(n)],
-            now=self.t,
-            speeds=np.full(n, self._limits.max_speed),
-            versions=self._plans.tolist(),
-        )
-        if clock:
-            self.phase_times["planning"] += clock() - t0
-
-    def _free_length(self, i: int, path: FloatArray) -> float:
-        """The length (cells) of robot ``i``'s task on the static map alone: its free-flow
-        route, for the efficiency figure (the first plan itself when nothing prices it)."""
-        if self._field is None and self._one_way is None:
-            return path_length(path)
-        s = self._state[i]
-        free = plan_path(
-            self._inflated,
-            (float(s[0]), float(s[1])),
-            (float(self._goal[i, 0]), float(self._goal[i, 1])),
-        )
-        return path_length(path if free is None else free)
-
-    def _initial_plan(self, i: int) -> FloatArray:
-        """The first global path on the static inflated map; when there is none (a hand-built
-        scenario with a walled-off goal) the straight segment to the goal, so that the trial
-        still runs and the robot times out honestly."""
-        path = self._plan(i, self._inflated)
-        if path is None:
-            path = readonly(np.array([self._state[i, :2], self._goal[i]], dtype=np.float64))
-        return path
 
     def _view(self, i: int) -> RobotView:
         s = self._state[i]
