@@ -14,11 +14,11 @@ from fleetlight.nav.dwa import (
     DWAEvaluation,
     DWAMode,
     DWAResult,
-    _segment_box_distance_reference,
     evaluate,
     select_target,
     window_samples,
 )
+from fleetlight.nav.dwa_reference import _segment_box_distance_reference
 from fleetlight.nav.grid import inflate
 from fleetlight.nav.kinematics import UnicycleLimits, brake, dynamic_window, step
 from fleetlight.nav.lidar import scan_points
