@@ -30,7 +30,7 @@ from fleetlight.cli.progress import progress
 if TYPE_CHECKING:
     from fleetlight.adapters.foxglove.live import LiveView
     from fleetlight.duckietown.maps import Town
-    from fleetlight.duckietown.sim import TownSim
+    from fleetlight.duckietown.sim import TownResult, TownSim
 
 __all__ = ["duckietown"]
 
@@ -125,6 +125,18 @@ def duckietown(
     ),
 ) -> None:
     """The Duckietown demo: pre-defined intersections granted first come, first served."""
+    path, town = _town(map_, compatible)
+    _check_outputs(gif, foxglove, camera, frames)
+    if frames is not None:
+        _on_frames(town, frames, fps, markers, anchors, dictionary, robots, gif, as_json)
+        return
+    _check_frames_only(markers, anchors, fps, dictionary)
+    result, extra = _simulate(town, robots, seed, duration, gif, camera, foxglove)
+    _print_town_result(path, result, extra, robots, duration, seed, gif, as_json)
+
+
+def _town(map_: str, compatible: bool) -> tuple[Path, Town]:
+    """``--map``: the file, or the shipped map of that name; and its town (CLI errors)."""
     from fleetlight.duckietown.maps import MapError, example_map, example_maps, load_town
 
     path = Path(map_)
@@ -138,15 +150,25 @@ def duckietown(
         town = load_town(path, compatible="disjoint" if compatible else "none")
     except MapError as e:
         raise CliError(f"--map: {e}") from None
+    return path, town
+
+
+def _check_outputs(
+    gif: Path | None, foxglove: str | None, camera: bool, frames: Path | None
+) -> None:
+    """``--gif`` names a GIF in a folder that exists; ``--foxglove`` is for the simulated run."""
     if gif is not None and gif.suffix.lower() != ".gif":
         raise CliError(f"--gif {gif}: the file name must end in .gif")
     if gif is not None and not (gif.parent if str(gif.parent) else Path(".")).is_dir():
         raise CliError(f"--gif {gif}: directory {gif.parent} does not exist")
     if foxglove is not None and (camera or gif is not None or frames is not None):
         raise CliError("--foxglove shows the simulated run: leave out --camera, --gif, --frames")
-    if frames is not None:
-        _on_frames(town, frames, fps, markers, anchors, dictionary, robots, gif, as_json)
-        return
+
+
+def _check_frames_only(
+    markers: str | None, anchors: str | None, fps: float, dictionary: str
+) -> None:
+    """Without ``--frames``: none of its options given (their defaults aside)."""
     given = [
         option
         for option, value in (
@@ -161,6 +183,18 @@ def duckietown(
         # Rendered frames carry the shipped markers (10 + i, anchors at the corners).
         raise CliError(f"{given[0]} applies to --frames (real camera frames) only")
 
+
+def _simulate(
+    town: Town,
+    robots: int,
+    seed: int,
+    duration: float,
+    gif: Path | None,
+    camera: bool,
+    foxglove: str | None,
+) -> tuple[TownResult, dict[str, Any]]:
+    """A seeded trial: through rendered camera frames (``--camera`` / ``--gif``), else on
+    the true poses (with ``--foxglove``'s live view); its result and the extra figures."""
     if camera or gif is not None:
         try:
             from fleetlight.duckietown.loop import run_rendered
@@ -193,6 +227,20 @@ def duckietown(
             if view is not None:
                 view.close()
         extra = {}
+    return result, extra
+
+
+def _print_town_result(
+    path: Path,
+    result: TownResult,
+    extra: dict[str, Any],
+    robots: int,
+    duration: float,
+    seed: int,
+    gif: Path | None,
+    as_json: bool,
+) -> None:
+    """The trial's figures: one JSON object (``--json``), else one line (and the GIF's)."""
     d = result.to_dict()
     d.update(extra, map=str(path))
     if as_json:

@@ -6,6 +6,7 @@ besides (paused, zone requests, action states); :func:`footprint_from_factsheet`
 :func:`connection_from_json` read the other robot topics. Out: builders of
 ``instantActions`` (``startPause`` / ``stopPause`` and fleetlight's replan request),
 ``responses`` and ``connection`` (what a robot sends besides: :mod:`.robot_messages`).
+The builders live in :mod:`.builders`, the values in :mod:`.values`; both re-exported here.
 
 Units: metres, seconds, radians. Wall-clock times are POSIX seconds; a state's ETAs are
 taken relative to the state's own ``timestamp`` and placed on the coordinator's clock at
@@ -19,21 +20,44 @@ the message's arrival (``received``), so a robot whose clock is off does not shi
 
 from __future__ import annotations
 
-import datetime as _dt
 import math
-import uuid
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+from fleetlight.adapters.vda5050.builders import (
+    apply_compat,
+    connection_to_json,
+    header_to_json,
+    instant_actions_to_json,
+    pause_action,
+    replan_action,
+    responses_to_json,
+)
 from fleetlight.adapters.vda5050.nurbs import NurbsError, nurbs_points
 from fleetlight.adapters.vda5050.profiles import Profile
-from fleetlight.adapters.vda5050.topics import Release, Version
+from fleetlight.adapters.vda5050.topics import Version
 from fleetlight.adapters.vda5050.v2 import upgrade_state
 from fleetlight.adapters.vda5050.validate import problem_field, validate
-from fleetlight.core.types import InvalidReport, ReplanRequest, RobotReport
+from fleetlight.adapters.vda5050.values import (
+    PAUSE,
+    REPLAN,
+    RESUME,
+    Action,
+    AgvError,
+    ConnectionState,
+    Footprint,
+    Spoken,
+    StateInfo,
+    Visualization,
+    ZoneRequest,
+    ZoneResponse,
+    iso_timestamp,
+    new_action_id,
+    parse_timestamp,
+)
+from fleetlight.core.types import InvalidReport, RobotReport
 
 __all__ = [
     "PAUSE",
@@ -63,127 +87,6 @@ __all__ = [
     "state_from_json",
     "visualization_from_json",
 ]
-
-Spoken = Profile | Release | Version
-"""What the functions here accept as "how the fleet speaks": a :class:`~.profiles.Profile`,
-a release, or a major version (``Version.V2`` is 2.1.0)."""
-
-PAUSE = "startPause"
-RESUME = "stopPause"
-REPLAN = "fleetlight.replan"
-"""fleetlight's own instant action asking for a new path (not in the standard; see
-:func:`replan_action`)."""
-
-ConnectionState = str
-"""``ONLINE``, ``OFFLINE``, ``HIBERNATING`` or ``CONNECTION_BROKEN`` (2.x:
-``CONNECTIONBROKEN``, no ``HIBERNATING``)."""
-
-
-def iso_timestamp(t: float) -> str:
-    """POSIX seconds as VDA 5050 writes them: ISO 8601, UTC, milliseconds, ``Z``."""
-    d = _dt.datetime.fromtimestamp(t, tz=_dt.UTC)
-    return d.strftime("%Y-%m-%dT%H:%M:%S.") + f"{d.microsecond // 1000:03d}Z"
-
-
-def parse_timestamp(s: str) -> float:
-    """An ISO 8601 timestamp as POSIX seconds (``Z`` or an offset; no zone means UTC)."""
-    d = _dt.datetime.fromisoformat(s.replace("Z", "+00:00").replace("z", "+00:00"))
-    if d.tzinfo is None:
-        d = d.replace(tzinfo=_dt.UTC)
-    return d.timestamp()
-
-
-def new_action_id() -> str:
-    """A fresh, unique actionId (a UUID, as the standard suggests)."""
-    return str(uuid.uuid4())
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Footprint:
-    """What the coordinator needs of a robot besides its state: disc radius (m), top
-    speed (m/s) and, if known, braking deceleration (m/s^2)."""
-
-    radius: float = 0.5
-    max_speed: float = 1.0
-    max_decel: float | None = None
-    state_interval: float | None = None
-    """The factsheet's ``protocolLimits.timing.defaultStateInterval`` (s), if given."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class AgvError:
-    """One entry of ``state.errors``: type, level (``WARNING`` / ``FATAL``, 3.0 also
-    ``URGENT`` / ``CRITICAL``), description and references (key, value)."""
-
-    error_type: str
-    level: str
-    description: str = ""
-    references: tuple[tuple[str, str], ...] = ()
-
-    def refers_to(self, key: str, value: str) -> bool:
-        return (key, value) in self.references
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Visualization:
-    """A ``visualization`` message as fleetlight reads it: where the robot is now."""
-
-    timestamp: float
-    map_id: str
-    position: tuple[float, float]
-    theta: float
-    speed: float | None
-    """|(vx, vy)| (m/s); None when the message has no velocity."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class ZoneRequest:
-    """One entry of ``state.zoneRequests``."""
-
-    request_id: str
-    request_type: str
-    """``ACCESS`` or ``REPLANNING``."""
-    zone_id: str
-    zone_set_id: str
-    status: str
-    """``REQUESTED``, ``GRANTED``, ``REVOKED`` or ``EXPIRED``."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class ZoneResponse:
-    """One entry of a ``responses`` message."""
-
-    request_id: str
-    grant_type: str
-    """``GRANTED``, ``QUEUED``, ``REVOKED`` or ``REJECTED``."""
-    lease_expiry: float | None = None
-    """POSIX seconds, or None for no lease."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Action:
-    """An instant action: type, id and parameters (key, JSON value)."""
-
-    action_type: str
-    action_id: str
-    parameters: tuple[tuple[str, Any], ...] = ()
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class StateInfo:
-    """A state as fleetlight reads it."""
-
-    report: RobotReport
-    timestamp: float
-    """The message's own ``timestamp`` (POSIX seconds, the robot's clock)."""
-    map_id: str
-    paused: bool | None
-    """``state.paused`` (None when the robot does not send it)."""
-    driving: bool
-    action_states: Mapping[str, str]
-    """actionId -> actionStatus, from ``instantActionStates`` and ``actionStates``."""
-    zone_requests: tuple[ZoneRequest, ...]
-    errors: tuple[AgvError, ...] = ()
 
 
 def _refuse(rid: str, problem: str) -> InvalidReport:
@@ -470,130 +373,3 @@ def connection_from_json(msg: Any, version: Spoken = Version.V3) -> ConnectionSt
     if problem is not None:
         raise ValueError(problem)
     return str(msg["connectionState"])
-
-
-def header_to_json(
-    header_id: int, timestamp: float, manufacturer: str, serial_number: str, version: Spoken
-) -> dict[str, Any]:
-    """The header every VDA 5050 message starts with (``version``: the profile's exact
-    header string)."""
-    return {
-        "headerId": int(header_id),
-        "timestamp": iso_timestamp(timestamp),
-        "version": Profile.of(version).header_version,
-        "manufacturer": manufacturer,
-        "serialNumber": serial_number,
-    }
-
-
-def pause_action(pause: bool, action_id: str) -> Action:
-    """``startPause`` (``pause``) or ``stopPause``."""
-    return Action(action_type=PAUSE if pause else RESUME, action_id=action_id)
-
-
-def replan_action(
-    request: ReplanRequest, action_id: str, offset: tuple[float, float] = (0.0, 0.0)
-) -> Action:
-    """fleetlight's replan request as an instant action of type ``fleetlight.replan``.
-
-    VDA 5050 has no message for "plan around this region", so the request goes out as
-    an instant action of fleetlight's own type with two parameters: ``avoid``, a list of
-    boxes ``{"xMin", "yMin", "xMax", "yMax"}`` (metres, the robot's map frame) its new
-    path should keep out of, and ``reason`` (``head-on``, ``cycle``, ``occupant`` or
-    ``blocked``). It validates against the standard's instantActions schema (parameter
-    values may be arrays of objects). A robot that does not know the type rejects it
-    (the standard's answer to an unknown action is a FAILED action state); the
-    coordinator keeps it at its signal either way, and a master control that wants to
-    act on it (a new order) can read it on the robot's ``instantActions`` topic.
-    """
-    dx, dy = offset
-    boxes = [
-        {"xMin": b[0] - dx, "yMin": b[1] - dy, "xMax": b[2] - dx, "yMax": b[3] - dy}
-        for b in request.avoid
-    ]
-    return Action(
-        action_type=REPLAN,
-        action_id=action_id,
-        parameters=(("avoid", boxes), ("reason", request.reason)),
-    )
-
-
-def instant_actions_to_json(
-    *,
-    header_id: int,
-    timestamp: float,
-    manufacturer: str,
-    serial_number: str,
-    actions: Iterable[Action],
-    version: Spoken = Version.V3,
-) -> dict[str, Any]:
-    """An ``instantActions`` message as the release writes it (every action's
-    blockingType is NONE; 2.0.0 also writes ``actionName``, which its schema requires).
-    What goes on the wire is :func:`apply_compat` of it."""
-    profile = Profile.of(version)
-    out = header_to_json(header_id, timestamp, manufacturer, serial_number, profile)
-    items = []
-    for a in actions:
-        item: dict[str, Any] = {
-            "actionType": a.action_type,
-            "actionId": a.action_id,
-            "blockingType": "NONE",
-        }
-        if profile.writes_action_name:
-            item["actionName"] = a.action_type
-        if a.parameters:
-            item["actionParameters"] = [{"key": k, "value": v} for k, v in a.parameters]
-        items.append(item)
-    out["actions"] = items
-    return out
-
-
-def apply_compat(topic: str, msg: dict[str, Any], version: Spoken) -> dict[str, Any]:
-    """``msg`` (a valid ``topic`` message of the release) as the fleet's stack reads it:
-    for ``vda-5050-lib``, an ``instantActions`` list is called ``instantActions``. A new
-    mapping; unchanged when the profile has no deviation for ``topic``.
-
-    >>> p = Profile(release=Release.V2_0, compat="vda-5050-lib")
-    >>> sorted(apply_compat("instantActions", {"headerId": 0, "actions": []}, p))
-    ['headerId', 'instantActions']
-    """
-    profile = Profile.of(version)
-    if topic != "instantActions" or profile.actions_key == "actions" or "actions" not in msg:
-        return msg
-    return {(profile.actions_key if k == "actions" else k): v for k, v in msg.items()}
-
-
-def responses_to_json(
-    *,
-    header_id: int,
-    timestamp: float,
-    manufacturer: str,
-    serial_number: str,
-    responses: Iterable[ZoneResponse],
-    version: Spoken = Version.V3,
-) -> dict[str, Any]:
-    """A ``responses`` message answering zone requests."""
-    out = header_to_json(header_id, timestamp, manufacturer, serial_number, version)
-    items = []
-    for r in responses:
-        item: dict[str, Any] = {"requestId": r.request_id, "grantType": r.grant_type}
-        if r.lease_expiry is not None:
-            item["leaseExpiry"] = iso_timestamp(r.lease_expiry)
-        items.append(item)
-    out["responses"] = items
-    return out
-
-
-def connection_to_json(
-    *,
-    header_id: int,
-    timestamp: float,
-    manufacturer: str,
-    serial_number: str,
-    state: ConnectionState,
-    version: Spoken = Version.V3,
-) -> dict[str, Any]:
-    """A ``connection`` message (a robot's, or its last will)."""
-    out = header_to_json(header_id, timestamp, manufacturer, serial_number, version)
-    out["connectionState"] = state
-    return out
