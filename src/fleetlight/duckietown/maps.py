@@ -27,19 +27,27 @@ inside the first); its id names its north-western tile, ``"r<row>c<col>"``.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from enum import Enum
 from pathlib import Path
 from typing import Any
 
 import networkx as nx
-import numpy as np
-import shapely
 import yaml
 
-from fleetlight.core._typing import FloatArray
 from fleetlight.core.static_zones import StaticZone
+from fleetlight.duckietown.intersections import _zones
+from fleetlight.duckietown.lanes import _lane_graph
+from fleetlight.duckietown.tiles import (
+    Heading,
+    Lane,
+    Tile,
+    TileKind,
+    Turn,
+    _neighbour,
+    _open_sides,
+)
+from fleetlight.duckietown.tiles import Node as Node  # re-exported, not in __all__ (as before)
 
 __all__ = [
     "DEFAULT_TILE_SIZE",
@@ -62,139 +70,6 @@ DEFAULT_TILE_SIZE = 0.585
 
 class MapError(ValueError):
     """A map that cannot be used; names the tile (row, col) when one is at fault."""
-
-
-class Heading(Enum):
-    """A compass direction; also a tile side (the side's outward normal)."""
-
-    N = (0, 1)
-    E = (1, 0)
-    S = (0, -1)
-    W = (-1, 0)
-
-    @property
-    def vector(self) -> tuple[int, int]:
-        dx, dy = self.value
-        return int(dx), int(dy)
-
-    @property
-    def opposite(self) -> Heading:
-        dx, dy = self.value
-        return Heading((-dx, -dy))
-
-    @property
-    def left(self) -> Heading:
-        dx, dy = self.value
-        return Heading((-dy, dx))
-
-    @property
-    def right(self) -> Heading:
-        dx, dy = self.value
-        return Heading((dy, -dx))
-
-    @property
-    def angle(self) -> float:
-        """Radians, counter-clockwise from east."""
-        dx, dy = self.value
-        return math.atan2(dy, dx)
-
-    @property
-    def word(self) -> str:
-        return {"N": "north", "E": "east", "S": "south", "W": "west"}[self.name]
-
-
-class TileKind(Enum):
-    """Tile kinds of the gym-duckietown map format."""
-
-    FLOOR = "floor"
-    ASPHALT = "asphalt"
-    GRASS = "grass"
-    EMPTY = "empty"
-    STRAIGHT = "straight"
-    CURVE_LEFT = "curve_left"
-    CURVE_RIGHT = "curve_right"
-    THREEWAY_LEFT = "3way_left"
-    THREEWAY_RIGHT = "3way_right"
-    FOURWAY = "4way"
-
-    @property
-    def is_road(self) -> bool:
-        return self not in (TileKind.FLOOR, TileKind.ASPHALT, TileKind.GRASS, TileKind.EMPTY)
-
-    @property
-    def is_intersection(self) -> bool:
-        return self in (TileKind.THREEWAY_LEFT, TileKind.THREEWAY_RIGHT, TileKind.FOURWAY)
-
-
-class Turn(Enum):
-    STRAIGHT = "straight"
-    LEFT = "left"
-    RIGHT = "right"
-
-
-def _open_sides(kind: TileKind, d: Heading | None) -> frozenset[Heading]:
-    """The sides of a tile a road leaves by; ``d`` is the tile's orientation."""
-    if kind is TileKind.FOURWAY:
-        return frozenset(Heading)
-    if not kind.is_road:
-        return frozenset()
-    assert d is not None
-    back = d.opposite  # a robot driving d enters through the side facing -d
-    sides = {
-        TileKind.STRAIGHT: (back, d),
-        TileKind.CURVE_LEFT: (back, d.left),
-        TileKind.CURVE_RIGHT: (back, d.right),
-        TileKind.THREEWAY_LEFT: (back, d, d.left),
-        TileKind.THREEWAY_RIGHT: (back, d, d.right),
-    }[kind]
-    return frozenset(sides)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Tile:
-    """One map tile: its kind, orientation (None for ``4way`` and non-road tiles) and the
-    sides its road leaves by."""
-
-    row: int
-    col: int
-    kind: TileKind
-    orientation: Heading | None
-    text: str
-    sides: frozenset[Heading] = frozenset()
-
-    @property
-    def name(self) -> str:
-        return f"tile (row {self.row}, col {self.col}) {self.text!r}"
-
-
-Node = tuple[int, int, Heading]
-"""A lane end: entering tile (row, col) through its side."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
-class Lane:
-    """One movement across one tile: its centreline, metres, sampled densely."""
-
-    start: Node
-    end: Node
-    tile: tuple[int, int]
-    heading_in: Heading
-    heading_out: Heading
-    turn: Turn
-    points: FloatArray
-    """(n, 2) centreline, metres, from the entry border to the exit border."""
-    length: float
-    arc: FloatArray = field(repr=False)
-    """(n,) cumulative arc length of ``points``, metres (0 first, ``length`` last)."""
-
-    @property
-    def entry_side(self) -> Heading:
-        return self.heading_in.opposite
-
-    @property
-    def intent(self) -> str:
-        """The movement label for static zones: ``"<side entered from>:<turn>"``."""
-        return f"{self.entry_side.word}:{self.turn.value}"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -278,11 +153,6 @@ def _parse_tile(row: int, col: int, text: Any) -> Tile:
     )
 
 
-def _neighbour(row: int, col: int, side: Heading) -> tuple[int, int]:
-    dx, dy = side.vector
-    return row - dy, col + dx
-
-
 def _check_connected(tiles: Sequence[Sequence[Tile]]) -> None:
     rows, cols = len(tiles), len(tiles[0])
     for line in tiles:
@@ -298,178 +168,6 @@ def _check_connected(tiles: Sequence[Sequence[Tile]]) -> None:
                         f"{t.name}: its road runs into {what} on the {side.word} side "
                         f"({other.name})"
                     )
-
-
-def _arc(centre: tuple[float, float], radius: float, a0: float, a1: float, n: int) -> FloatArray:
-    t = np.linspace(a0, a1, n)
-    return np.column_stack([centre[0] + radius * np.cos(t), centre[1] + radius * np.sin(t)])
-
-
-def _lane_points(
-    origin: tuple[float, float], s: float, off: float, h_in: Heading, h_out: Heading
-) -> FloatArray:
-    """Centreline of the movement heading ``h_in`` -> ``h_out`` across one tile."""
-    cx, cy = origin[0] + s / 2, origin[1] + s / 2
-    ix, iy = h_in.vector
-    rx, ry = h_in.right.vector
-    entry = (cx - ix * s / 2 + rx * off, cy - iy * s / 2 + ry * off)
-    ox, oy = h_out.vector
-    orx, ory = h_out.right.vector
-    exit_ = (cx + ox * s / 2 + orx * off, cy + oy * s / 2 + ory * off)
-    if h_out is h_in:
-        n = 24
-        t = np.linspace(0.0, 1.0, n)[:, None]
-        return np.asarray((1 - t) * np.array(entry) + t * np.array(exit_))
-    # turn: a quarter circle around the tile corner between the entry side and exit side
-    corner = (cx - ix * s / 2 + ox * s / 2, cy - iy * s / 2 + oy * s / 2)
-    a0 = math.atan2(entry[1] - corner[1], entry[0] - corner[0])
-    a1 = math.atan2(exit_[1] - corner[1], exit_[0] - corner[0])
-    d = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
-    radius = math.hypot(entry[0] - corner[0], entry[1] - corner[1])
-    return _arc(corner, radius, a0, a0 + d, 32)
-
-
-def _turn(h_in: Heading, h_out: Heading) -> Turn:
-    if h_out is h_in:
-        return Turn.STRAIGHT
-    return Turn.LEFT if h_out is h_in.left else Turn.RIGHT
-
-
-def _lane_graph(tiles: Sequence[Sequence[Tile]], s: float, off: float) -> nx.DiGraph:
-    rows = len(tiles)
-    g = nx.DiGraph()
-    for line in tiles:
-        for t in line:
-            origin = (t.col * s, (rows - 1 - t.row) * s)
-            for a in t.sides:
-                for b in t.sides:
-                    if a is b:
-                        continue
-                    h_in, h_out = a.opposite, b
-                    pts = _lane_points(origin, s, off, h_in, h_out)
-                    pts.setflags(write=False)
-                    start = (t.row, t.col, a)
-                    r, c = _neighbour(t.row, t.col, b)
-                    end = (r, c, b.opposite)
-                    arc = np.concatenate(
-                        [[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
-                    )
-                    arc.setflags(write=False)
-                    length = float(arc[-1])
-                    lane = Lane(
-                        start=start,
-                        end=end,
-                        tile=(t.row, t.col),
-                        heading_in=h_in,
-                        heading_out=h_out,
-                        turn=_turn(h_in, h_out),
-                        points=pts,
-                        length=length,
-                        arc=arc,
-                    )
-                    g.add_edge(start, end, lane=lane, length=length)
-    return g
-
-
-def _square(x0: float, y0: float, x1: float, y1: float) -> shapely.Geometry:
-    return shapely.box(x0, y0, x1, y1)
-
-
-def _zones(
-    tiles: Sequence[Sequence[Tile]],
-    s: float,
-    margin: float,
-    approach: float,
-    compatible: str,
-    graph: nx.DiGraph,
-    robot_width: float,
-) -> tuple[tuple[StaticZone, ...], dict[str, frozenset[tuple[int, int]]]]:
-    """One static zone per group of adjacent intersection tiles (usually one tile)."""
-    rows = len(tiles)
-    inter = {(t.row, t.col) for line in tiles for t in line if t.kind.is_intersection}
-    groups: list[set[tuple[int, int]]] = []
-    seen: set[tuple[int, int]] = set()
-    for start in sorted(inter):
-        if start in seen:
-            continue
-        group, todo = set(), [start]
-        while todo:
-            rc = todo.pop()
-            if rc in group:
-                continue
-            group.add(rc)
-            t = tiles[rc[0]][rc[1]]
-            todo.extend(n for side in t.sides if (n := _neighbour(*rc, side)) in inter)
-        seen |= group
-        groups.append(group)
-    zones, members = [], {}
-    for group in groups:
-        squares = []
-        tabs = []
-        for r, c in sorted(group):
-            x0, y0 = c * s, (rows - 1 - r) * s
-            squares.append(_square(x0, y0, x0 + s, y0 + s))
-            for side in tiles[r][c].sides:
-                if _neighbour(r, c, side) in group:
-                    continue
-                tabs.append(_tab(x0, y0, s, side, approach + margin))
-        body = shapely.union_all(squares)
-        zone_poly = shapely.buffer(body, margin, join_style="mitre")
-        area = shapely.union_all([zone_poly, *tabs])
-        r0, c0 = min(group)
-        zid = f"r{r0}c{c0}"
-        pairs = (
-            _disjoint_pairs(group, graph, robot_width)
-            if compatible == "disjoint"
-            else frozenset[tuple[str, str]]()
-        )
-        zones.append(
-            StaticZone(
-                zone_id=zid,
-                polygon=[tuple(p) for p in np.asarray(zone_poly.exterior.coords)[:-1]],
-                approach=[tuple(p) for p in np.asarray(area.exterior.coords)[:-1]],
-                compatible=pairs,
-            )
-        )
-        members[zid] = frozenset(group)
-    return tuple(zones), members
-
-
-def _tab(x0: float, y0: float, s: float, side: Heading, depth: float) -> shapely.Geometry:
-    """The incoming half of the road on ``side`` of a tile, reaching ``depth`` outwards."""
-    cx, cy = x0 + s / 2, y0 + s / 2
-    h_in = side.opposite  # robots coming in through this side drive -side
-    dx, dy = side.vector
-    rx, ry = h_in.right.vector
-    edge = (cx + dx * s / 2, cy + dy * s / 2)
-    far = (edge[0] + dx * depth, edge[1] + dy * depth)
-    # the incoming lane lies on the right of h_in: from the road's middle to its edge
-    corners = [
-        edge,
-        (edge[0] + rx * s / 2, edge[1] + ry * s / 2),
-        (far[0] + rx * s / 2, far[1] + ry * s / 2),
-        far,
-    ]
-    xs, ys = zip(*corners, strict=True)
-    return shapely.box(min(xs), min(ys), max(xs), max(ys))
-
-
-def _disjoint_pairs(
-    group: Iterable[tuple[int, int]], graph: nx.DiGraph, width: float
-) -> frozenset[tuple[str, str]]:
-    """Pairs of movement labels whose swept lanes (centreline +- width/2) never touch."""
-    cells = set(group)
-    lanes = [d["lane"] for _, _, d in graph.edges(data=True) if d["lane"].tile in cells]
-    if len(cells) > 1:  # labels are per tile; a multi-tile zone is one at a time
-        return frozenset()
-    swept = {ln.intent: shapely.buffer(shapely.linestrings(ln.points), width / 2) for ln in lanes}
-    names = sorted(swept)
-    return frozenset(
-        (a, b)
-        for i, a in enumerate(names)
-        for b in names[i + 1 :]
-        if not shapely.intersects(swept[a], swept[b])
-    )
 
 
 def parse_town(

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from fleetlight.experiments.coverage import Coverage
-from fleetlight.experiments.markdown import _ci, _diff, _f, _table
+from fleetlight.experiments.markdown_format import _ci, _diff, _f, _table
 from fleetlight.experiments.plan import DECENTRALIZED, System, ordered
 from fleetlight.experiments.stats import mean_ci, paired_bootstrap
 from fleetlight.experiments.store import atomic_write_text
@@ -203,16 +203,10 @@ def _runs(n: object) -> str:
     return f"{k} run" if k == 1 else f"{k} runs"
 
 
-def render_lifelong_markdown(
-    *,
-    manifest: Mapping[str, Any],
-    trials: pd.DataFrame,
-    summary: pd.DataFrame,
-    comparison: pd.DataFrame,
-    coverage: Coverage,
-    figure_names: Sequence[str],
-) -> str:
-    """``report.md`` of a lifelong sweep."""
+def _lifelong_header(
+    manifest: Mapping[str, Any], trials: pd.DataFrame, summary: pd.DataFrame, coverage: Coverage
+) -> tuple[list[str], list[System]]:
+    """The title, what the sweep ran and its warnings; with the systems, in the study's order."""
     work = dict(manifest.get("config", {}).get("workload") or {})
     where = str(work.get("map") or "the paper world")
     cells = int(work.get("cell_size") or 1)
@@ -239,6 +233,11 @@ def render_lifelong_markdown(
         " totals over the point's runs.",
         "",
     ]
+    return lines, systems
+
+
+def _per_fleet_size(summary: pd.DataFrame, systems: Sequence[System]) -> list[str]:
+    """The table of means per (robot count, system)."""
     header = [
         "robots",
         "system",
@@ -277,48 +276,63 @@ def render_lifelong_markdown(
                     _f(r.get("deadlocks"), 0),
                 ]
             )
-    lines += _table(header, rows)
-    if not comparison.empty:
-        lines += [
-            "",
-            "## Against decentralized",
-            "",
-            "Paired by seed: mean difference (hybrid - decentralized) with a 95% percentile"
-            " bootstrap CI over trial pairs (n/a with fewer than two pairs).",
-            "",
+    return _table(header, rows)
+
+
+def _against_decentralized(comparison: pd.DataFrame) -> list[str]:
+    """The paired differences of each hybrid system from decentralized (none if no pairs)."""
+    if comparison.empty:
+        return []
+    lines = [
+        "",
+        "## Against decentralized",
+        "",
+        "Paired by seed: mean difference (hybrid - decentralized) with a 95% percentile"
+        " bootstrap CI over trial pairs (n/a with fewer than two pairs).",
+        "",
+    ]
+    crow = [
+        [
+            str(d["n_robots"]),
+            str(d["a"]),
+            str(d["pairs"]),
+            _diff(d, "throughput", 0),
+            _diff(d, "task_time_p95"),
+            _diff(d, "efficiency", 1),
+            _diff(d, "robot_contacts"),
         ]
-        crow = [
-            [
-                str(d["n_robots"]),
-                str(d["a"]),
-                str(d["pairs"]),
-                _diff(d, "throughput", 0),
-                _diff(d, "task_time_p95"),
-                _diff(d, "efficiency", 1),
-                _diff(d, "robot_contacts"),
-            ]
-            for d in (
-                {str(k): v for k, v in rec.items()}
-                for rec in comparison.sort_values(["n_robots", "a"]).to_dict("records")
-            )
-        ]
-        lines += _table(
-            [
-                "robots",
-                "system",
-                "pairs",
-                "d tasks/hour",
-                "d p95 task (s)",
-                "d efficiency (pts)",
-                "d robot contacts",
-            ],
-            crow,
+        for d in (
+            {str(k): v for k, v in rec.items()}
+            for rec in comparison.sort_values(["n_robots", "a"]).to_dict("records")
         )
-    lines += ["", "## Figures", ""]
+    ]
+    lines += _table(
+        [
+            "robots",
+            "system",
+            "pairs",
+            "d tasks/hour",
+            "d p95 task (s)",
+            "d efficiency (pts)",
+            "d robot contacts",
+        ],
+        crow,
+    )
+    return lines
+
+
+def _lifelong_figures(figure_names: Sequence[str]) -> list[str]:
+    """The figures, each with its caption."""
+    lines = ["", "## Figures", ""]
     captions = {m.name: m.caption for m in LIFELONG_METRICS}
     for name in figure_names:
         lines += [f"![{name}]({name}.png)", "", captions.get(name, name), ""]
-    lines += [
+    return lines
+
+
+def _lifelong_method() -> list[str]:
+    """How tasks, contacts, STOP share, efficiency and replans are counted."""
+    return [
         "## Method",
         "",
         "Tasks are random free cells in the robot's connected free region, at least 10 cells"
@@ -333,6 +347,23 @@ def render_lifelong_markdown(
         " and coordinator-requested replans over completed tasks.",
         "",
     ]
+
+
+def render_lifelong_markdown(
+    *,
+    manifest: Mapping[str, Any],
+    trials: pd.DataFrame,
+    summary: pd.DataFrame,
+    comparison: pd.DataFrame,
+    coverage: Coverage,
+    figure_names: Sequence[str],
+) -> str:
+    """``report.md`` of a lifelong sweep."""
+    lines, systems = _lifelong_header(manifest, trials, summary, coverage)
+    lines += _per_fleet_size(summary, systems)
+    lines += _against_decentralized(comparison)
+    lines += _lifelong_figures(figure_names)
+    lines += _lifelong_method()
     return "\n".join(lines)
 
 

@@ -8,7 +8,6 @@ robot count, the precedence policy beside both others, every system per robot co
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import pandas as pd
 from fleetlight.experiments.claims import ERRATIC_FACTOR, PAPER, RATIO_BAND, Claim, Verdict
 from fleetlight.experiments.claims import observations as claim_observations
 from fleetlight.experiments.coverage import Coverage, ranges
+from fleetlight.experiments.markdown_format import _ci, _diff, _f, _i, _join, _p, _table
 from fleetlight.experiments.plan import (
     DECENTRALIZED,
     HYBRID_PAPER,
@@ -70,55 +70,6 @@ _VERDICT_MARK = {
     Verdict.DIFFERS: "**differs**",
     Verdict.UNTESTED: "not tested",
 }
-
-
-# -- formatting ---------------------------------------------------------------------------------
-
-
-def _f(x: object, digits: int = 1) -> str:
-    try:
-        v = float(x)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return "n/a"
-    return "n/a" if math.isnan(v) else f"{v:.{digits}f}"
-
-
-def _i(x: object) -> str:
-    try:
-        v = float(x)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return "n/a"
-    return "n/a" if math.isnan(v) else f"{int(v):,}"
-
-
-def _ci(row: Mapping[str, object], name: str, digits: int = 1) -> str:
-    mean, low, high = (_f(row.get(f"{name}_{k}"), digits) for k in ("mean", "low", "high"))
-    return mean if low == "n/a" else f"{mean} [{low}, {high}]"
-
-
-def _diff(row: Mapping[str, object], name: str, digits: int = 1) -> str:
-    d, lo, hi = (_f(row.get(f"d_{name}{k}"), digits) for k in ("", "_low", "_high"))
-    return d if lo == "n/a" else f"{d} [{lo}, {hi}]"
-
-
-def _p(p: object) -> str:
-    try:
-        v = float(p)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return "n/a"
-    if math.isnan(v):
-        return "n/a"
-    return "< 0.001" if v < 0.001 else f"{v:.3f}"
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(" --- " for _ in header) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return lines
-
-
-def _join(items: Sequence[object]) -> str:
-    return ", ".join(str(i) for i in items) if items else "?"
 
 
 def _rows(summary: pd.DataFrame) -> dict[tuple[str, int], dict[str, object]]:

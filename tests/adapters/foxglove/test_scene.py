@@ -7,13 +7,13 @@ import itertools
 import numpy as np
 import pytest
 
+from fleetlight.adapters.foxglove.paths import _corners
 from fleetlight.adapters.foxglove.scene import (
     EventBuffer,
     Light,
     PathMemo,
     RateLimit,
     RobotPose,
-    _corners,
     build_scene,
     remaining_path,
 )
