@@ -71,10 +71,9 @@ class _RobotNavigation:
     _ledger: TaskLedger | None
     phase_times: dict[str, float]
 
-    @property
-    def t(self) -> float:
-        """Simulated seconds so far (the simulation's ``t``)."""
-        raise NotImplementedError
+    def _now(self) -> float:
+        """Simulated seconds so far (step_count * dt): the simulation's ``t``."""
+        return self._step_count * self._dt
 
     def _drive(self, clock: _Clock | None) -> FloatArray:
         """Each unfinished robot's command and unicycle step; returns the new (n, 5) state."""
@@ -247,7 +246,7 @@ class _RobotNavigation:
         self._field.set_path(
             self._ids[i],
             self._paths[i],
-            now=self.t,
+            now=self._now(),
             speed=self._limits.max_speed,
             version=int(self._plans[i]),
             position=(float(s[0]), float(s[1])),
@@ -264,7 +263,7 @@ class _RobotNavigation:
             self._ids,
             self._state[:, :2],
             [None if self._reached[i] else self._paths[i] for i in range(n)],
-            now=self.t,
+            now=self._now(),
             speeds=np.full(n, self._limits.max_speed),
             versions=self._plans.tolist(),
         )

@@ -227,7 +227,7 @@ class Simulation(_RobotNavigation):
     @property
     def t(self) -> float:
         """Simulated seconds so far (step_count * dt)."""
-        return self._step_count * self._dt
+        return self._now()
 
     @property
     def step_count(self) -> int:
