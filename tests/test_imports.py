@@ -147,6 +147,7 @@ PURE_MODULES = [
     ("fleetlight.adapters.ros2.messages", "ros2"),
     ("fleetlight.adapters.ros2.fleet", "ros2"),
     ("fleetlight.errors", None),
+    ("fleetlight.tables", None),
     ("fleetlight", None),
 ]
 

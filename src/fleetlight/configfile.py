@@ -38,16 +38,12 @@ import dataclasses
 import hashlib
 import json
 import math
-import re
-import tomllib
-import types
-import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from fleetlight import tables
 
 # Defined here before the limits had a module of their own: re-exported (and in __all__).
 from fleetlight.configlimits import (
@@ -67,6 +63,7 @@ from fleetlight.core.config import CoordinatorConfig
 from fleetlight.errors import ConfigError
 from fleetlight.sim.config import SimConfig
 from fleetlight.sim.workload import Workload
+from fleetlight.tables import describe_kind, read_table_file
 
 __all__ = [
     "LIMITS",
@@ -88,9 +85,7 @@ __all__ = [
     "work_problems",
 ]
 
-TOML_SUFFIXES = (".toml",)
-YAML_SUFFIXES = (".yaml", ".yml")
-_NONE_WORD = "none"
+_NONE_WORD = tables.NONE_WORD
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -131,46 +126,23 @@ def load_config(path: str | Path) -> RunConfig:
 
 
 def build(cls: type[Any], data: Any, path: str) -> Any:
-    """Instantiate config dataclass ``cls`` from a parsed table, every key checked;
-    ConfigError naming the key (``path.key``) on any problem."""
+    """Instantiate config dataclass ``cls`` from a parsed table, every key checked (and
+    each value in its range, :data:`RULES`); ConfigError naming the key (``path.key``) on
+    any problem (:func:`fleetlight.tables.build`)."""
     return _build(cls, data, path)
 
 
-def read_table_file(path: str | Path) -> dict[str, Any]:
-    """The top-level table of a ``.toml``, ``.yaml`` or ``.yml`` file (ConfigError naming
-    the file on any problem)."""
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix not in TOML_SUFFIXES + YAML_SUFFIXES:
-        raise ConfigError(
-            f"{p}: unknown config file extension {suffix!r}; use .toml, .yaml or .yml"
-        )
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {p}") from None
-    except OSError as e:
-        raise ConfigError(f"cannot read config file {p}: {e.strerror or e}") from None
-    data: Any
-    try:
-        data = tomllib.loads(text) if suffix in TOML_SUFFIXES else yaml.safe_load(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{p}: invalid TOML: {e}") from None
-    except yaml.YAMLError as e:
-        reason = " ".join(str(e).split())  # one line: PyYAML's messages span several
-        raise ConfigError(f"{p}: invalid YAML: {reason}") from None
-    if data is None:  # an empty YAML file: all defaults
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{p}: expected a table of keys at the top level, got {_kind(data)}")
-    return data
+def _build(cls: type[Any], data: Any, path: str) -> Any:
+    return tables.build(
+        cls, data, path, check=_check_value, also_known={SimConfig: ("coordinator", "workload")}
+    )
 
 
 def parse_config(data: Any) -> RunConfig:
     """Build a :class:`RunConfig` from a nested mapping in the file layout; ConfigError if bad
     (a wrong key, type or value, named by its dotted key)."""
     if not isinstance(data, Mapping):
-        raise ConfigError(f"expected a table of keys at the top level, got {_kind(data)}")
+        raise ConfigError(f"expected a table of keys at the top level, got {describe_kind(data)}")
     body = dict(data)
     coordinator = body.pop("coordinator", {})
     workload = body.pop("workload", {})
@@ -277,109 +249,3 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, str):
         return json.dumps(v)  # a JSON string is a valid TOML basic string
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, Mapping):
-        return "a table"
-    if isinstance(value, bool):
-        return f"a boolean ({value!r})"
-    if isinstance(value, (int, float)):
-        return f"a number ({value!r})"
-    if isinstance(value, str):
-        return f"a string ({value!r})"
-    if isinstance(value, list):
-        return "a list"
-    if value is None:
-        return "null"
-    return type(value).__name__
-
-
-def _build(cls: type[Any], data: Any, path: str) -> Any:
-    """Instantiate dataclass ``cls`` from ``data``, converting and checking every field."""
-    where = f"'{path}'" if path else "the top level"
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{where} must be a table of keys, got {_kind(data)}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        full = f"{path}.{key}" if path else str(key)
-        if key not in fields:
-            known = sorted(fields) + (["coordinator", "workload"] if cls is SimConfig else [])
-            raise ConfigError(f"unknown key '{full}' (known: {', '.join(sorted(known))})")
-        kwargs[key] = _convert(value, hints[key], full)
-        _check_value(full, kwargs[key])
-    try:
-        return cls(**kwargs)
-    except (TypeError, ValueError) as e:
-        raise ConfigError(_name_the_key(str(e), path, list(fields))) from None
-
-
-def _name_the_key(message: str, path: str, fields: list[str]) -> str:
-    """A dataclass's own error (``"CoordinatorConfig.horizon must be >= 0, got -1"``) as the
-    file's one-line error naming the key (``"'coordinator.horizon' must be >= 0, got -1"``)."""
-    named = [f for f in fields if re.search(rf"(?<![\w]){re.escape(f)}(?![\w])", message)]
-    if len(named) != 1:
-        return f"'{path}': {message}" if path else message
-    key = f"{path}.{named[0]}" if path else named[0]
-    message = message.replace(" or None", f' or "{_NONE_WORD}"')  # as the file spells it
-    rest = re.sub(rf"^(?:\w+\.)?{re.escape(named[0])}\s+", "", message)
-    return f"'{key}' {rest}" if rest != message else f"'{key}': {message}"
-
-
-def _convert(value: Any, tp: Any, key: str) -> Any:
-    """``value`` as an instance of annotation ``tp``, or ConfigError naming ``key``."""
-    origin = typing.get_origin(tp)
-    if origin is typing.Union or origin is types.UnionType:
-        args = typing.get_args(tp)
-        optional = type(None) in args
-        rest = [a for a in args if a is not type(None)]
-        if optional and (value is None or (isinstance(value, str) and value.lower() == _NONE_WORD)):
-            return None
-        if len(rest) != 1:
-            raise TypeError(f"unsupported config annotation {tp!r} for '{key}'")
-        try:
-            return _convert(value, rest[0], key)
-        except ConfigError:
-            raise ConfigError(
-                f"'{key}' must be {_describe(rest[0])} or \"{_NONE_WORD}\", got {_kind(value)}"
-            ) from None
-    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
-        return _build(tp, value, key)
-    if origin is tuple:
-        args = typing.get_args(tp)
-        if len(args) != 2 or args[1] is not Ellipsis:
-            raise TypeError(f"unsupported config annotation {tp!r} for '{key}'")
-        if not isinstance(value, list):
-            raise ConfigError(f"'{key}' must be a list, got {_kind(value)}")
-        return tuple(_convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
-    if origin is dict:
-        kt, vt = typing.get_args(tp)
-        if kt is not str:
-            raise TypeError(f"unsupported config annotation {tp!r} for '{key}'")
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"'{key}' must be a table, got {_kind(value)}")
-        return {str(k): _convert(v, vt, f"{key}.{k}") for k, v in value.items()}
-    if tp is bool:
-        if isinstance(value, bool):
-            return value
-    elif tp is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        if isinstance(value, float) and value.is_integer():
-            return int(value)  # YAML writes 10.0 for ten sometimes; the value is still whole
-    elif tp is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-    elif tp is str:
-        if isinstance(value, str):
-            return value
-    else:
-        raise TypeError(f"unsupported config annotation {tp!r} for '{key}'")
-    raise ConfigError(f"'{key}' must be {_describe(tp)}, got {_kind(value)}")
-
-
-def _describe(tp: Any) -> str:
-    names = {bool: "a boolean", int: "an integer", float: "a number", str: "a string"}
-    return names.get(tp, getattr(tp, "__name__", str(tp)))

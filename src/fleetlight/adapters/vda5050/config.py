@@ -19,13 +19,14 @@ from __future__ import annotations
 import math
 import urllib.parse
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, replace
 from typing import Any
 
 from fleetlight.adapters.vda5050.profiles import Compat, Profile
 from fleetlight.adapters.vda5050.topics import Release, Version
 from fleetlight.adapters.vda5050.zones import ReleaseZone
 from fleetlight.errors import ConfigError
+from fleetlight.tables import build
 
 __all__ = ["BrokerUrl", "Vda5050Config", "load_vda5050_config", "parse_broker_url"]
 
@@ -143,6 +144,8 @@ class Vda5050Config:
             raise ConfigError(
                 f"'vda5050.keepalive' must be an integer >= 1, got {self.keepalive!r}"
             )
+        if not all(isinstance(m, str) and m for m in self.manufacturers):
+            raise ConfigError("'vda5050.manufacturers' must be a list of names")
         if (self.cert_file is None) != (self.key_file is None):
             raise ConfigError("'vda5050.cert_file' and 'vda5050.key_file' go together")
 
@@ -160,19 +163,6 @@ class Vda5050Config:
     @property
     def major(self) -> Version:
         return self.version.major
-
-
-_STR = (
-    "interface_name",
-    "username",
-    "password",
-    "ca_file",
-    "cert_file",
-    "key_file",
-    "client_id",
-    "header_version",
-)
-_NUM = ("resend_after", "radius", "max_speed", "map_spacing", "confirm_within", "state_max_age")
 
 
 def _zone_sets(value: Any) -> tuple[ReleaseZone, ...]:
@@ -232,44 +222,17 @@ def load_vda5050_config(mapping: Mapping[str, Any]) -> Vda5050Config:
     Keys are the field names; ``manufacturers`` is a list of strings, ``version``
     ``"2.0.0"``, ``"2.1.0"`` or ``"3.0.0"`` (``"v2"``, ``"v3"``), ``compat`` ``"none"`` or
     ``"vda-5050-lib"``, ``zone_sets`` a list of tables ``{zone_set_id, map_id, zones = [{zone_id,
-    vertices = [[x, y], ...], compatible = [[robot_id, robot_id], ...]}]}``. Unknown keys
-    and values of the wrong type raise :class:`~fleetlight.errors.ConfigError` naming
-    the key.
+    vertices = [[x, y], ...], compatible = [[robot_id, robot_id], ...]}]}``. Read by the
+    loader of every config file (:func:`fleetlight.tables.build`): unknown keys and values
+    of the wrong type raise :class:`~fleetlight.errors.ConfigError` naming the key. A
+    string stays a string: ``password = "none"`` is the password "none".
     """
     if not isinstance(mapping, Mapping):
         raise ConfigError("'vda5050' must be a table")
-    known = sorted(f.name for f in fields(Vda5050Config))
-    kw: dict[str, Any] = {}
-    for key, value in mapping.items():
-        if key not in known:
-            raise ConfigError(f"unknown key 'vda5050.{key}' (known: {', '.join(known)})")
-        if key in _STR:
-            if not isinstance(value, str):
-                raise ConfigError(f"'vda5050.{key}' must be a string, got {value!r}")
-            kw[key] = value
-        elif key in _NUM:
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ConfigError(f"'vda5050.{key}' must be a number, got {value!r}")
-            kw[key] = float(value)
-        elif key in ("qos", "keepalive"):
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ConfigError(f"'vda5050.{key}' must be an integer, got {value!r}")
-            kw[key] = value
-        elif key == "replan_actions":
-            if not isinstance(value, bool):
-                raise ConfigError(f"'vda5050.{key}' must be true or false, got {value!r}")
-            kw[key] = value
-        elif key in ("version", "compat"):
-            if not isinstance(value, str):
-                raise ConfigError(f"'vda5050.{key}' must be a string, got {value!r}")
-            try:
-                kw[key] = Release.parse(value) if key == "version" else Compat.parse(value)
-            except ValueError as e:
-                raise ConfigError(f"'vda5050.{key}': {e}") from None
-        elif key == "manufacturers":
-            if not isinstance(value, list) or not all(isinstance(m, str) and m for m in value):
-                raise ConfigError("'vda5050.manufacturers' must be a list of names")
-            kw[key] = tuple(value)
-        elif key == "zone_sets":
-            kw[key] = _zone_sets(value)
-    return Vda5050Config(**kw)
+    table = dict(mapping)
+    # the file groups zones by zone set; the config holds the zones
+    zone_sets = table.pop("zone_sets", None)
+    cfg: Vda5050Config = build(Vda5050Config, table, "vda5050", none_strings=False)
+    if zone_sets is None:
+        return cfg
+    return replace(cfg, zone_sets=_zone_sets(zone_sets))
