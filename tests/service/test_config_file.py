@@ -56,3 +56,18 @@ def test_no_file_is_every_default():
 def test_errors_name_the_key(data, message):
     with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
         parse_service_file(data)
+
+
+def test_the_vda5050_table_is_read_with_the_file_and_its_errors_name_file_and_key(tmp_path):
+    pytest.importorskip("paho.mqtt", reason="needs the vda5050 extra")
+    from fleetlight.adapters.vda5050.topics import Release
+
+    cfg = parse_service_file({"vda5050": {"version": "v2", "manufacturers": ["KIT"]}})
+    assert cfg.vda5050 is not None
+    assert (cfg.vda5050.version, cfg.vda5050.manufacturers) == (Release.V2_1, ("KIT",))
+    assert cfg.vda5050_table == {"version": "v2", "manufacturers": ["KIT"]}
+    path = tmp_path / "fleet.toml"
+    path.write_text('[vda5050]\nqos = "high"\n')
+    with pytest.raises(ConfigError) as e:
+        load_service_file(path)
+    assert str(e.value) == f"{path}: 'vda5050.qos' must be an integer, got a string ('high')"

@@ -241,7 +241,7 @@ def _transports(
         assert r2 is not None  # checked by serve
         transports.append(Ros2Transport(r2))
     if vda5050 is not None:
-        transports.append(_vda5050_transport(vda5050, file.vda5050))
+        transports.append(_vda5050_transport(vda5050, file))
     return transports
 
 
@@ -309,7 +309,7 @@ def _warn_while_no_broker(transport: Transport, url: str, stop: threading.Event)
     threading.Thread(target=watch, name="broker-watch", daemon=True).start()
 
 
-def _vda5050_transport(url: str, table: dict[str, Any]) -> Transport:
+def _vda5050_transport(url: str, file: ServiceFile) -> Transport:
     try:
         from fleetlight.adapters import vda5050 as vda
     except ImportError as e:
@@ -317,7 +317,8 @@ def _vda5050_transport(url: str, table: dict[str, Any]) -> Transport:
     from fleetlight.configfile import ConfigError
 
     try:
-        cfg = vda.load_vda5050_config(table)
+        # parsed with the file (the extra is installed: the import above worked)
+        cfg = file.vda5050 or vda.load_vda5050_config(file.vda5050_table)
         transport: Transport = vda.make_transport(url, cfg)
     except (ConfigError, ValueError) as e:
         raise CliError(f"--vda5050: {e}") from None

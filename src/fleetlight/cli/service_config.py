@@ -8,12 +8,14 @@ re-exports the public names.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from fleetlight.adapters.ros2.transport import Ros2Config
+    from fleetlight.adapters.vda5050.config import Vda5050Config
     from fleetlight.core.config import CoordinatorConfig
     from fleetlight.service import ServiceConfig
 
@@ -31,9 +33,11 @@ class ServiceFile:
     ros2: Ros2Config | None
     """The ``[ros2]`` table; None when the ``ros2`` extra is not installed (then the table
     is kept as written in ``ros2_table``, and only ``--ros2`` needs it)."""
-    vda5050: dict[str, Any] = field(default_factory=dict)
-    """The ``[vda5050]`` table as written (the VDA 5050 transport parses it)."""
+    vda5050: Vda5050Config | None = None
+    """The ``[vda5050]`` table; None when the ``vda5050`` extra is not installed (then the
+    table is kept as written in ``vda5050_table``, and only ``--vda5050`` needs it)."""
     ros2_table: dict[str, Any] = field(default_factory=dict)
+    vda5050_table: dict[str, Any] = field(default_factory=dict)
 
 
 SERVE_DEFAULTS: dict[str, Any] = {"policy": "precedence", "release_time": 1.0}
@@ -46,8 +50,9 @@ study's defaults stay the paper's policy and no hysteresis."""
 def parse_service_file(data: dict[str, Any]) -> ServiceFile:
     """A service config from its parsed tables; ConfigError naming the key on any problem.
 
-    The ``[ros2]`` table is checked only when the ``ros2`` extra is installed (its types
-    live in the ROS 2 adapter): VDA 5050 alone needs no ROS 2 packages."""
+    The ``[ros2]`` and ``[vda5050]`` tables are checked only when their extra is
+    installed (their types live in the adapters): VDA 5050 alone needs no ROS 2 packages,
+    and the other way round."""
     from fleetlight.configfile import ConfigError, build, check_coordinator
     from fleetlight.core.config import CoordinatorConfig
     from fleetlight.service import ServiceConfig
@@ -72,18 +77,27 @@ def parse_service_file(data: dict[str, Any]) -> ServiceFile:
     return ServiceFile(
         service=build(ServiceConfig, data.get("service") or {}, "service"),
         coordinator=coordinator,
-        ros2=_ros2_config(table) if _has_ros2() else None,
-        vda5050=vda,
+        ros2=_ros2_config(table) if _has_extra("ros2") else None,
+        vda5050=_vda5050_config(vda) if _has_extra("vda5050") else None,
         ros2_table=dict(table),
+        vda5050_table=dict(vda),
     )
 
 
-def _has_ros2() -> bool:
+def _has_extra(adapter: str) -> bool:
+    """Whether ``fleetlight.adapters.<adapter>`` imports (its package checks the extra
+    and imports nothing heavy)."""
     try:
-        import fleetlight.adapters.ros2  # noqa: F401  (checks the extra, imports nothing)
+        importlib.import_module(f"fleetlight.adapters.{adapter}")
     except ImportError:
         return False
     return True
+
+
+def _vda5050_config(table: dict[str, Any]) -> Vda5050Config:
+    from fleetlight.adapters.vda5050.config import load_vda5050_config
+
+    return load_vda5050_config(table)
 
 
 def _ros2_config(table: dict[str, Any]) -> Ros2Config:

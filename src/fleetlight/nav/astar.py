@@ -92,6 +92,23 @@ def _heap_pop(keys: FloatArray, ties: FloatArray, items: IntArray, size: int) ->
 
 
 @njit
+def _walk_back(parent: IntArray, start: int, goal: int, cols: int) -> IntArray:
+    """The cells ``(k, 2)`` (col, row) from ``start`` to ``goal`` along ``parent`` links."""
+    length = 1
+    cur = goal
+    while cur != start:
+        cur = parent[cur]
+        length += 1
+    out = np.empty((length, 2), dtype=np.int64)
+    cur = goal
+    for i in range(length - 1, -1, -1):
+        out[i, 0] = cur % cols
+        out[i, 1] = cur // cols
+        cur = parent[cur]
+    return out
+
+
+@njit
 def _astar_kernel(blocked: BoolArray, sc: int, sr: int, gc: int, gr: int) -> IntArray:
     """Cells ``(col, row)`` from start to goal as an (n, 2) array; (0, 2) when unreachable."""
     rows, cols = blocked.shape
@@ -147,18 +164,7 @@ def _astar_kernel(blocked: BoolArray, sc: int, sr: int, gc: int, gr: int) -> Int
             size = _heap_push(keys, ties, items, size, ng + h, h, nxt)
     if not found:
         return np.empty((0, 2), dtype=np.int64)
-    length = 1
-    cur = goal
-    while cur != start:
-        cur = parent[cur]
-        length += 1
-    out = np.empty((length, 2), dtype=np.int64)
-    cur = goal
-    for i in range(length - 1, -1, -1):
-        out[i, 0] = cur % cols
-        out[i, 1] = cur // cols
-        cur = parent[cur]
-    return out
+    return _walk_back(parent, start, goal, cols)
 
 
 @njit
@@ -247,18 +253,7 @@ def _astar_guided_kernel(
             size = _heap_push(keys, ties, items, size, ng + h, h, nxt)
     if not found:
         return np.empty((0, 2), dtype=np.int64)
-    length = 1
-    cur = goal
-    while cur != start:
-        cur = parent[cur]
-        length += 1
-    out = np.empty((length, 2), dtype=np.int64)
-    cur = goal
-    for i in range(length - 1, -1, -1):
-        out[i, 0] = cur % cols
-        out[i, 1] = cur // cols
-        cur = parent[cur]
-    return out
+    return _walk_back(parent, start, goal, cols)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
