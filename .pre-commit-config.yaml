@@ -26,8 +26,8 @@ repos:
         pass_filenames: false
         types_or: [python, pyi, toml]
       - id: quick-tests
-        name: pytest -m "not slow" (the quick loop)
-        entry: python -m pytest -q -m "not slow"
+        name: pytest -m "not slow and not network" -n auto (the quick loop)
+        entry: python -m pytest -q -m "not slow and not network" -n auto
         language: system
         pass_filenames: false
         always_run: true

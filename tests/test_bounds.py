@@ -74,6 +74,7 @@ def _assert_bounded(sim: SimConfig) -> None:
     assert 1 <= sim.lidar.n_rays <= 3600
 
 
+@pytest.mark.slow
 @given(config_tables())
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 def test_every_config_is_refused_in_one_line_naming_a_key_or_its_work_is_bounded(
@@ -114,6 +115,7 @@ def _braking_steps(v: float, dv: float) -> int:
     return n
 
 
+@pytest.mark.slow
 @given(moderate_dwa(), st.floats(0, 1), st.floats(-1, 1))
 @settings(max_examples=300, deadline=None)
 def test_the_dwa_estimate_bounds_what_dwa_samples(sim: SimConfig, fv: float, fw: float) -> None:
@@ -185,3 +187,10 @@ def test_the_sweeps_preflight_refuses_a_config_built_in_code_before_allocating()
     )
     with pytest.raises(PreflightError, match=r"'dwa\.predict_time': DWA would score"):
         preflight(plan, slow)
+
+
+def test_an_acceleration_step_that_underflows_to_zero_is_refused_in_one_line() -> None:
+    # found by Hypothesis: robot.max_accel x dt was 0.0 in floats, and the work check
+    # divided by it (a ZeroDivisionError instead of the config's one-line error)
+    with pytest.raises(ConfigError, match=r"^'robot.max_speed': DWA would score"):
+        parse_config({"dt": 1e-200, "robot": {"max_accel": 1e-200}})

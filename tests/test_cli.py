@@ -80,6 +80,7 @@ def test_run_writes_snapshots_and_gif(
     assert f"wrote {snap}" in err
 
 
+@pytest.mark.slow
 def test_experiment_then_report_write_their_files(
     capsys: pytest.CaptureFixture[str], tiny: Path, tmp_path: Path
 ) -> None:
@@ -104,6 +105,7 @@ def test_experiment_then_report_write_their_files(
         assert (out / "report" / name).is_file()
 
 
+@pytest.mark.slow
 def test_experiment_with_worker_processes(
     capsys: pytest.CaptureFixture[str], tiny: Path, tmp_path: Path
 ) -> None:
@@ -163,6 +165,7 @@ def bad_cases(tmp_path: Path) -> list[tuple[list[str], str]]:
     ]  # fmt: skip
 
 
+@pytest.mark.slow
 def test_bad_arguments_give_one_line_and_exit_2(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
@@ -191,6 +194,7 @@ def test_rerun_into_a_directory_with_another_config_is_an_error(
     assert len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_console_script_errors_without_traceback(tmp_path: Path) -> None:
     # The real entry point in a fresh interpreter, as a user would run it.
     proc = subprocess.run(
@@ -277,6 +281,7 @@ def test_experiment_with_policies_runs_every_system(
     ]
 
 
+@pytest.mark.slow
 def test_a_safety_sweep_of_one_system_reports_what_it_covers(
     capsys: pytest.CaptureFixture[str], tiny: Path, tmp_path: Path
 ) -> None:
@@ -354,6 +359,7 @@ def test_the_first_run_says_that_it_compiles(
     assert "compiling the navigation kernels once" in err
 
 
+@pytest.mark.slow
 def test_an_empty_numba_cache_needs_compiling(tmp_path: Path) -> None:
     code = "from fleetlight.cli import kernels_need_compiling as k; print(k())"
     proc = subprocess.run(

@@ -167,6 +167,7 @@ VDA5050 = ("paho", "fastjsonschema")
         ),
     ],
 )
+@pytest.mark.slow
 def test_a_missing_extra_is_one_line_naming_pip_install(
     monkeypatch: pytest.MonkeyPatch,
     tmp_path: Path,
@@ -190,6 +191,7 @@ def test_the_ros2_router_without_the_extra_names_pip_install() -> None:
     )
 
 
+@pytest.mark.slow
 def test_the_vda5050_service_file_needs_no_ros2_extra(tmp_path: Path) -> None:
     config = tmp_path / "fleet.toml"
     config.write_text('[ros2]\nconnect = "tcp/10.0.0.2:7447"\n[vda5050]\n')
@@ -207,6 +209,7 @@ def test_the_vda5050_service_file_needs_no_ros2_extra(tmp_path: Path) -> None:
 # -- paths print whole: a long TMPDIR and a narrow terminal ---------------------------------
 
 
+@pytest.mark.slow
 def test_written_paths_stay_on_one_line_at_40_columns(tmp_path: Path) -> None:
     deep = tmp_path / ("d" * 60) / ("e" * 60) / ("f" * 60)
     deep.mkdir(parents=True)

@@ -101,6 +101,7 @@ def test_lifelong_with_a_task_list(
     assert doc["scenario"]["goals"] == [[5.5, 5.5], [34.5, 24.5]]
 
 
+@pytest.mark.slow
 def test_lifelong_prints_a_summary_line(
     capsys: pytest.CaptureFixture[str], room_yaml: Path
 ) -> None:

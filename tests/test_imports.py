@@ -153,6 +153,7 @@ PURE_MODULES = [
 
 
 @pytest.mark.parametrize(("module", "extra"), PURE_MODULES)
+@pytest.mark.slow
 def test_a_pure_module_loads_neither_the_simulator_nor_numba(
     module: str, extra: str | None
 ) -> None:

@@ -24,10 +24,12 @@ class AllStop:
         return {c.robot_id: fl.Signal.STOP for c in queue.candidates}
 
 
+@pytest.mark.slow
 def test_paper_policy_conforms() -> None:
     check_policy(fl.PaperPolicy(), cases=30)
 
 
+@pytest.mark.slow
 def test_precedence_policy_conforms_and_its_followers_never_touch() -> None:
     check_policy("precedence", cases=30, contacts=True)
 

@@ -185,7 +185,8 @@ def dwa_work(sim: SimConfig) -> DwaWork:
     v_width = min(2 * r.max_accel * dt, r.max_speed - r.min_speed)
     w_width = min(2 * r.max_yaw_accel * dt, 2 * r.max_yaw_rate)
     rollout = max(1, round(min(dwa.predict_time / dt, 1e18)))
-    braking = math.ceil(min(r.max_speed / (r.max_accel * dt), 1e18)) + 1
+    dv = r.max_accel * dt  # may underflow to 0 for tiny (accepted) values: unbounded then
+    braking = math.ceil(min(r.max_speed / dv, 1e18)) + 1 if dv > 0 else 10**18 + 1
     return DwaWork(
         speeds=_window_count(v_width, dwa.v_resolution),
         yaw_rates=_window_count(w_width, dwa.yaw_rate_resolution),
@@ -210,12 +211,14 @@ def work_problems(sim: SimConfig, *, seconds: float) -> list[str]:
     w = dwa_work(sim)
     if w.total > MAX_DWA_WORK:
         default = dwa_work(SimConfig())
+        dv = r.max_accel * dt
+        braking = r.max_speed / dv if dv > 0 else math.inf
         # Name the factor furthest above the paper's.
         ratios = {
             "'dwa.v_resolution'": w.speeds / default.speeds,
             "'dwa.yaw_rate_resolution'": w.yaw_rates / default.yaw_rates,
             "'dwa.predict_time'"
-            if sim.dwa.predict_time / dt >= r.max_speed / (r.max_accel * dt)
+            if sim.dwa.predict_time / dt >= braking
             else "'robot.max_speed'": w.positions / default.positions,
         }
         key = max(ratios, key=lambda k: ratios[k])

@@ -63,6 +63,7 @@ def tiny_thresholds(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(entries, "_MIN_DEAD", 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("compact_often", [False, True])
 def test_the_index_after_many_changes_equals_one_built_from_scratch(
     compact_often: bool, monkeypatch: pytest.MonkeyPatch
@@ -280,6 +281,7 @@ def test_the_point_kernels_equal_point_segment() -> None:
             assert got == (d[k], arc[k])
 
 
+@pytest.mark.slow
 def test_the_holds_kernel_equals_the_python_reference() -> None:
     rng = np.random.default_rng(9)
     coord = fl.Coordinator(fl.CoordinatorConfig(policy="precedence"))

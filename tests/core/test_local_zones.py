@@ -60,6 +60,7 @@ def _reference(boxes, run_pair, a, b, names, max_extent):  # type: ignore[no-unt
     n_robots=st.integers(2, 12),
     max_extent=st.sampled_from([math.inf, 4.0, 10.0]),
 )
+@pytest.mark.slow
 def test_zones_are_overlapping_regions_merged_within_tiles(
     data: st.DataObject, n_regions: int, n_robots: int, max_extent: float
 ) -> None:

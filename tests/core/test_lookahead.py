@@ -97,6 +97,7 @@ def test_config_rejects_a_non_positive_lookahead() -> None:
         fl.CoordinatorConfig(lookahead=0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy", ["paper", "precedence"])
 def test_a_short_lookahead_keeps_the_safety_invariants(policy: str) -> None:
     """Windows much shorter than the paths (1.5 s ahead) move on every few updates; the

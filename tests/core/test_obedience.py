@@ -115,6 +115,7 @@ def test_new_config_fields_stay_out_of_records_at_their_defaults() -> None:
     assert fl.CoordinatorConfig(stop_grace=1.0).to_dict()["stop_grace"] == 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy", ["paper", "precedence"])
 def test_check_policy_with_a_disobeying_robot_holds_its_partners(policy: str) -> None:
     from fleetlight.testing import check_policy

@@ -33,6 +33,7 @@ def _zones(coord: fl.Coordinator) -> set[tuple[object, ...]]:
     return {(z.box, z.stop_area, z.robot_ids) for z in coord.zones}
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(fleet(), st.randoms(use_true_random=False))
 def test_decisions_do_not_depend_on_the_order_of_reports(
@@ -46,6 +47,7 @@ def test_decisions_do_not_depend_on_the_order_of_reports(
     assert _zones(c1) == _zones(c2)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(fleet())
 def test_same_input_same_output(reports: list[fl.RobotReport]) -> None:
@@ -59,6 +61,7 @@ def test_same_input_same_output(reports: list[fl.RobotReport]) -> None:
 
 @SETTINGS
 @given(fleet())
+@pytest.mark.slow
 def test_every_non_empty_cluster_lets_at_least_one_robot_go(
     reports: list[fl.RobotReport],
 ) -> None:
@@ -85,6 +88,7 @@ def _line_of_three() -> list[fl.RobotReport]:
     return [r("r0", [(0, 5), (0, 0)]), r("r1", [(0, 0), (0, 3)]), r("r2", [(0, 1), (0, 0)])]
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(fleet())
 @example(_line_of_three())
@@ -114,6 +118,7 @@ def _followers(seed: int) -> list[Follower]:
     return random_followers(rng, int(rng.integers(2, 9)))
 
 
+@pytest.mark.slow
 @MANY
 @given(follower_fleets())
 def test_precedence_never_gives_two_gos_into_one_conflict_and_its_followers_never_touch(
@@ -122,12 +127,14 @@ def test_precedence_never_gives_two_gos_into_one_conflict_and_its_followers_neve
     drive("precedence", fleet, updates=120, contacts=True)
 
 
+@pytest.mark.slow
 @MANY
 @given(follower_fleets())
 def test_paper_never_gives_two_gos_into_one_conflict(fleet: list[Follower]) -> None:
     drive("paper", fleet, updates=120)
 
 
+@pytest.mark.slow
 def test_check_policy_passes_on_both_policies() -> None:
     check_policy("precedence", cases=10, updates=100, contacts=True)
     check_policy("paper", cases=10, updates=100)
@@ -200,6 +207,7 @@ def _signals_over_time(followers: list[Follower], style: str, policy: str) -> li
     return out
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None)
 @given(followers_seed, st.sampled_from(["paper", "precedence"]))
 def test_a_resent_plan_and_a_trimmed_path_give_the_signals_of_the_same_plan(

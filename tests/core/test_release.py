@@ -5,6 +5,7 @@ as its leader moves on, and every invariant still holds."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import fleetlight as fl
 from fleetlight.core.geometry import cumulative_length
@@ -41,6 +42,7 @@ def _episodes(release_time: float | None, cases: int = 25) -> SignalEpisodes:
     return episodes
 
 
+@pytest.mark.slow
 def test_hysteresis_removes_most_short_stop_pulses() -> None:
     before, after = _episodes(None), _episodes(1.0)
     assert before.total_short >= 15  # the fleets do pulse without it
@@ -48,6 +50,7 @@ def test_hysteresis_removes_most_short_stop_pulses() -> None:
     assert after.total_episodes < before.total_episodes
 
 
+@pytest.mark.slow
 def test_hysteresis_keeps_every_invariant_and_ideal_followers_apart() -> None:
     cfg = fl.CoordinatorConfig(policy="precedence", release_time=1.0)
     check_policy("precedence", cases=15, contacts=True, disobeying=True, config=cfg)

@@ -57,6 +57,7 @@ def _changes(h: list[fl.Signal]) -> int:
 
 @pytest.mark.parametrize("angle", [90, 60, 120, 150])
 @pytest.mark.parametrize("offset", [0.0, 1.0, 3.0])
+@pytest.mark.slow
 def test_two_robots_through_a_crossing_without_flicker_or_contact(
     angle: float, offset: float
 ) -> None:

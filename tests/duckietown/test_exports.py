@@ -42,6 +42,7 @@ def test_all_lists_exactly_the_public_members(name: str) -> None:
     assert mine <= exported, mine - exported
 
 
+@pytest.mark.slow
 def test_the_simulator_needs_no_opencv() -> None:
     code = (
         "import sys; sys.modules['cv2'] = None\n"

@@ -33,6 +33,7 @@ def test_robots_cross_intersections_and_the_result_records_its_config() -> None:
     assert {"contacts", "crossings", "max_occupancy"} <= set(d)
 
 
+@pytest.mark.slow
 def test_without_the_coordinator_robots_collide() -> None:
     """The contact check is live: robots that ignore the zones touch in the 4-way."""
     sim = TownSim(MAPS["figure_eight"], robots=6, seed=0)
@@ -75,6 +76,7 @@ def test_a_robot_following_a_route_keeps_to_it() -> None:
 
 @settings(max_examples=8, deadline=None)
 @given(st.integers(0, 10_000), st.integers(2, 6), st.sampled_from(sorted(MAPS)))
+@pytest.mark.slow
 def test_short_trials_are_safe(seed: int, robots: int, name: str) -> None:
     r = run_town(MAPS[name], robots=robots, seed=seed, duration=15)
     assert r.contacts == 0

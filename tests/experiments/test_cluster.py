@@ -25,6 +25,7 @@ def tables(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     return trials.drop(columns=["wall_time"]), robots
 
 
+@pytest.mark.slow
 @pytest.mark.cluster
 @pytest.mark.timeout(180)
 def test_dask_cluster_sweep_equals_the_local_sweep(
@@ -50,6 +51,7 @@ def test_dask_cluster_sweep_equals_the_local_sweep(
     pd.testing.assert_frame_equal(cluster_robots, local_robots)
 
 
+@pytest.mark.slow
 @pytest.mark.cluster
 @pytest.mark.timeout(60)
 def test_unreachable_scheduler_is_a_cluster_error(

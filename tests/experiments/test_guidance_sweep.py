@@ -83,6 +83,7 @@ def test_guided_records_say_so_and_share_the_tasks(swept: Path) -> None:
     assert first == [t[:3] for t in plain["tasks"] if t[3] == 0]
 
 
+@pytest.mark.slow
 def test_the_report_has_efficiency_and_replans_per_task(swept: Path, tmp_path: Path) -> None:
     paths = write_report(swept, tmp_path / "report", resamples=200)
     summary = pd.read_csv(tmp_path / "report" / "summary.csv")

@@ -70,6 +70,7 @@ def test_the_trials_table_has_the_task_columns(swept: Path) -> None:
     assert len(df) == len(PLAN.specs())
 
 
+@pytest.mark.slow
 def test_the_report_draws_throughput_stop_time_and_contacts(swept: Path, tmp_path: Path) -> None:
     paths = write_report(swept, tmp_path / "report", resamples=200)
     names = {p.name for p in paths.figures}
@@ -106,6 +107,7 @@ def _cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
     return (code if isinstance(code, int) else 1), err
 
 
+@pytest.mark.slow
 def test_experiment_and_report_from_the_command_line(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, hall: Path
 ) -> None:

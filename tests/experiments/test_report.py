@@ -76,6 +76,7 @@ def test_an_all_successful_point_has_an_interval_below_100_percent() -> None:
     assert row["success_rate_low"] < 100.0
 
 
+@pytest.mark.slow
 def test_report_writes_figures_tables_and_markdown(finished_sweep: Path, tmp_path: Path) -> None:
     paths = write_report(finished_sweep, tmp_path / "report", resamples=FAST)
     names = {p.name for p in paths.out_dir.iterdir()}
@@ -92,6 +93,7 @@ def test_report_writes_figures_tables_and_markdown(finished_sweep: Path, tmp_pat
     assert "trials 0-1 of every system and robot count (2 per system and robot count)" in md
 
 
+@pytest.mark.slow
 def test_report_tables_count_contacts_by_kind(finished_sweep: Path, tmp_path: Path) -> None:
     paths = write_report(finished_sweep, tmp_path / "report", resamples=FAST)
     collisions = pd.read_csv(paths.out_dir / "collisions.csv")
@@ -100,6 +102,7 @@ def test_report_tables_count_contacts_by_kind(finished_sweep: Path, tmp_path: Pa
     assert "| Robot-robot contacts | Robot-obstacle contacts |" in md
 
 
+@pytest.mark.slow
 def test_report_of_three_systems_compares_precedence_with_both(
     study_sweep: Path, tmp_path: Path
 ) -> None:
@@ -120,6 +123,7 @@ def test_report_of_three_systems_compares_precedence_with_both(
     assert set(summary["system"]) == {"hybrid-paper", "hybrid-precedence", "decentralized"}
 
 
+@pytest.mark.slow
 def test_the_papers_claims_compare_only_the_papers_systems(
     study_sweep: Path, finished_sweep: Path, tmp_path: Path
 ) -> None:
@@ -131,6 +135,7 @@ def test_the_papers_claims_compare_only_the_papers_systems(
     pd.testing.assert_frame_equal(a, b)
 
 
+@pytest.mark.slow
 def test_report_of_one_system_says_what_it_covers(tmp_path: Path, tiny_config: RunConfig) -> None:
     out = tmp_path / "safety"
     plan = SweepPlan(robot_counts=(1, 2), trials=3, systems=(HYBRID_PRECEDENCE,))
@@ -145,6 +150,7 @@ def test_report_of_one_system_says_what_it_covers(tmp_path: Path, tiny_config: R
     assert "- **hybrid-precedence**: 6 runs at 1-2 robots" in md
 
 
+@pytest.mark.slow
 def test_report_of_an_interrupted_sweep_says_it_is_incomplete_and_unpaired(
     tmp_path: Path, tiny_plan: SweepPlan, tiny_config: RunConfig
 ) -> None:
@@ -159,6 +165,7 @@ def test_report_of_an_interrupted_sweep_says_it_is_incomplete_and_unpaired(
     assert "**Unpaired trials:** 1 trials have no partner" in md
 
 
+@pytest.mark.slow
 def test_report_for_a_plan_covers_only_its_trials(finished_sweep: Path, tmp_path: Path) -> None:
     smaller = SweepPlan(robot_counts=(2, 3), trials=1, base_seed=7)
     paths = write_report(finished_sweep, tmp_path / "report", plan=smaller, resamples=FAST)
@@ -178,6 +185,7 @@ def test_a_complete_paired_sweep_gets_no_design_warning(finished_sweep: Path) ->
     assert cov.warnings() == []
 
 
+@pytest.mark.slow
 def test_the_committed_paper_protocol_results_still_report(tmp_path: Path) -> None:
     copy = tmp_path / "paper-protocol"
     shutil.copytree(DOCS, copy)

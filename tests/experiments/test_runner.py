@@ -109,6 +109,7 @@ def test_interrupted_sweep_resumes_to_exactly_the_uninterrupted_trials(
     pd.testing.assert_frame_equal(trials_of(out), trials_of(finished_sweep))
 
 
+@pytest.mark.slow
 def test_process_pool_interrupted_then_resumed_equals_serial(
     tmp_path: Path, finished_sweep: Path, tiny_plan: SweepPlan, tiny_config: RunConfig
 ) -> None:

@@ -541,6 +541,7 @@ def _oracle(
 
 @pytest.mark.parametrize("with_boxes", [False, True])
 @pytest.mark.parametrize("seed", ORACLE_SEEDS)
+@pytest.mark.slow
 def test_admissible_means_rollout_and_braking_path_keep_the_required_clearance(
     seed: int, with_boxes: bool
 ) -> None:
@@ -587,6 +588,7 @@ BRAKING_SEEDS = range(60)
 
 
 @pytest.mark.parametrize("seed", BRAKING_SEEDS)
+@pytest.mark.slow
 def test_braking_rule_kernel_equals_reference_and_oracle(seed: int) -> None:
     state, points = _braking_scene(seed)
     ev = PLANNER.evaluate(state, (10.0, 0.0), points)
@@ -598,6 +600,7 @@ def test_braking_rule_kernel_equals_reference_and_oracle(seed: int) -> None:
     assert np.array_equal(ev.admissible[sure], expected[sure])
 
 
+@pytest.mark.slow
 def test_the_braking_rule_rejects_rollouts_that_are_clear() -> None:
     # Guards the test above: there the braking half of the rule decides samples by itself.
     decided = 0

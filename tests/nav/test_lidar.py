@@ -51,6 +51,7 @@ def _shapely_ranges(
 
 
 @pytest.mark.parametrize("seed", range(12))
+@pytest.mark.slow
 def test_scan_matches_shapely_brute_force(seed: int) -> None:
     boxes, discs, (x, y, theta) = _random_scene(seed)
     expected = _shapely_ranges(x, y, theta, boxes, discs, 60, math.radians(120))

@@ -219,6 +219,7 @@ def test_an_abstract_notify_socket_is_reached() -> None:
         sock.close()
 
 
+@pytest.mark.slow
 def test_a_supervisor_that_does_not_read_never_blocks_the_loop(
     notify_socket: socket.socket,
 ) -> None:

@@ -44,6 +44,7 @@ def assert_paper_constraints(sc: Scenario, config: SimConfig = CONFIG) -> None:
 
 
 @pytest.mark.parametrize("n_robots", range(1, 11))
+@pytest.mark.slow
 def test_paper_draw_meets_the_constraints_for_100_seeds(n_robots: int) -> None:
     for seed in range(100):
         sc = Scenario.paper(n_robots, seed)
@@ -98,6 +99,7 @@ def test_draw_follows_the_config() -> None:
         assert_paper_constraints(sc, config)
 
 
+@pytest.mark.slow
 def test_draw_on_a_custom_world() -> None:
     world = World.from_text("\n".join(["#" * 30] + ["#" + "." * 28 + "#"] * 18 + ["#" * 30]))
     for seed in range(30):

@@ -113,6 +113,7 @@ def test_recorders_capture_requested_times_from_one_run() -> None:
     assert result.robots == direct.robots
 
 
+@pytest.mark.slow
 def test_snapshots_and_gif_are_written(tmp_path: Path) -> None:
     scenario = Scenario.paper(4, seed=5, config=SHORT.sim)
     snap, anim = SnapshotRecorder(TIMES), AnimationRecorder(every=8)

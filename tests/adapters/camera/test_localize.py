@@ -63,6 +63,7 @@ def test_heading_is_the_markers_x_axis() -> None:
         assert angle_error(got, th) < math.radians(2)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(st.floats(0.4, 3.7), st.floats(0.4, 3.7), st.floats(-math.pi, math.pi), st.integers(0, 99))
 def test_error_bounds_with_noise_and_blur(x: float, y: float, th: float, seed: int) -> None:

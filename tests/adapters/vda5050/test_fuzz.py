@@ -7,6 +7,7 @@ import copy
 import json
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -122,12 +123,14 @@ def _check(msg: Any, version: Version) -> None:
         assert info.report.robot_id == "KIT/0001"
 
 
+@pytest.mark.slow
 @settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated(RICH))
 def test_mutated_v3_states_give_a_report_or_a_named_refusal(msg: Any) -> None:
     _check(msg, Version.V3)
 
 
+@pytest.mark.slow
 @settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated(v2_state()))
 def test_mutated_v2_states_give_a_report_or_a_named_refusal(msg: Any) -> None:
@@ -143,6 +146,7 @@ def test_mutated_v2_states_give_a_report_or_a_named_refusal(msg: Any) -> None:
     ),
     st.sampled_from(["state", "connection", "factsheet", "zoneSet", "order"]),
 )
+@pytest.mark.slow
 def test_transport_edge_posts_an_arrival_or_a_refusal_and_never_raises(
     payload: bytes, name: str
 ) -> None:
