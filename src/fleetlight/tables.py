@@ -110,6 +110,7 @@ def read_table_file(path: str | Path) -> dict[str, Any]:
 
 
 def describe_kind(value: Any) -> str:
+    """What a parsed value is, as an error message says it (``a string ('x')``)."""
     if isinstance(value, Mapping):
         return "a table"
     if isinstance(value, bool):
