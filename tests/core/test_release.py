@@ -100,3 +100,47 @@ def test_four_way_crossing_stops_each_robot_at_most_once() -> None:
     assert sum(after.episodes.values()) == 3, after.episodes  # one robot goes, three wait
     without = _four_way_episodes(None)
     assert max(without.episodes.values()) >= 2, without.episodes
+
+
+def _four_way_fleet():  # type: ignore[no-untyped-def]
+    from fleetlight.testing import Follower
+
+    return [
+        Follower(robot_id=k, path=np.asarray(p, float), max_speed=0.5, radius=0.3, decel=1.0)
+        for k, p in FOUR_WAY.items()
+    ]
+
+
+def test_check_policy_steady_passes_the_four_way_crossing_with_serve_defaults() -> None:
+    from fleetlight.testing import drive
+
+    cfg = fl.CoordinatorConfig(policy="precedence", release_time=1.0, ask_ahead=1.0)
+    drive("precedence", _four_way_fleet(), updates=250, config=cfg, contacts=True, steady=True)
+
+
+def test_check_policy_steady_catches_a_robot_stopped_twice_for_one_conflict() -> None:
+    from fleetlight.testing import PolicyViolation, drive
+
+    # random fleet 15: without hysteresis, r5 is held for r1 from 1.7 s to 2.4 s, let go,
+    # and stopped again for r1 at 2.9 s; with it, it stays held
+    rng = np.random.default_rng([0, 15])  # check_policy's case 15
+    fleet = random_followers(rng, int(rng.integers(2, 9)))
+    cfg = fl.CoordinatorConfig(policy="precedence")
+    with pytest.raises(PolicyViolation, match=r"r5 is stopped again at 2.9 s .* with r1"):
+        drive("precedence", fleet, config=cfg, steady=True)
+    drive("precedence", fleet, config=fl.CoordinatorConfig(policy="precedence", release_time=1.0),
+          steady=True)  # fmt: skip
+
+
+@pytest.mark.parametrize("policy", ["paper", "precedence"])
+def test_check_policy_steady_passes_two_robots_crossing(policy: str) -> None:
+    from fleetlight.testing import Follower, drive
+
+    fleet = [
+        Follower(robot_id="a", path=np.array([[-3.0, 0.0], [3.0, 0.0]]), max_speed=0.5,
+                 radius=0.3, decel=1.0),
+        Follower(robot_id="b", path=np.array([[0.0, -3.0], [0.0, 3.0]]), max_speed=0.5,
+                 radius=0.3, decel=1.0),
+    ]  # fmt: skip
+    cfg = fl.CoordinatorConfig(policy=policy, release_time=1.0 if policy == "precedence" else None)
+    drive(policy, fleet, updates=200, config=cfg, contacts=True, steady=True)

@@ -25,11 +25,11 @@ def test_the_readmes_fleet_file_parses(tmp_path):
 
 def test_a_service_defaults_to_precedence_without_pulses_and_a_config_chooses():
     default = parse_service_file({}).coordinator
-    assert (default.policy, default.release_time) == ("precedence", 1.0)
+    assert (default.policy, default.release_time, default.ask_ahead) == ("precedence", 1.0, 1.0)
     chosen = parse_service_file(
-        {"coordinator": {"policy": "paper", "release_time": "none"}}
+        {"coordinator": {"policy": "paper", "release_time": "none", "ask_ahead": "none"}}
     ).coordinator
-    assert (chosen.policy, chosen.release_time) == ("paper", None)
+    assert (chosen.policy, chosen.release_time, chosen.ask_ahead) == ("paper", None, None)
 
 
 def test_no_file_is_every_default():

@@ -40,11 +40,13 @@ class ServiceFile:
     vda5050_table: dict[str, Any] = field(default_factory=dict)
 
 
-SERVE_DEFAULTS: dict[str, Any] = {"policy": "precedence", "release_time": 1.0}
+SERVE_DEFAULTS: dict[str, Any] = {"policy": "precedence", "release_time": 1.0, "ask_ahead": 1.0}
 """``fleetlight serve``'s ``[coordinator]`` defaults where the config file and the command
-line say nothing: the ``precedence`` policy, and a held robot released only with a second
-of driving ahead of it (``CoordinatorConfig.release_time``). The simulator's and the
-study's defaults stay the paper's policy and no hysteresis."""
+line say nothing: the ``precedence`` policy, a held robot released only with a second of
+driving ahead of it (``CoordinatorConfig.release_time``), and a robot that would be
+stopped only to be asked to go around asked a second ahead instead
+(``CoordinatorConfig.ask_ahead``). The simulator's and the study's defaults stay the
+paper's policy, no hysteresis and no early asks."""
 
 
 def parse_service_file(data: dict[str, Any]) -> ServiceFile:
@@ -70,7 +72,8 @@ def parse_service_file(data: dict[str, Any]) -> ServiceFile:
     if not isinstance(table_c, dict):
         raise ConfigError("'coordinator' must be a table of keys")
     # a service defaults to the best policy for a real fleet, and to signals that do not
-    # pulse (release hysteresis); the study keeps the paper's policy and no hysteresis
+    # pulse (release hysteresis, early replan requests); the study keeps the paper's
+    # policy and neither
     table_c = {**SERVE_DEFAULTS, **table_c}
     coordinator = build(CoordinatorConfig, table_c, "coordinator")
     check_coordinator(coordinator)

@@ -10,7 +10,7 @@ from typing import Any
 POLICIES = ("paper", "precedence")
 """Names of the built-in resolution policies."""
 
-LATER_FIELDS: dict[str, Any] = {"stop_grace": 0.3, "release_time": None}
+LATER_FIELDS: dict[str, Any] = {"stop_grace": 0.3, "release_time": None, "ask_ahead": None}
 """Fields added after the committed studies, with their defaults (see ``to_dict``)."""
 
 
@@ -85,6 +85,14 @@ class CoordinatorConfig:
     released and stopped again every few tenths of a second as the leader moves on).
     ``None``: released as soon as it is outside its hold distance, as in the committed
     studies; ``fleetlight serve`` uses 1.0."""
+    ask_ahead: float | None = None
+    """``precedence``: seconds of driving ahead of its critical point at which a follower
+    that would be asked to go around once held (its leader an occupant, or a moving
+    leader with more than ``detour_after`` seconds of their region left) is asked already,
+    while it still drives: its new path arrives before it has to stop, instead of a STOP
+    that the replan lifts a moment later (a STOP pulse). Such a request names every
+    occupant it would wait for, so that it does not go around one only to meet the next.
+    ``None``: asked once held, as in the committed studies; ``fleetlight serve`` uses 1.0."""
     stop_grace: float | None = 0.3
     """Seconds after a STOP, on top of ``reaction_time``, within which a robot must be
     seen braking (its reported speed falling, its travel within its stopping distance;
@@ -131,6 +139,7 @@ class CoordinatorConfig:
             "lookahead",
             "stop_grace",
             "release_time",
+            "ask_ahead",
         ):
             v = getattr(self, name)
             if v is not None and not v > 0:

@@ -45,6 +45,10 @@ class Motion:
     """A follower held at the last update stays held until its stop is farther than this
     (>= ``hold_distance``: hysteresis, ``CoordinatorConfig.release_time``); None: it is
     released beyond ``hold_distance`` like any other."""
+    ask_distance: FloatArray | None = None
+    """A follower within this distance of its stop, not yet held, is asked to go around
+    an occupant or a long wait now (``CoordinatorConfig.ask_ahead``, see
+    ``fleetlight.core.repairs.ask_ahead``); None: only once held."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

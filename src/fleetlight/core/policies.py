@@ -199,6 +199,9 @@ class Precedence:
             position=fleet.position,
             radius=fleet.segments.radius,
             release_distance=release,
+            ask_distance=(
+                None if config.ask_ahead is None else hold + config.ask_ahead * fleet.max_speed
+            ),
         )
         # only pairs still in conflict keep their order
         live_pairs = {

@@ -73,6 +73,7 @@ def resolve_precedence(
     if detour_after is not None:
         repairs.ask_detours(t, r, detour_after)
     repairs.break_cycles(t, r, history, max_repairs)
+    repairs.ask_ahead(t, r, detour_after)
     names = t.names
     edges = tuple(
         sorted((str(names[f]), str(names[r.leader_of[k]])) for f, ks in r.waits.items() for k in ks)

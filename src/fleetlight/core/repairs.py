@@ -11,12 +11,13 @@ they repair.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 
 import networkx as nx
 import numpy as np
 
 from fleetlight.core._typing import Box, FloatArray
-from fleetlight.core.passing import History, Motion, PairTable, Resolution
+from fleetlight.core.passing import History, Motion, PairTable, Resolution, holds
 from fleetlight.core.types import Deadlock, DeadlockKind, ReplanReason, ReplanRequest
 
 
@@ -48,15 +49,16 @@ def go_around_occupants(t: PairTable, r: Resolution) -> None:
     go around it."""
     names, occ = t.names, t.motion.occupant
     jam_set = set(r.jammed)
+    every = t.motion.ask_distance is not None  # ask_ahead on: around every occupant ahead
     for f, ks in sorted(r.waits.items()):
         for k in ks:
             lead = r.leader_of[k]
             if occ[lead] and k not in jam_set:
                 rid = str(names[f])
-                box = _footprint(t.motion, lead, f)
+                boxes = _occupant_boxes(t, r, f) if every else (_footprint(t.motion, lead, f),)
                 if rid not in r.replans:
                     r.replans[rid] = ReplanRequest(
-                        robot_id=rid, avoid=(box,), reason=ReplanReason.OCCUPANT
+                        robot_id=rid, avoid=boxes, reason=ReplanReason.OCCUPANT
                     )
                     r.deadlocks.append(
                         Deadlock(
@@ -149,6 +151,57 @@ def ask_detours(t: PairTable, r: Resolution, detour_after: float) -> None:
                     robot_id=rid, avoid=(_box(t.conflicts.boxes[k]),), reason=ReplanReason.DETOUR
                 )
                 break
+
+
+def ask_ahead(t: PairTable, r: Resolution, detour_after: float | None) -> None:
+    """Replans asked before the STOP they would follow (``Motion.ask_distance``,
+    ``CoordinatorConfig.ask_ahead``). A follower not held now, but that would be held
+    within its ask distance of its stop, and whose wait there the repairs above would
+    answer with a replan, is asked now, while it still drives: around every occupant on
+    its remaining path, or, behind a moving leader with more than ``detour_after`` seconds
+    of their region left, around that region. Nothing is held and no order changes; the
+    request only comes earlier, so that the new path arrives before the robot has to
+    stop. Asked once held instead, the robot is stopped and the replan lifts the STOP a
+    moment later: a STOP pulse, and the commonest one in the paper world."""
+    m = t.motion
+    if m.ask_distance is None:
+        return
+    ahead = PairTable(t.conflicts, replace(m, release_distance=m.ask_distance), t.a, t.b, t.d)
+    soon, soon_waits, _ = holds(ahead, r.leader_of, r.jammed)
+    names, occ = t.names, m.occupant
+    ends = t.conflicts.region_ends
+    for f in sorted(soon - r.held):
+        rid = str(names[f])
+        if rid in r.replans:
+            continue
+        ks = soon_waits[f]
+        if any(occ[r.leader_of[k]] for k in ks):
+            r.replans[rid] = ReplanRequest(
+                robot_id=rid, avoid=_occupant_boxes(t, r, f), reason=ReplanReason.OCCUPANT
+            )
+            continue
+        if detour_after is None:
+            continue
+        for k in ks:
+            lead = r.leader_of[k]
+            if lead in r.held:
+                continue
+            left = float(ends[k, t.side(k, lead)] - m.progress[lead]) / float(m.max_speed[lead])
+            if left > detour_after:
+                r.replans[rid] = ReplanRequest(
+                    robot_id=rid, avoid=(_box(t.conflicts.boxes[k]),), reason=ReplanReason.DETOUR
+                )
+                break
+
+
+def _occupant_boxes(t: PairTable, r: Resolution, f: int) -> tuple[Box, ...]:
+    """The footprints ``f`` must keep out of to pass every occupant on its remaining path
+    (every occupant it follows in a conflict, near or far, each once, by slot): going
+    around the nearest one only, its new path may meet the next, and its replan around
+    that one the first again."""
+    occ = t.motion.occupant
+    leads = sorted({lead for k, lead in r.leader_of.items() if occ[lead] and t.other(k, lead) == f})
+    return tuple(_footprint(t.motion, lead, f) for lead in leads)
 
 
 def break_cycles(t: PairTable, r: Resolution, history: History, max_repairs: int) -> None:
@@ -266,6 +319,7 @@ def _footprint(motion: Motion, obstacle: int, mover: int) -> Box:
 
 
 __all__ = [
+    "ask_ahead",
     "ask_detours",
     "break_cycles",
     "go_around_occupants",

@@ -16,7 +16,10 @@ no path), and check at every update:
   ``standstill`` updates in a row unless the coordinator asked one of them to replan
   (ideal followers cannot, so such a repair ends the check's claim, not the run);
 * decisions do not depend on the order of the reports;
-* optionally (``contacts=True``), ideal followers never touch.
+* optionally (``contacts=True``), ideal followers never touch;
+* optionally (``steady=True``), **steady signals**: a robot is stopped at most once for
+  each conflict it yields in (:mod:`fleetlight.testing.steady`): released, it is not
+  stopped again for the same conflict.
 
 :func:`check_transport` does the same for a :class:`~fleetlight.service.Transport`: it
 drives one through a :class:`TransportPeer` (the robots' side of its middleware) and
@@ -45,6 +48,7 @@ from fleetlight.core.precedence import PrecedencePolicy
 from fleetlight.core.resolution import ResolutionPolicy
 from fleetlight.core.types import RobotReport, Signal, SignalMap
 from fleetlight.service.transport import Arrival, Inbox, Item, Refusal, Tick, Transport
+from fleetlight.testing.steady import Steadiness
 
 __all__ = [
     "Follower",
@@ -157,6 +161,7 @@ def drive(
     standstill: int = 30,
     label: str = "",
     disobey: Sequence[str] = (),
+    steady: bool = False,
 ) -> Coordinator:
     """Drive ``followers`` under ``policy`` for ``updates`` steps of ``dt`` seconds and
     check the invariants (module docstring) at every update; raise
@@ -166,8 +171,14 @@ def drive(
     ``disobey``: robots that ignore STOP (they drive on at their nominal speed). Once the
     coordinator sees one (``SignalMap.disobeying``), every robot in a conflict with it
     must be held; the two-GOs invariant is not checked for their pairs (a disobeying
-    robot is never truly GO or STOP)."""
+    robot is never truly GO or STOP).
+
+    ``steady``: also check that no robot is stopped twice for one conflict
+    (:class:`~fleetlight.testing.steady.Steadiness`)."""
     coord = _policy_coordinator(policy, config)
+    steadiness = Steadiness() if steady else None
+    # whom a held robot waits for, where the policy says it
+    says_waits = isinstance(coord.policy, PrecedencePolicy)
     n = len(followers)
     cums = [cumulative_length(f.path) for f in followers]
     s = np.zeros(n)  # arc length driven along each path
@@ -206,6 +217,11 @@ def drive(
                 )
         else:
             still, repaired = 0, False
+        waits = coord.waits if says_waits else None
+        if steadiness is not None and (
+            problem := steadiness.observe(signals, coord.conflicts, t, waits)
+        ):
+            raise PolicyViolation(f"{where}: {problem} (a STOP pulse)")
         for c in coord.conflicts:
             a, b = c.robot_ids
             seen_rebel = [r for r in (a, b) if r in signals.disobeying]
@@ -296,12 +312,14 @@ def check_policy(
     config: CoordinatorConfig | None = None,
     contacts: bool = False,
     disobeying: bool = False,
+    steady: bool = False,
 ) -> None:
     """Run ``policy`` (a name, ``"paper"`` or ``"precedence"``, or your own policy
     object) on ``cases`` random fleets of 2-8 ideal followers for ``updates`` updates
     each, checking the invariants of the module docstring at every update. With
     ``disobeying``, each case runs again with its first robot ignoring STOP, and every
-    robot in conflict with it must be held once it is seen (:func:`drive`).
+    robot in conflict with it must be held once it is seen (:func:`drive`). With
+    ``steady``, no robot may be stopped twice for one conflict (ideal followers only).
 
     Raises :class:`PolicyViolation` naming the case, the update and the broken invariant.
     """
@@ -315,6 +333,7 @@ def check_policy(
             config=config,
             contacts=contacts,
             label=f"case {case}: ",
+            steady=steady,
         )
         if disobeying:
             drive(
