@@ -144,3 +144,48 @@ def test_check_policy_steady_passes_two_robots_crossing(policy: str) -> None:
     ]  # fmt: skip
     cfg = fl.CoordinatorConfig(policy=policy, release_time=1.0 if policy == "precedence" else None)
     drive(policy, fleet, updates=200, config=cfg, contacts=True, steady=True)
+
+
+def _four_way_one_at_a_time(config: fl.CoordinatorConfig, phases: list[int]) -> dict[str, int]:
+    """The four-way crossing with reports arriving one robot at a time, as over a wire:
+    each robot reports every 0.1 s at its own phase (in 10 ms steps) and every arrival is
+    an update; a robot drives at its speed while its last signal is GO. STOP episodes."""
+    from fleetlight.testing import Follower
+
+    fleet = [
+        Follower(robot_id=k, path=np.asarray(p, float), max_speed=0.5, radius=0.3, decel=1.0)
+        for k, p in FOUR_WAY.items()
+    ]
+    cums = [cumulative_length(f.path) for f in fleet]
+    coord = fl.Coordinator(config)
+    episodes = SignalEpisodes()
+    s, v = np.zeros(4), np.zeros(4)
+    told = {f.robot_id: fl.Signal.STOP for f in fleet}
+    for step in range(2500):
+        t = step * 0.01
+        fresh = [i for i in range(4) if (step - phases[i]) % 10 == 0]
+        if fresh:
+            reports = [_report(fleet[i], cums[i], float(s[i]), float(v[i]), t) for i in fresh]
+            signals = coord.update(reports, now=t)
+            told.update(signals)
+            episodes.observe(dict(signals), t)
+        for i, f in enumerate(fleet):
+            v[i] = f.max_speed if told[f.robot_id] is fl.Signal.GO else 0.0
+            s[i] = min(float(cums[i][-1]), s[i] + v[i] * 0.01)
+    return dict(episodes.episodes)
+
+
+@pytest.mark.slow
+def test_a_four_way_cycle_is_broken_before_anyone_stops_when_reports_come_one_at_a_time() -> None:
+    # every arrival an update: without ask_ahead the first robots to arrive are held, the
+    # cycle closes, and its repair releases one of them at once (four STOPs where three do)
+    rng = np.random.default_rng(0)
+    phases = [rng.integers(0, 10, 4).tolist() for _ in range(8)]
+    late = fl.CoordinatorConfig(policy="precedence", release_time=1.0)
+    ahead = fl.CoordinatorConfig(policy="precedence", release_time=1.0, ask_ahead=1.0)
+    before = [_four_way_one_at_a_time(late, p) for p in phases]
+    after = [_four_way_one_at_a_time(ahead, p) for p in phases]
+    assert any(sum(e.values()) == 4 for e in before), before
+    for e in after:
+        assert max(e.values()) == 1, e
+        assert sum(e.values()) == 3, e  # one robot goes, three wait, each once

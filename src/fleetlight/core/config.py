@@ -92,7 +92,10 @@ class CoordinatorConfig:
     while it still drives: its new path arrives before it has to stop, instead of a STOP
     that the replan lifts a moment later (a STOP pulse). Such a request names every
     occupant it would wait for, so that it does not go around one only to meet the next.
-    ``None``: asked once held, as in the committed studies; ``fleetlight serve`` uses 1.0."""
+    Likewise a cycle of robots that would wait for each other within that distance (four
+    robots at a four-way crossing) is broken before the first of them stops.
+    ``None``: asked and broken once held, as in the committed studies; ``fleetlight
+    serve`` uses 1.0."""
     stop_grace: float | None = 0.3
     """Seconds after a STOP, on top of ``reaction_time``, within which a robot must be
     seen braking (its reported speed falling, its travel within its stopping distance;

@@ -63,7 +63,8 @@ def resolve_precedence(
     if history.held:
         index = {name: slot for slot, name in enumerate(t.names)}
         r.was_held = frozenset(index[n] for n in history.held if n in index)
-    r.held, r.waits, r.stops = holds(t, leader_of, jammed)
+    repairs.break_cycles_ahead(t, r, max_repairs)
+    r.held, r.waits, r.stops = holds(t, r.leader_of, jammed)
     keep_held(t, r)
     repairs.repair_jams(t, r, history)
     repairs.go_around_occupants(t, r)

@@ -194,6 +194,46 @@ def ask_ahead(t: PairTable, r: Resolution, detour_after: float | None) -> None:
                 break
 
 
+def break_cycles_ahead(t: PairTable, r: Resolution, max_repairs: int) -> None:
+    """Cycles broken before anyone stops in them (``Motion.ask_distance``, with
+    ``CoordinatorConfig.ask_ahead``): robots that would be held within their ask distance
+    of their stops, each waiting for the next (four robots meeting at a four-way
+    crossing), get the order reversed that :func:`break_cycles` would reverse once they
+    stand, while they still drive. Run before the holds. Found only once held, the first
+    robots to arrive are stopped, and the repair may release one of them a moment later
+    (a STOP pulse); over a wire, where each robot's pose arrives on its own and every
+    arrival is an update, that is the order flipping within a tenth of a second. A cycle
+    no order reversal can break is left to :func:`break_cycles`."""
+    m = t.motion
+    if m.ask_distance is None:
+        return
+    ahead = PairTable(t.conflicts, replace(m, release_distance=m.ask_distance), t.a, t.b, t.d)
+    names = t.names
+    for _ in range(max_repairs):
+        soon, soon_waits, _ = holds(ahead, r.leader_of, r.jammed)
+        cycle = _find_cycle(soon, soon_waits, r.leader_of)
+        if cycle is None:
+            return
+        options = [
+            (t.dist(k, r.follower(t, k)), str(names[f]), k, f)
+            for f, k in cycle
+            if t.can_stop(r.leader_of[k], t.dist(k, r.leader_of[k])) and t.key(k) not in r.pins
+        ]
+        if not options:
+            return
+        _, fname, k, f = min(options)
+        lead = r.leader_of[k]
+        r.lead(t, k, f)
+        r.pins.add(t.key(k))
+        r.deadlocks.append(
+            Deadlock(
+                robots=tuple(str(names[g]) for g, _ in cycle),
+                kind=DeadlockKind.CYCLE,
+                repair=f"{fname} before {names[lead]}",
+            )
+        )
+
+
 def _occupant_boxes(t: PairTable, r: Resolution, f: int) -> tuple[Box, ...]:
     """The footprints ``f`` must keep out of to pass every occupant on its remaining path
     (every occupant it follows in a conflict, near or far, each once, by slot): going
@@ -322,6 +362,7 @@ __all__ = [
     "ask_ahead",
     "ask_detours",
     "break_cycles",
+    "break_cycles_ahead",
     "go_around_occupants",
     "pass_the_stalled",
     "repair_jams",
