@@ -107,10 +107,12 @@ def measure(
     from fleetlight import Coordinator, CoordinatorConfig
     from fleetlight.adapters.ros2.fleet import Ros2Fleet
     from fleetlight.adapters.ros2.transport import Ros2Config, Ros2Transport
+    from fleetlight.cli.service_config import SERVE_DEFAULTS
     from fleetlight.service import ServiceConfig, ServiceLoop
 
     transport = Ros2Transport(Ros2Config(connect=endpoint, fleet=Ros2Fleet()))
-    coord = Coordinator(CoordinatorConfig(policy=policy), timing=True)
+    # what `fleetlight serve` runs: its [coordinator] defaults, the policy chosen here
+    coord = Coordinator(CoordinatorConfig(**{**SERVE_DEFAULTS, "policy": policy}), timing=True)
     loop = ServiceLoop(coord, [transport], config=ServiceConfig(status_every=0))
     stop = threading.Event()
     thread = threading.Thread(target=loop.run, args=(stop,), daemon=True)
@@ -168,7 +170,9 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=20.0, help="measured window per count")
     ap.add_argument("--warmup", type=float, default=3.0)
     ap.add_argument(
-        "--policies", default="paper,precedence", help="comma-separated (paper is serve's default)"
+        "--policies",
+        default="paper,precedence",
+        help="comma-separated (precedence is serve's default)",
     )
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()

@@ -258,13 +258,15 @@ def run(
     obedient: bool = False,
 ) -> dict[str, Any]:
     from fleetlight.adapters.vda5050 import Vda5050Config, make_transport
+    from fleetlight.cli.service_config import SERVE_DEFAULTS
     from fleetlight.core.config import CoordinatorConfig
     from fleetlight.core.coordinator import Coordinator
     from fleetlight.service.loop import ServiceConfig, ServiceLoop
 
     transport = make_transport(f"mqtt://127.0.0.1:{port}", Vda5050Config(qos=0))
     loop = ServiceLoop(
-        Coordinator(CoordinatorConfig(policy=policy)),
+        # what `fleetlight serve` runs: its [coordinator] defaults, the policy chosen here
+        Coordinator(CoordinatorConfig(**{**SERVE_DEFAULTS, "policy": policy})),
         [transport],
         config=ServiceConfig(status_every=0, latency_window=1_000_000),
     )
@@ -336,7 +338,9 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     ap.add_argument("--seconds", type=float, default=20.0, help="measured seconds per rate")
     ap.add_argument("--connections", type=int, default=4, help="MQTT connections of the fleet")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--policy", default="paper", help="the coordinator's policy")
+    ap.add_argument(
+        "--policy", default="precedence", help="the coordinator's policy (serve's default)"
+    )
     ap.add_argument(
         "--obedient",
         action="store_true",
