@@ -14,9 +14,9 @@ from fleetlight.core import _kernels, entries, segments
 from fleetlight.core.arrival import NominalSpeedArrival
 from fleetlight.core.conflicts import ConflictIndex, near_segment_pairs
 from fleetlight.core.entries import EntryTable
-from fleetlight.core.geometry import point_segment
+from fleetlight.core.geometry import cumulative_length, point_segment
 from fleetlight.core.passing import PairTable, holds, holds_reference
-from fleetlight.core.paths import PathGeometry
+from fleetlight.core.paths import PathGeometry, point_at
 from fleetlight.core.segments import SegmentTable
 from fleetlight.core.spatial_hash import SpatialHash
 
@@ -279,6 +279,27 @@ def test_the_point_kernels_equal_point_segment() -> None:
         else:
             k = int(np.argmin(np.where(ahead, d, np.inf)))
             assert got == (d[k], arc[k])
+
+
+def test_the_points_at_kernel_equals_point_at_bit_for_bit() -> None:
+    rng = np.random.default_rng(11)
+    geoms = [_geom(rng) for _ in range(200)]
+    # repeated vertices (zero-length segments) and a path that ends on a repeat
+    pts = np.array([[0.0, 0], [1, 0], [1, 0], [1, 2], [1, 2]])
+    geoms.append(PathGeometry(pts, cumulative_length(pts), 1.0, False))
+    seg = SegmentTable(geoms)
+    slots, arcs = [], []
+    for k, g in enumerate(geoms):
+        end = float(g.cum[-1])
+        # inside, before, past the end, exactly on every vertex, not a number
+        for arc in [*rng.uniform(-1, end + 1, 6), -0.0, end, *g.cum, np.nan]:
+            slots.append(k)
+            arcs.append(float(arc))
+    got = seg.points_at(np.array(slots), np.array(arcs))
+    ref = np.array([point_at(geoms[k], a) for k, a in zip(slots, arcs, strict=True)])
+    assert np.array_equal(got, ref, equal_nan=True)
+    assert np.isnan(got).any()
+    assert not np.isnan(got).all()
 
 
 @pytest.mark.slow

@@ -471,3 +471,74 @@ def take_zone_ids(
             ids[z] = p
             taken[p] = True
     return ids
+
+
+@njit
+def _interp_block(
+    x: float, lo: int, cnt: int, c0: FloatArray, c1: FloatArray, f0: FloatArray, f1: FloatArray
+) -> float:
+    """``np.interp(x, xp, fp)`` over one slot's block of segments, where
+    ``xp = [c0[lo], ..., c0[hi - 1], c1[hi - 1]]`` and ``fp`` likewise from ``f0``/``f1``:
+    numpy's own case analysis and arithmetic (``compiled_base.c``: the last vertex with
+    ``xp[j] <= x``, an exact hit takes ``fp[j]``, else ``slope * (x - xp[j]) + fp[j]``,
+    retried from the right end on nan)."""
+    hi = lo + cnt  # xp has cnt + 1 values: c0[lo:hi] then c1[hi - 1]
+    last = c1[hi - 1]
+    if math.isnan(x):
+        return x
+    if x > last:
+        return float(f1[hi - 1])
+    if x < c0[lo]:
+        return float(f0[lo])
+    # j: the last vertex index (0..cnt) with xp[j] <= x
+    if x >= last:
+        return float(f1[hi - 1])  # j == cnt: the last vertex
+    imin, imax = 0, cnt + 1
+    while imin < imax:
+        imid = imin + ((imax - imin) >> 1)
+        xm = c0[lo + imid] if imid < cnt else last
+        if x >= xm:
+            imin = imid + 1
+        else:
+            imax = imid
+    j = imin - 1
+    xj = c0[lo + j]
+    yj = float(f0[lo + j])
+    if xj == x:
+        return yj
+    xj1 = c1[lo + j]
+    yj1 = float(f1[lo + j])
+    slope = (yj1 - yj) / (xj1 - xj)
+    res = slope * (x - xj) + yj
+    if math.isnan(res):
+        res = slope * (x - xj1) + yj1
+        if math.isnan(res) and yj == yj1:
+            res = yj
+    return float(res)
+
+
+@njit
+def points_at(
+    slots: IntArray,
+    arcs: FloatArray,
+    starts: IntArray,
+    counts: IntArray,
+    ax: FloatArray,
+    ay: FloatArray,
+    bx: FloatArray,
+    by: FloatArray,
+    c0: FloatArray,
+    c1: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """The point at arc length ``arcs[i]`` along slot ``slots[i]``'s path (clamped to it),
+    for every i at once: ``paths.point_at`` (``np.interp`` of x and of y over the path's
+    vertices) bit for bit. Every slot in ``slots`` must have segments."""
+    n = len(slots)
+    x = np.empty(n)
+    y = np.empty(n)
+    for i in range(n):
+        k = slots[i]
+        lo, cnt = starts[k], counts[k]
+        x[i] = _interp_block(arcs[i], lo, cnt, c0, c1, ax, bx)
+        y[i] = _interp_block(arcs[i], lo, cnt, c0, c1, ay, by)
+    return x, y

@@ -90,29 +90,57 @@ def accept(
         except InvalidReport as exc:
             problems.append(exc)
             _fail(out, exc.robot_id)
-    counts = Counter(r.robot_id for r in parsed)
-    for rid, k in sorted(counts.items()):
-        if k > 1:
-            problems.append(InvalidReport(rid, "robot_id", f"reported {k} times in one update"))
-            _fail(out, rid)
+    ids = [r.robot_id for r in parsed]
+    twice: frozenset[str] = frozenset()
+    if len(set(ids)) < len(ids):  # only then count (the usual update has no duplicate)
+        counts = Counter(ids)
+        for rid, k in sorted(counts.items()):
+            if k > 1:
+                problems.append(InvalidReport(rid, "robot_id", f"reported {k} times in one update"))
+                _fail(out, rid)
+        twice = frozenset(rid for rid, k in counts.items() if k > 1)
+    new, same = PathChange.NEW, PathChange.SAME
+    make = Tracked.__new__
+    put = object.__setattr__
     for r in parsed:
-        if counts[r.robot_id] > 1:
+        rid = r.robot_id
+        if rid in twice:
             continue
-        known = out.get(r.robot_id)
-        if known is not None and r.stamp < known.report.stamp:
-            problems.append(
-                InvalidReport(
-                    r.robot_id, "stamp", f"went backwards: {r.stamp} after {known.report.stamp}"
-                )
-            )
-            _fail(out, r.robot_id)
-            continue
-        if known is None or known.failed or known.basis is None or r.path is None:
-            change = PathChange.NEW
+        known = out.get(rid)
+        if known is None:
+            change, basis = new, r.path
         else:
-            change = path_change(known.report, known.basis, r, trim_tolerance * r.radius)
-        basis = r.path if change is PathChange.NEW else known.basis  # type: ignore[union-attr]
-        out[r.robot_id] = Tracked(report=r, failed=False, basis=basis, change=change)
+            old = known.report
+            if r.stamp < old.stamp:
+                problems.append(
+                    InvalidReport(rid, "stamp", f"went backwards: {r.stamp} after {old.stamp}")
+                )
+                _fail(out, rid)
+                continue
+            basis = known.basis
+            path = r.path
+            if known.failed or basis is None or path is None:
+                change, basis = new, path
+            elif (
+                # path_change's first answer, inline: the same plan re-sent
+                old.radius == r.radius
+                and (old.path_version is None or r.path_version is None)
+                and (q := old.path) is not None
+                and (q is path or (q.shape == path.shape and q.tobytes() == path.tobytes()))
+            ):
+                change = same
+            else:
+                change = path_change(old, basis, r, trim_tolerance * r.radius)
+                if change is new:
+                    basis = path
+        # Tracked(report=r, failed=False, basis=basis, change=change), without the
+        # frozen dataclass's keyword __init__ (a thousand reports an update)
+        t = make(Tracked)
+        put(t, "report", r)
+        put(t, "failed", False)
+        put(t, "basis", basis)
+        put(t, "change", change)
+        out[rid] = t
     for p in problems:
         log.warning("%s", p)
     return out, problems

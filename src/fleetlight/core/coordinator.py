@@ -35,7 +35,6 @@ from fleetlight.core.obedience import hold_partners, watch_stops
 from fleetlight.core.paths import (
     TimedPath,
     TimeTables,
-    point_at,
     refresh_geometry,
     timed_path,
 )
@@ -231,12 +230,7 @@ class Coordinator:
         zones = list(outcome.zones)
         zones.extend(self._resolve_static(robots, signals))
         asked, deadlocks = self._asked_now(outcome.replans, outcome.deadlocks, now)
-        geoms = self.state.geoms
-        points = {
-            rid: point_at(geoms[rid], arc)
-            for rid, arc in outcome.critical.items()
-            if signals.get(rid) is Signal.GO and rid in geoms
-        }
+        points = self._critical_points(outcome.critical, signals)
         result = SignalMap(
             signals,
             problems,
@@ -324,6 +318,21 @@ class Coordinator:
         if not paths:
             return None
         return TimeTables(paths, max_speed=max_speed, now=now)
+
+    def _critical_points(
+        self, critical: Mapping[str, float], signals: Mapping[str, Signal]
+    ) -> dict[str, tuple[float, float]]:
+        """Where each follower told GO must be able to stop: the point at its critical arc
+        length along its path (``paths.point_at``), all followers in one kernel pass."""
+        geoms, slot = self.state.geoms, self.state.index.slot
+        rids = [rid for rid in critical if signals.get(rid) is Signal.GO and rid in geoms]
+        if not rids:
+            return {}
+        xy = self.state.index.segments.points_at(
+            np.array([slot[rid] for rid in rids], dtype=np.int64),
+            np.array([critical[rid] for rid in rids], dtype=np.float64),
+        ).tolist()
+        return {rid: (p[0], p[1]) for rid, p in zip(rids, xy, strict=True)}
 
     def _fleet(self) -> Fleet:
         """This update's fleet as arrays indexed by the conflict index's slots."""

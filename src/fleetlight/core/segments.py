@@ -176,6 +176,26 @@ class SegmentTable:
             self._c1,
         )
 
+    def points_at(self, slots: IntArray, arcs: FloatArray) -> FloatArray:
+        """(m, 2): the point at arc length ``arcs[i]`` along slot ``slots[i]``'s path,
+        clamped to it (``paths.point_at`` bit for bit, all at once); every slot must have
+        segments."""
+        from fleetlight.core import _kernels
+
+        x, y = _kernels.points_at(
+            np.asarray(slots, dtype=np.int64),
+            np.asarray(arcs, dtype=np.float64),
+            self.starts,
+            self.counts,
+            self._a[:, 0],
+            self._a[:, 1],
+            self._b[:, 0],
+            self._b[:, 1],
+            self._c0,
+            self._c1,
+        )
+        return np.column_stack([x, y])
+
     def progress_reference(self, positions: FloatArray) -> FloatArray:
         """:meth:`progress` in numpy (the reference the kernel is tested against)."""
         out = np.zeros(self.n)
