@@ -131,34 +131,31 @@ def zone_queues(
     owner, p0, p1 = seg.futures(cand, fleet.progress, reach)
     pairs = future_conflicts(owner, p0, p1, cand, cand_lab, seg.radius)
 
-    per: list[list[int]] = [[] for _ in range(nc)]
-    for i, c in enumerate(cand_lab.tolist()):
-        per[c].append(i)
-    # Two robots in a detected conflict never both get GO while it stands, whatever
-    # their horizons say; without this a waiting robot is released as soon as its
-    # horizon clears the other's and then caught again: the signal flickers.
-    where = {int(k): i for i, k in enumerate(cand.tolist())}
-    direct = [
-        (where[x], where[y])
-        for x, y in zip(found.a.tolist(), found.b.tolist(), strict=True)
-        if x in where and y in where
-    ]
-    adj: dict[int, set[int]] = {}
-    for i, j in [*pairs, *direct]:
-        adj.setdefault(i, set()).add(j)
-        adj.setdefault(j, set()).add(i)
-    starts = np.searchsorted(owner, cand)
-    ends = np.searchsorted(owner, cand, side="right")
     # every candidate's values as Python objects once (numpy scalar indexing per field
     # and candidate cost more than the rest of the loop)
     cand_l: list[int] = cand.tolist()
+    lab_l: list[int] = cand_lab.tolist()
     cname = [str(names[k]) for k in cand_l]
+    # the queues' order: zone after zone, candidates by id within a zone
+    order = sorted(range(len(cand_l)), key=lambda i: (lab_l[i], cname[i]))
+    gorder = np.array(order, dtype=np.int64)
+    zstart = np.searchsorted(cand_lab[gorder], np.arange(nc + 1)).tolist()
+    local = np.empty(len(order), dtype=np.int64)  # each candidate's place in its queue
+    local[gorder] = np.arange(len(order)) - np.repeat(zstart[:-1], np.diff(zstart))
+    neighbours = _neighbours(pairs, found, cand, cand_lab, local, gorder)
+    # every queue's future segments, cut from one gather over all candidates
+    starts = np.searchsorted(owner, cand)
+    lengths = (np.searchsorted(owner, cand, side="right") - starts)[gorder]
+    rows: IntArray = np.zeros(len(order) + 1, dtype=np.int64)
+    rows[1:] = np.cumsum(lengths)
+    take = np.repeat(starts[gorder] - rows[:-1], lengths) + np.arange(int(rows[-1]))
+    q0, q1 = p0[take], p1[take]
     cdist_l: list[float] = dist[in_stop].tolist()
     cin_l: list[bool] = in_box[in_stop].tolist()
     cocc_l: list[bool] = seg.occupant[cand].tolist()
     crad_l: list[float] = seg.radius[cand].tolist()
     cpos_l: list[list[float]] = pos[cand].tolist()
-    seg_len = (ends - starts).tolist()
+    rows_l: list[int] = rows.tolist()
     boxes_l: list[list[float]] = boxes.tolist()
     stops_l: list[list[float]] = stops.tolist()
     occupied_l: list[bool] = occupied.tolist()
@@ -175,8 +172,8 @@ def zone_queues(
                 occupied=occupied_l[c],
             )
         )
-        idx = sorted(per[c], key=cname.__getitem__)
-        local = {g: li for li, g in enumerate(idx)}
+        z0, z1 = zstart[c], zstart[c + 1]
+        idx = order[z0:z1]
         before = cleared_before.get(zone_ids[c], frozenset())
         cands = tuple(
             Candidate(
@@ -190,18 +187,50 @@ def zone_queues(
             )
             for i in idx
         )
-        neighbours = tuple(frozenset(local[j] for j in adj.get(i, ()) if j in local) for i in idx)
-        lengths = np.array([seg_len[i] for i in idx], dtype=np.int64)
-        bounds: IntArray = np.zeros(len(idx) + 1, dtype=np.int64)
-        bounds[1:] = np.cumsum(lengths)
-        first = starts[idx] if idx else np.zeros(0, dtype=np.int64)
-        take = np.repeat(first - bounds[:-1], lengths) + np.arange(int(bounds[-1]))
+        r0, r1 = rows_l[z0], rows_l[z1]
         queues.append(
             ZoneQueue(
-                candidates=cands, neighbours=neighbours, segments=(p0[take], p1[take], bounds)
+                candidates=cands,
+                neighbours=neighbours[z0:z1],
+                segments=(q0[r0:r1], q1[r0:r1], rows[z0 : z1 + 1] - r0),
             )
         )
     return zones, queues
+
+
+def _neighbours(
+    pairs: Sequence[tuple[int, int]],
+    found: ConflictSet,
+    cand: IntArray,
+    cand_lab: IntArray,
+    local: IntArray,
+    gorder: IntArray,
+) -> tuple[frozenset[int], ...]:
+    """Each candidate's neighbours in its queue (by place in the queue), candidates in
+    queue order (``gorder``): their future paths conflict (``pairs``, indices into
+    ``cand``), or they are a detected conflict."""
+    # Two robots in a detected conflict never both get GO while it stands, whatever
+    # their horizons say; without this a waiting robot is released as soon as its
+    # horizon clears the other's and then caught again: the signal flickers.
+    where = np.full(int(cand.max()) + 1 if len(cand) else 0, -1, dtype=np.int64)
+    where[cand] = np.arange(len(cand))
+    fa, fb = found.a, found.b
+    ok = (fa < len(where)) & (fb < len(where))
+    da, db = where[fa[ok]], where[fb[ok]]
+    both = (da >= 0) & (db >= 0)
+    fi = np.array([i for i, _ in pairs], dtype=np.int64)
+    fj = np.array([j for _, j in pairs], dtype=np.int64)
+    ei = np.r_[fi, da[both], fj, db[both]]
+    ej = np.r_[fj, db[both], fi, da[both]]
+    same = cand_lab[ei] == cand_lab[ej]  # a neighbour counts only in its own queue
+    ei, ej = ei[same], ej[same]
+    # group by candidate in queue order
+    place = np.empty(len(gorder), dtype=np.int64)
+    place[gorder] = np.arange(len(gorder))
+    by = np.argsort(place[ei], kind="stable")
+    cut = np.searchsorted(place[ei][by], np.arange(len(gorder) + 1)).tolist()
+    nb: list[int] = local[ej[by]].tolist()
+    return tuple(frozenset(nb[cut[q] : cut[q + 1]]) for q in range(len(gorder)))
 
 
 def inside(xy: FloatArray, boxes: FloatArray) -> BoolArray:
