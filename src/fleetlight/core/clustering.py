@@ -340,17 +340,15 @@ def local_zones(
     first = np.minimum.reduceat(rank[mslot], offsets)
     zorder = np.lexsort((zhi[:, 1], zhi[:, 0], zlo[:, 1], zlo[:, 0], first))
     boxes = np.hstack([zlo, zhi])[zorder]
-    sizes = np.diff(np.r_[offsets, len(mslot)])
-    named = np.array([str(nm) for nm in names], dtype=object)
-    members = []
-    slots = []
-    for z in zorder.tolist():
-        s = mslot[offsets[z] : offsets[z] + sizes[z]]
-        slots.append(s)
-        members.append(frozenset(named[s].tolist()))
+    sizes = np.diff(np.r_[offsets, len(mslot)])[zorder]
+    # every zone's members moved into zone order by one gather
+    out_off = np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64)
+    slots = mslot[np.repeat(offsets[zorder] - out_off, sizes) + np.arange(len(mslot))]
+    named = [str(names[s]) for s in slots.tolist()]
+    cut = [*out_off.tolist(), len(named)]
     return LocalZones(
         boxes=boxes,
-        members=tuple(members),
-        slots=np.concatenate(slots),
-        offsets=np.r_[0, np.cumsum(sizes[zorder])[:-1]].astype(np.int64),
+        members=tuple(frozenset(named[cut[z] : cut[z + 1]]) for z in range(nz)),
+        slots=slots,
+        offsets=out_off,
     )

@@ -253,25 +253,41 @@ def precedence_zones(
         stop_margin_diameters=config.stop_margin_diameters,
     )
     occupied = np.logical_or.reduceat(inside(fleet.position[slots], boxes[zone_of]), offsets)
-    out = [
-        Zone(
-            zone_id=zid,
-            box=(box[0], box[1], box[2], box[3]),
-            stop_area=(area[0], area[1], area[2], area[3]),
-            robot_ids=robots,
-            occupied=occ,
-        )
-        for box, area, robots, zid, occ in zip(
-            boxes.tolist(),
-            areas.tolist(),
-            local.members,
-            zone_ids,
-            occupied.tolist(),
-            strict=True,
-        )
+    boxes_l, areas_l, occupied_l = boxes.tolist(), areas.tolist(), occupied.tolist()
+    members = local.members
+    return [
+        _zone(zone_ids[i], boxes_l[i], areas_l[i], members[i], occupied_l[i])
+        for i in sorted(range(len(boxes_l)), key=zone_ids.__getitem__)
     ]
-    out.sort(key=lambda z: int(z.zone_id))
-    return out
+
+
+_new_zone = Zone.__new__
+_set_fields = tuple(getattr(Zone, f).__set__ for f in Zone.__dataclass_fields__)
+if tuple(Zone.__dataclass_fields__) != (
+    "zone_id",
+    "box",
+    "stop_area",
+    "robot_ids",
+    "occupied",
+    "static",
+):  # pragma: no cover - a guard for whoever changes Zone's fields
+    raise ImportError("precedence_zones' _zone must follow Zone's fields")
+
+
+def _zone(
+    zone_id: int, box: list[float], area: list[float], robots: frozenset[str], occupied: bool
+) -> Zone:
+    """``Zone(zone_id=..., box=..., stop_area=..., robot_ids=..., occupied=...)``, filled
+    through its slots (hundreds of zones an update; Zone has no checks to run)."""
+    z = _new_zone(Zone)
+    sid, sbox, sarea, srobots, socc, sstatic = _set_fields
+    sid(z, zone_id)
+    sbox(z, (box[0], box[1], box[2], box[3]))
+    sarea(z, (area[0], area[1], area[2], area[3]))
+    srobots(z, robots)
+    socc(z, occupied)
+    sstatic(z, False)
+    return z
 
 
 def as_policy(policy: ResolutionPolicy | PrecedencePolicy) -> Policy:
