@@ -400,13 +400,13 @@ class ConflictIndex:
             int(size.sum())
         )
         act = sel[active[sel]]
-        key = a[act] * self.n_slots + b[act]
+        act_key = a[act] * self.n_slots + b[act]
         ia = entries.ia[act]
         new_run = np.ones(len(act), dtype=bool)
         # a run is consecutive near segments of a, cut every _RUN_SEGMENTS segments so
         # that a long shared stretch is a chain of small regions, not one big box
         new_run[1:] = (
-            (key[1:] != key[:-1])
+            (act_key[1:] != act_key[:-1])
             | (ia[1:] - ia[:-1] > 1)
             | (ia[1:] // _RUN_SEGMENTS != ia[:-1] // _RUN_SEGMENTS)
         )
@@ -416,7 +416,7 @@ class ConflictIndex:
         in_hit = run_hit[run]
         idx = act[in_hit]
         hit_run = run[in_hit]  # non-decreasing: entries stay in table order
-        key = a[idx] * self.n_slots + b[idx]
+        key = act_key[in_hit]
         tmin = np.minimum(ta[idx], tb[idx])
         rad = self.segments.radius
         # one box per region (run), in table order: runs of one pair are adjacent
@@ -436,9 +436,8 @@ class ConflictIndex:
         pos = np.where(tmin == np.repeat(t_first, size), np.arange(len(idx)), len(idx))
         j = idx[np.minimum.reduceat(pos, start)]
         by_key = np.argsort(key[start], kind="stable")
-        bx = ent_boxes[idx]
-        lo = np.minimum.reduceat(bx[:, :2], start, axis=0)[by_key]
-        hi = np.maximum.reduceat(bx[:, 2:], start, axis=0)[by_key]
+        lo = np.minimum.reduceat(rbx[:, :2], start, axis=0)[by_key]
+        hi = np.maximum.reduceat(rbx[:, 2:], start, axis=0)[by_key]
         j = j[by_key]
         pa_, pb_ = a[j], b[j]
         pad = np.maximum(rad[pa_], rad[pb_])[:, None]
