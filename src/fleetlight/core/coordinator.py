@@ -245,6 +245,7 @@ class Coordinator:
             zones=tuple(zones),
             found=found,
             signals=result,
+            told=signals,
             queues=outcome.queues,
             waits=outcome.waits,
         )
@@ -345,15 +346,27 @@ class Coordinator:
         decel = np.ones(n)
         buffer = np.zeros(n)
         robots = self.state.robots
-        reports = [robots[rid].report for rid in index.slot]
-        if reports:
-            ks = np.fromiter(index.slot.values(), dtype=np.int64, count=len(reports))
-            pos[ks] = [r.position for r in reports]
-            speed[ks] = [r.speed for r in reports]
-            vmax[ks] = [r.max_speed for r in reports]
-            bt = cfg.brake_time
-            decel[ks] = [r.max_speed / bt if r.max_decel is None else r.max_decel for r in reports]
-            buffer[ks] = [cfg.stop_buffer_diameters * 2 * r.radius for r in reports]
+        nan = float("nan")  # no max_decel (a reported one is finite)
+        rows = [
+            (
+                r.position[0],
+                r.position[1],
+                r.speed,
+                r.max_speed,
+                r.radius,
+                nan if r.max_decel is None else r.max_decel,
+            )
+            for r in (robots[rid].report for rid in index.slot)
+        ]
+        if rows:
+            ks = np.fromiter(index.slot.values(), dtype=np.int64, count=len(rows))
+            cols = np.array(rows, dtype=np.float64).T
+            pos[ks, 0], pos[ks, 1] = cols[0], cols[1]
+            speed[ks], vmax[ks] = cols[2], cols[3]
+            # the same arithmetic as per report: max_speed / brake_time without max_decel,
+            # stop_buffer_diameters * 2 * radius
+            decel[ks] = np.where(np.isnan(cols[5]), cols[3] / cfg.brake_time, cols[5])
+            buffer[ks] = cfg.stop_buffer_diameters * 2 * cols[4]
         seg = index.segments
         return Fleet(
             names=index.names,
@@ -391,12 +404,13 @@ class Coordinator:
 
     def _track_still(self, now: float) -> None:
         """Since when each robot told GO at the last update has stood still."""
-        cfg = self.config
-        last = self.state.last.signals
+        stall = self.config.stall_speed
+        told = self.state.last.told.get
         still = self.state.still_since
+        go = Signal.GO
         for rid, t in self.state.robots.items():
             r = t.report
-            if last.get(rid) is Signal.GO and r.speed < cfg.stall_speed * r.max_speed:
+            if told(rid) is go and r.speed < stall * r.max_speed:
                 still.setdefault(rid, r.stamp)
             else:
                 still.pop(rid, None)
@@ -410,12 +424,13 @@ class Coordinator:
         cfg = self.config
         if cfg.stop_grace is None:
             return {}
-        told = self.state.last.signals
+        told = self.state.last.told
         robots = self.state.robots
+        stop = Signal.STOP
         reports = {
             rid: robots[rid].report
             for rid, s in told.items()
-            if s is Signal.STOP and rid in robots and rid not in occupants
+            if s is stop and rid in robots and rid not in occupants
         }
         decel = {rid: _decel(r, cfg) for rid, r in reports.items()}
         self.state.watches = watch_stops(

@@ -128,11 +128,27 @@ def refresh_geometry(
     """
     out: dict[str, PathGeometry] = {}
     seen = progress or {}
+    inflated: dict[float, float] = {}  # radius -> inflated radius (a fleet has few radii)
+    lookahead = config.lookahead
+    new = PathChange.NEW
     for rid, t in robots.items():
         r = t.report
         g = previous.get(rid)
-        radius = r.radius + config.clearance_for(r.radius) / 2
-        ahead = None if config.lookahead is None else config.lookahead * r.max_speed
+        radius = inflated.get(r.radius)
+        if radius is None:
+            radius = inflated[r.radius] = r.radius + config.clearance_for(r.radius) / 2
+        ahead = None if lookahead is None else lookahead * r.max_speed
+        if (
+            g is not None
+            and t.change is not new
+            and not g.occupant
+            and g.whole is None
+            and g.radius == radius
+            and r.path is not None
+            and rid not in occupants
+        ):
+            out[rid] = g  # a whole path, unchanged: the same geometry (the last branch)
+            continue
         if rid in occupants or r.path is None:
             # an occupant does not move: no path-following error to allow for on its side
             radius = r.radius

@@ -23,7 +23,7 @@ from fleetlight.core.passing import Pair
 from fleetlight.core.paths import PathGeometry, TimedPath
 from fleetlight.core.resolution import ZoneQueue
 from fleetlight.core.static_zones import StaticZoneState
-from fleetlight.core.types import RobotReport, SignalMap, Zone
+from fleetlight.core.types import RobotReport, Signal, SignalMap, Zone
 
 
 @dataclass(slots=True, kw_only=True, eq=False)
@@ -55,6 +55,8 @@ class Snapshot:
     zones: tuple[Zone, ...] = ()
     found: ConflictSet = field(default_factory=ConflictSet.empty)
     signals: SignalMap = field(default_factory=lambda: SignalMap({}))
+    told: dict[str, Signal] = field(default_factory=dict)
+    """``signals`` as a plain dict (the next update looks every robot up in it)."""
     queues: list[ZoneQueue] = field(default_factory=list)
     waits: tuple[tuple[str, str], ...] = ()
 
