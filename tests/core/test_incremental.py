@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fleetlight as fl
-from fleetlight.core import _kernels, entries, segments
+from fleetlight.core import _kernels, entries, regions, segments
 from fleetlight.core.arrival import NominalSpeedArrival
 from fleetlight.core.conflicts import ConflictIndex, near_segment_pairs
 from fleetlight.core.entries import EntryTable
@@ -258,6 +258,30 @@ def test_the_entry_pass_kernel_equals_numpy() -> None:
         assert np.array_equal(groups[:n_hit], np.unique(e.group[ref[1]]))
         assert n_hit > 0
         e.set_latched(ref[1])
+
+
+def test_the_region_kernel_equals_numpy_bit_for_bit() -> None:
+    rng = np.random.default_rng(5)
+    index = ConflictIndex()
+    # dense: long shared stretches (runs cut every few segments), ties in the arrival
+    # times, after changes and holes in the tables
+    index.set_paths({f"r{i}": _geom(rng, 12.0) for i in range(50)})
+    index.set_paths({f"r{i}": _geom(rng, 12.0) for i in range(0, 50, 3)})
+    n = index.n_slots
+    checked = 0
+    for step in range(6):
+        progress = rng.uniform(0, 6, n)
+        vmax = rng.uniform(0.5, 3, n) if step % 2 else np.ones(n)  # even: exact ties
+        args = (progress, np.ones(n), vmax, 3.0, NominalSpeedArrival(), False, None)
+        active, hit, ta, tb, groups = index._hits(*args)
+        e, rad = index._entries, index.segments.radius
+        got = regions.regions(e, rad, n, 4, groups, active, hit, ta, tb, progress)
+        ref = regions.regions_reference(e, rad, n, 4, groups, active, hit, ta, tb, progress)
+        for x, y in zip(got, ref, strict=True):
+            assert x.dtype == y.dtype
+            assert np.array_equal(x, y)
+        checked += len(got.run_pair) - len(got.a)  # regions beyond one per pair
+    assert checked > 0
 
 
 def test_the_point_kernels_equal_point_segment() -> None:

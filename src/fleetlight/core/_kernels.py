@@ -542,3 +542,130 @@ def points_at(
         x[i] = _interp_block(arcs[i], lo, cnt, c0, c1, ax, bx)
         y[i] = _interp_block(arcs[i], lo, cnt, c0, c1, ay, by)
     return x, y
+
+
+@njit
+def region_pass(
+    groups: IntArray,
+    gstart: IntArray,
+    gsize: IntArray,
+    active: BoolArray,
+    hit: BoolArray,
+    a: IntArray,
+    b: IntArray,
+    ia: IntArray,
+    boxes: FloatArray,
+    ta: FloatArray,
+    tb: FloatArray,
+    start_a: FloatArray,
+    start_b: FloatArray,
+    end_a: FloatArray,
+    end_b: FloatArray,
+    n_slots: int,
+    run_segments: int,
+) -> tuple[
+    FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray,
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+]:  # fmt: skip
+    """``regions.regions_reference`` up to the sort of the pairs, in two passes over the
+    entries of ``groups``: runs of active entries and whether each has a hit; then per
+    region (a run with a hit) its box, key and first entry, and per pair (in table order)
+    its key, earliest entry (smallest min(ta, tb), the first of equals), box and the
+    extent of its region along both paths (min of the starts, max of the ends)."""
+    total = 0
+    for gi in range(len(groups)):
+        total += gsize[groups[gi]]
+    act = np.empty(total, dtype=np.int64)
+    run = np.empty(total, dtype=np.int64)
+    run_hit = np.zeros(total, dtype=np.bool_)
+    na = 0
+    nrun = 0
+    prev_key = -1
+    prev_ia = 0
+    for gi in range(len(groups)):
+        g = groups[gi]
+        s = gstart[g]
+        for e in range(s, s + gsize[g]):
+            if not active[e]:
+                continue
+            key = a[e] * n_slots + b[e]
+            i = ia[e]
+            if (
+                na == 0
+                or key != prev_key
+                or i - prev_ia > 1
+                or i // run_segments != prev_ia // run_segments
+            ):
+                nrun += 1
+            act[na] = e
+            run[na] = nrun - 1
+            if hit[e]:
+                run_hit[nrun - 1] = True
+            prev_key = key
+            prev_ia = i
+            na += 1
+    rlo = np.empty((nrun, 2))
+    rhi = np.empty((nrun, 2))
+    rkey = np.empty(nrun, dtype=np.int64)
+    rfirst = np.empty(nrun, dtype=np.int64)
+    pkey = np.empty(nrun, dtype=np.int64)
+    pj = np.empty(nrun, dtype=np.int64)
+    plo = np.empty((nrun, 2))
+    phi = np.empty((nrun, 2))
+    ra = np.empty(nrun)
+    rb = np.empty(nrun)
+    ea = np.empty(nrun)
+    eb = np.empty(nrun)
+    nreg = 0
+    npair = 0
+    prev_run = -1
+    prev_key = -1
+    t_first = 0.0
+    for m in range(na):
+        r = run[m]
+        if not run_hit[r]:
+            continue
+        e = act[m]
+        key = a[e] * n_slots + b[e]
+        x0, y0, x1, y1 = boxes[e, 0], boxes[e, 1], boxes[e, 2], boxes[e, 3]
+        tae, tbe = ta[e], tb[e]
+        tmin = tae if tae < tbe or tae != tae else tbe  # np.minimum: nan propagates
+        if r != prev_run:
+            k = nreg
+            nreg += 1
+            rlo[k, 0], rlo[k, 1], rhi[k, 0], rhi[k, 1] = x0, y0, x1, y1
+            rkey[k] = key
+            rfirst[k] = e
+        else:
+            k = nreg - 1
+            rlo[k, 0] = min(rlo[k, 0], x0)
+            rlo[k, 1] = min(rlo[k, 1], y0)
+            rhi[k, 0] = max(rhi[k, 0], x1)
+            rhi[k, 1] = max(rhi[k, 1], y1)
+        if npair == 0 or key != prev_key:
+            q = npair
+            npair += 1
+            pkey[q] = key
+            pj[q] = e
+            t_first = tmin
+            plo[q, 0], plo[q, 1], phi[q, 0], phi[q, 1] = x0, y0, x1, y1
+            ra[q], rb[q], ea[q], eb[q] = start_a[e], start_b[e], end_a[e], end_b[e]
+        else:
+            q = npair - 1
+            if tmin < t_first:
+                t_first = tmin
+                pj[q] = e
+            plo[q, 0] = min(plo[q, 0], x0)
+            plo[q, 1] = min(plo[q, 1], y0)
+            phi[q, 0] = max(phi[q, 0], x1)
+            phi[q, 1] = max(phi[q, 1], y1)
+            ra[q] = min(ra[q], start_a[e])
+            rb[q] = min(rb[q], start_b[e])
+            ea[q] = max(ea[q], end_a[e])
+            eb[q] = max(eb[q], end_b[e])
+        prev_run = r
+        prev_key = key
+    return (
+        rlo[:nreg], rhi[:nreg], rkey[:nreg], rfirst[:nreg], pkey[:npair], pj[:npair],
+        plo[:npair], phi[:npair], ra[:npair], rb[:npair], ea[:npair], eb[:npair],
+    )  # fmt: skip

@@ -29,6 +29,7 @@ from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
 from fleetlight.core.entries import EntryTable
 from fleetlight.core.near_pairs import near_segment_pairs, within_reach
 from fleetlight.core.paths import PathGeometry, TimeTables
+from fleetlight.core.regions import regions
 from fleetlight.core.segments import SegmentTable
 from fleetlight.core.spatial_hash import SpatialHash
 
@@ -388,75 +389,20 @@ class ConflictIndex:
         progress: FloatArray,
     ) -> ConflictSet:
         """The conflicts of the pairs in ``groups`` (blocks with a hit), from the entries'
-        flags and arrival times of :meth:`_hits`."""
-        entries = self._entries
-        a, b = entries.a, entries.b
-        # The conflict's box covers the whole overlap the timely entries belong to: the
-        # run of consecutive segments of a (ahead of both robots) around them. Boxes of
-        # only the timely entries would breathe with the estimates from step to step.
-        # Only the pairs with a hit matter: their entries, still ahead of both robots.
-        size = entries.gsize[groups]
-        sel = np.repeat(entries.gstart[groups] - (np.cumsum(size) - size), size) + np.arange(
-            int(size.sum())
+        flags and arrival times of :meth:`_hits` (``fleetlight.core.regions``)."""
+        found = regions(
+            self._entries,
+            self.segments.radius,
+            self.n_slots,
+            _RUN_SEGMENTS,
+            groups,
+            active,
+            hit,
+            ta,
+            tb,
+            progress,
         )
-        act = sel[active[sel]]
-        act_key = a[act] * self.n_slots + b[act]
-        ia = entries.ia[act]
-        new_run = np.ones(len(act), dtype=bool)
-        # a run is consecutive near segments of a, cut every _RUN_SEGMENTS segments so
-        # that a long shared stretch is a chain of small regions, not one big box
-        new_run[1:] = (
-            (act_key[1:] != act_key[:-1])
-            | (ia[1:] - ia[:-1] > 1)
-            | (ia[1:] // _RUN_SEGMENTS != ia[:-1] // _RUN_SEGMENTS)
-        )
-        run = np.cumsum(new_run) - 1
-        run_hit = np.zeros(int(run[-1]) + 1, dtype=bool)
-        run_hit[run[hit[act]]] = True
-        in_hit = run_hit[run]
-        idx = act[in_hit]
-        hit_run = run[in_hit]  # non-decreasing: entries stay in table order
-        key = act_key[in_hit]
-        tmin = np.minimum(ta[idx], tb[idx])
-        rad = self.segments.radius
-        # one box per region (run), in table order: runs of one pair are adjacent
-        rstart = np.flatnonzero(np.r_[True, hit_run[1:] != hit_run[:-1]])
-        ent_boxes = entries.boxes
-        rbx = ent_boxes[idx]
-        rlo = np.minimum.reduceat(rbx[:, :2], rstart, axis=0)
-        rhi = np.maximum.reduceat(rbx[:, 2:], rstart, axis=0)
-        rpad = np.maximum(rad[a[idx[rstart]]], rad[b[idx[rstart]]])[:, None]
-        rkey = key[rstart]
-        # Per pair (its entries are one block, so contiguous in idx), in table order,
-        # then the pairs sorted by key: no sort over the entries.
-        start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        size = np.diff(np.r_[start, len(idx)])
-        # the earliest entry of each pair: the smallest tmin, the first of equals
-        t_first = np.minimum.reduceat(tmin, start)
-        pos = np.where(tmin == np.repeat(t_first, size), np.arange(len(idx)), len(idx))
-        j = idx[np.minimum.reduceat(pos, start)]
-        by_key = np.argsort(key[start], kind="stable")
-        lo = np.minimum.reduceat(rbx[:, :2], start, axis=0)[by_key]
-        hi = np.maximum.reduceat(rbx[:, 2:], start, axis=0)[by_key]
-        j = j[by_key]
-        pa_, pb_ = a[j], b[j]
-        pad = np.maximum(rad[pa_], rad[pb_])[:, None]
-        # where the region begins on each path: the first near segment still ahead
-        ra = np.minimum.reduceat(entries.start_a[idx], start)[by_key]
-        rb = np.minimum.reduceat(entries.start_b[idx], start)[by_key]
-        ea = np.maximum.reduceat(entries.end_a[idx], start)[by_key]
-        eb = np.maximum.reduceat(entries.end_b[idx], start)[by_key]
-        return ConflictSet(
-            a=pa_,
-            b=pb_,
-            boxes=np.hstack([lo - pad, hi + pad]),
-            times=np.column_stack([ta[j], tb[j]]),
-            regions=np.column_stack([ra, rb]),
-            distances=np.column_stack([ra - progress[pa_], rb - progress[pb_]]),
-            region_ends=np.column_stack([ea, eb]),
-            run_boxes=np.hstack([rlo - rpad, rhi + rpad]),
-            run_pair=np.searchsorted(key[start][by_key], rkey).astype(np.int64),
-        )
+        return ConflictSet(**found._asdict())
 
 
 __all__ = [
