@@ -17,6 +17,7 @@ from fleetlight.core.entries import EntryTable
 from fleetlight.core.geometry import cumulative_length, point_segment
 from fleetlight.core.passing import PairTable, holds, holds_reference
 from fleetlight.core.paths import PathGeometry, point_at
+from fleetlight.core.queues import Fleet
 from fleetlight.core.segments import SegmentTable
 from fleetlight.core.spatial_hash import SpatialHash
 
@@ -282,6 +283,33 @@ def test_the_region_kernel_equals_numpy_bit_for_bit() -> None:
             assert np.array_equal(x, y)
         checked += len(got.run_pair) - len(got.a)  # regions beyond one per pair
     assert checked > 0
+
+
+def test_the_blocks_kernel_equals_the_per_block_version() -> None:
+    rng = np.random.default_rng(6)
+    seg = SegmentTable([None if rng.uniform() < 0.1 else _geom(rng, 10.0) for _ in range(80)])
+    n = seg.n
+    pos = rng.uniform(0, 10, (n, 2))
+    for k in range(0, n, 5):  # robots standing exactly on a vertex of another's path
+        if seg.counts[(k + 1) % n]:
+            pos[k] = seg.a[int(seg.starts[(k + 1) % n])]
+    zeros = np.zeros(n)
+    fleet = Fleet(
+        names=[f"r{k}" for k in range(n)],
+        position=pos,
+        progress=seg.progress(pos) * rng.uniform(0, 1.2, n),
+        speed=zeros,
+        max_speed=np.ones(n),
+        segments=seg,
+        decel=np.ones(n),
+        stop_buffer=zeros,
+        brake_reach=zeros,
+    )
+    got = [fleet.blocks(x, y) for x in range(n) for y in range(n)]
+    ref = [fleet.blocks_reference(x, y) for x in range(n) for y in range(n)]
+    assert got == ref
+    assert any(got)
+    assert not all(got)
 
 
 def test_the_point_kernels_equal_point_segment() -> None:

@@ -669,3 +669,39 @@ def region_pass(
         rlo[:nreg], rhi[:nreg], rkey[:nreg], rfirst[:nreg], pkey[:npair], pj[:npair],
         plo[:npair], phi[:npair], ra[:npair], rb[:npair], ea[:npair], eb[:npair],
     )  # fmt: skip
+
+
+@njit
+def blocks_ahead(
+    x: int,
+    y: int,
+    occupant: BoolArray,
+    starts: IntArray,
+    counts: IntArray,
+    a: FloatArray,
+    b: FloatArray,
+    c0: FloatArray,
+    c1: FloatArray,
+    position: FloatArray,
+    progress: FloatArray,
+    radius: FloatArray,
+) -> bool:
+    """``queues.Fleet.blocks`` in one call: robot ``x`` stands on robot ``y``'s
+    remaining path (:func:`nearest_ahead` over y's block of segments, then the same
+    tests in the same arithmetic)."""
+    if occupant[y] or counts[y] == 0:
+        return False
+    lo = starts[y]
+    after = progress[y]
+    d, arc = nearest_ahead(
+        position[x, 0],
+        position[x, 1],
+        a[lo : lo + counts[y]],
+        b[lo : lo + counts[y]],
+        c0[lo : lo + counts[y]],
+        c1[lo : lo + counts[y]],
+        after,
+    )
+    if not np.isfinite(d):
+        return False
+    return bool(d < radius[x] + radius[y] and arc > after + 0.5 * radius[y])

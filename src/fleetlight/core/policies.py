@@ -204,7 +204,8 @@ class Precedence:
         live_pairs = {
             (a, b) if a < b else (b, a)
             for a, b in (
-                (str(names[x]), str(names[y])) for x, y in zip(found.a, found.b, strict=False)
+                (str(names[x]), str(names[y]))
+                for x, y in zip(found.a.tolist(), found.b.tolist(), strict=False)
             )
         }
         now, asked = state.now, state.asked

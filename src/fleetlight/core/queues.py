@@ -48,6 +48,24 @@ class Fleet:
         """Robot ``x`` stands in front of robot ``y`` on ``y``'s remaining path: the point
         of that path closest to ``x`` lies ahead of ``y`` and within reach of ``x``."""
         seg = self.segments
+        return _kernels.blocks_ahead(
+            x,
+            y,
+            seg.occupant,
+            seg.starts,
+            seg.counts,
+            seg.a,
+            seg.b,
+            seg.c0,
+            seg.c1,
+            self.position,
+            self.progress,
+            seg.radius,
+        )
+
+    def blocks_reference(self, x: int, y: int) -> bool:
+        """:meth:`blocks` with the kernel per segment block only (the reference)."""
+        seg = self.segments
         if seg.occupant[y] or seg.counts[y] == 0:
             return False
         lo = int(seg.starts[y])
