@@ -252,7 +252,7 @@ def _union_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntA
     return first[comp]
 
 
-def _pairs_within(key: IntArray) -> tuple[IntArray, IntArray]:
+def pairs_within(key: IntArray) -> tuple[IntArray, IntArray]:
     """Every pair (i, j), i before j in a stable sort by ``key``, of items with equal key."""
     order = np.argsort(key, kind="stable")
     sk = key[order]
@@ -310,7 +310,7 @@ def local_zones(
         comp = _union_components(lo, hi, tile_of)  # a jam: never every pair
     else:
         if tile_of is not None:
-            qi, qj = _pairs_within(tile_of)  # every pair of regions within a tile
+            qi, qj = pairs_within(tile_of)  # every pair of regions within a tile
         elif k <= 64:
             qi, qj = np.triu_indices(k, 1)
         else:

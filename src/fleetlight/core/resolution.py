@@ -19,6 +19,7 @@ import shapely
 
 from fleetlight.core import _kernels
 from fleetlight.core._typing import Box, FloatArray, IntArray
+from fleetlight.core.clustering import pairs_within
 from fleetlight.core.geometry import segment_segment
 from fleetlight.core.precedence import PrecedencePolicy
 from fleetlight.core.types import Deadlock, DeadlockKind, ReplanReason, ReplanRequest, Signal, Zone
@@ -214,6 +215,16 @@ def policy_from_name(name: str) -> ResolutionPolicy | PrecedencePolicy:
     raise ValueError(f"unknown resolution policy {name!r}; known: 'paper', 'precedence'")
 
 
+_GROUP_PAIRS_MAX = 200_000
+"""Up to this many pairs of candidates within the same group, :func:`future_conflicts`
+tests them all (one vectorised pass); beyond, a box tree finds the overlapping ones."""
+
+
+def _pairs_in_groups(group: IntArray) -> int:
+    _, size = np.unique(group, return_counts=True)
+    return int((size * (size - 1) // 2).sum())
+
+
 def future_conflicts(
     owner: np.ndarray,
     p0: FloatArray,
@@ -243,7 +254,13 @@ def future_conflicts(
     if k <= 64:  # a dense overlap test is cheaper than building a tree
         ov = (lo[:, None, :] <= hi[None, :, :]).all(-1) & (lo[None, :, :] <= hi[:, None, :]).all(-1)
         qi, qj = np.nonzero(np.triu(ov, 1))
-    else:
+    elif _pairs_in_groups(group) <= _GROUP_PAIRS_MAX:
+        # only pairs within a group count: test all of those (closed boxes, as the tree's
+        # "intersects" for boxes), cheaper than a tree over every candidate
+        qi, qj = pairs_within(group)
+        ov = (lo[qi] <= hi[qj]).all(axis=1) & (lo[qj] <= hi[qi]).all(axis=1)
+        qi, qj = qi[ov], qj[ov]
+    else:  # a jam: huge groups, never every pair
         boxes = shapely.box(*lo.T, *hi.T)
         qi, qj = shapely.STRtree(boxes).query(boxes, predicate="intersects")
     keep = (qi < qj) & (group[qi] == group[qj])
