@@ -11,13 +11,15 @@ from hypothesis import strategies as st
 
 import fleetlight as fl
 from fleetlight.core import _kernels, entries, regions, segments
+from fleetlight.core._typing import FloatArray
 from fleetlight.core.arrival import NominalSpeedArrival
 from fleetlight.core.conflicts import ConflictIndex, near_segment_pairs
 from fleetlight.core.entries import EntryTable
-from fleetlight.core.geometry import cumulative_length, point_segment
+from fleetlight.core.geometry import cumulative_length, point_segment, segment_segment
 from fleetlight.core.passing import PairTable, holds, holds_reference
 from fleetlight.core.paths import PathGeometry, point_at
 from fleetlight.core.queues import Fleet
+from fleetlight.core.resolution import segment_hits_reference
 from fleetlight.core.segments import SegmentTable
 from fleetlight.core.spatial_hash import SpatialHash
 
@@ -310,6 +312,45 @@ def test_the_blocks_kernel_equals_the_per_block_version() -> None:
     assert got == ref
     assert any(got)
     assert not all(got)
+
+
+def _segments(rng: np.random.Generator, n: int) -> list[FloatArray]:
+    """n random segments' end points, half on a small integer grid (parallel, collinear,
+    touching and crossing segments, points, signed zeros)."""
+    ends = [rng.uniform(-5, 5, (n, 2)) for _ in range(4)]
+    for e in ends:
+        e[: n // 2] = rng.integers(-2, 3, (n // 2, 2))
+        e[: n // 20] *= -1.0
+    ends[1][: n // 20] = ends[0][: n // 20]  # a is a point
+    ends[3][n // 20 : n // 10] = ends[2][n // 20 : n // 10]  # b is a point
+    return ends
+
+
+def test_the_segment_distance_kernel_equals_segment_segment_bit_for_bit() -> None:
+    a0, a1, b0, b1 = _segments(np.random.default_rng(12), 20_000)
+    d, _, _ = segment_segment(a0, a1, b0, b1)
+    got = np.array(
+        [_kernels.segment_distance(*a0[i], *a1[i], *b0[i], *b1[i]) for i in range(len(d))]
+    )
+    assert np.array_equal(got, d)
+    assert np.array_equal(np.signbit(got), np.signbit(d))
+    assert (d == 0).any()
+
+
+def test_the_future_hits_kernel_equals_numpy() -> None:
+    rng = np.random.default_rng(13)
+    p0, p1, _, _ = _segments(rng, 600)
+    cnt = rng.integers(1, 6, 150)
+    pos = np.r_[0, np.cumsum(cnt)[:-1]]
+    keep = pos + cnt <= len(p0)
+    pos, cnt = pos[keep], cnt[keep]
+    qi, qj = np.triu_indices(len(pos), 1)
+    reach = rng.uniform(0, 1.5, len(qi))
+    args = (pos[qi], cnt[qi], pos[qj], cnt[qj], p0, p1, reach)
+    got = _kernels.future_hits(*args)
+    assert np.array_equal(got, segment_hits_reference(*args))
+    assert got.any()
+    assert not got.all()
 
 
 def test_the_point_kernels_equal_point_segment() -> None:

@@ -705,3 +705,79 @@ def blocks_ahead(
     if not np.isfinite(d):
         return False
     return bool(d < radius[x] + radius[y] and arc > after + 0.5 * radius[y])
+
+
+@njit
+def segment_distance(
+    a0x: float,
+    a0y: float,
+    a1x: float,
+    a1y: float,
+    b0x: float,
+    b0y: float,
+    b1x: float,
+    b1y: float,
+) -> float:
+    """``geometry.segment_segment``'s distance for one pair of segments, the same
+    construction and arithmetic in the same order (dot products as numpy's ``einsum``
+    sums them: from 0, x term first)."""
+    d1x, d1y = a1x - a0x, a1y - a0y
+    d2x, d2y = b1x - b0x, b1y - b0y
+    rx, ry = a0x - b0x, a0y - b0y
+    aa = (0.0 + d1x * d1x) + d1y * d1y
+    ee = (0.0 + d2x * d2x) + d2y * d2y
+    ff = (0.0 + d2x * rx) + d2y * ry
+    cc = (0.0 + d1x * rx) + d1y * ry
+    bb = (0.0 + d1x * d2x) + d1y * d2y
+    denom = aa * ee - bb * bb
+    safe_aa = max(aa, _EPS)
+    safe_ee = max(ee, _EPS)
+    s = (bb * ff - cc * ee) / denom if denom > _EPS * max(aa * ee, _EPS) else 0.0
+    s = min(max(s, 0.0), 1.0)
+    t = (bb * s + ff) / safe_ee
+    if t < 0.0:
+        s = min(max(-cc / safe_aa, 0.0), 1.0)
+    if t > 1.0:
+        s = min(max((bb - cc) / safe_aa, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    if aa <= _EPS:
+        s = 0.0
+    if ee <= _EPS:
+        t = 0.0
+    o1 = d1x * (b0y - a0y) - d1y * (b0x - a0x)
+    o2 = d1x * (b1y - a0y) - d1y * (b1x - a0x)
+    o3 = d2x * (a0y - b0y) - d2y * (a0x - b0x)
+    o4 = d2x * (a1y - b0y) - d2y * (a1x - b0x)
+    if o1 * o2 < 0 and o3 * o4 < 0:
+        return 0.0
+    return math.hypot((a0x + d1x * s) - (b0x + d2x * t), (a0y + d1y * s) - (b0y + d2y * t))
+
+
+@njit
+def future_hits(
+    pos_i: IntArray,
+    cnt_i: IntArray,
+    pos_j: IntArray,
+    cnt_j: IntArray,
+    p0: FloatArray,
+    p1: FloatArray,
+    reach: FloatArray,
+) -> BoolArray:
+    """For every pair k of segment blocks (``pos_i[k]``, ``cnt_i[k]`` rows of ``p0``-``p1``
+    against ``pos_j[k]``, ``cnt_j[k]``): does any segment pair come closer than
+    ``reach[k]`` (:func:`segment_distance`)?"""
+    n = len(pos_i)
+    out = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        r = reach[k]
+        for u in range(pos_i[k], pos_i[k] + cnt_i[k]):
+            for v in range(pos_j[k], pos_j[k] + cnt_j[k]):
+                d = segment_distance(
+                    p0[u, 0], p0[u, 1], p1[u, 0], p1[u, 1], p0[v, 0], p0[v, 1], p1[v, 0], p1[v, 1]
+                )
+                if d < r:
+                    out[k] = True
+                    break
+            if out[k]:
+                break
+    return out

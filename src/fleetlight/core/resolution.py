@@ -18,7 +18,7 @@ import numpy as np
 import shapely
 
 from fleetlight.core import _kernels
-from fleetlight.core._typing import Box, FloatArray, IntArray
+from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.clustering import pairs_within
 from fleetlight.core.geometry import segment_segment
 from fleetlight.core.precedence import PrecedencePolicy
@@ -267,17 +267,33 @@ def future_conflicts(
     qi, qj = qi[keep], qj[keep]
     if qi.size == 0:
         return []
-    ni, nj = cnt[qi], cnt[qj]
-    sizes = ni * nj
+    # every segment pair of the two futures, in a kernel that stops at the first hit
+    # (``geometry.segment_segment``'s distance; ``segment_hits_reference`` in numpy)
+    any_hit = _kernels.future_hits(
+        pos[qi], cnt[qi], pos[qj], cnt[qj], p0, p1, radius[slots][qi] + radius[slots][qj]
+    )
+    return list(zip(qi[any_hit].tolist(), qj[any_hit].tolist(), strict=True))
+
+
+def segment_hits_reference(
+    pos_i: IntArray,
+    cnt_i: IntArray,
+    pos_j: IntArray,
+    cnt_j: IntArray,
+    p0: FloatArray,
+    p1: FloatArray,
+    reach: FloatArray,
+) -> BoolArray:
+    """``_kernels.future_hits`` in numpy: every segment pair at once through
+    ``geometry.segment_segment`` (the reference the kernel is tested against)."""
+    sizes = cnt_i * cnt_j
     total = int(sizes.sum())
     offs = np.repeat(np.cumsum(sizes) - sizes, sizes)
     local = np.arange(total) - offs
-    nj_rep = np.repeat(nj, sizes)
-    si = np.repeat(pos[qi], sizes) + local // nj_rep
-    sj = np.repeat(pos[qj], sizes) + local % nj_rep
+    nj_rep = np.repeat(cnt_j, sizes)
+    si = np.repeat(pos_i, sizes) + local // nj_rep
+    sj = np.repeat(pos_j, sizes) + local % nj_rep
     d, _, _ = segment_segment(p0[si], p1[si], p0[sj], p1[sj])
-    reach = np.repeat(radius[slots][qi] + radius[slots][qj], sizes)
-    hit = (d < reach).astype(np.int8)
-    starts = np.cumsum(sizes) - sizes
-    any_hit = np.maximum.reduceat(hit, starts) > 0
-    return list(zip(qi[any_hit].tolist(), qj[any_hit].tolist(), strict=True))
+    hit = np.zeros(len(pos_i), dtype=bool)
+    np.logical_or.at(hit, np.repeat(np.arange(len(pos_i)), sizes), d < np.repeat(reach, sizes))
+    return hit
