@@ -781,3 +781,12 @@ def future_hits(
             if out[k]:
                 break
     return out
+
+
+@njit
+def block_min_distance(
+    x: float, y: float, a: FloatArray, b: FloatArray, bounds: IntArray, j: int
+) -> float:
+    """:func:`min_distance` over rows ``bounds[j]:bounds[j + 1]`` of ``a``-``b`` (inf for
+    none)."""
+    return min_distance(x, y, a[bounds[j] : bounds[j + 1]], b[bounds[j] : bounds[j + 1]])

@@ -33,10 +33,16 @@ class Clusters:
 
 
 def cluster_pairs(
-    a: IntArray, b: IntArray, boxes: FloatArray, n: int, names: Sequence[str | None]
+    a: IntArray,
+    b: IntArray,
+    boxes: FloatArray,
+    n: int,
+    names: Sequence[str | None],
+    rank: IntArray | None = None,
 ) -> Clusters:
     """Connected components of the conflict graph (edges a-b), clusters ordered by their
-    smallest robot id so that the result does not depend on slot numbering.
+    smallest robot id so that the result does not depend on slot numbering. ``rank``:
+    each slot's place in id order, if the caller keeps it (else worked out from ``names``).
 
     >>> import numpy as np
     >>> c = cluster_pairs(np.array([0, 1]), np.array([1, 2]),
@@ -52,12 +58,18 @@ def cluster_pairs(
     involved[a] = True
     involved[b] = True
     slots = np.flatnonzero(involved)
-    groups: dict[int, list[int]] = {}
-    for s, c in zip(slots.tolist(), comp[slots].tolist(), strict=True):
-        groups.setdefault(c, []).append(s)
-    ordered = sorted(groups.values(), key=lambda m: min(str(names[s]) for s in m))
-    for i, m in enumerate(ordered):
-        label[m] = i
+    if rank is None:
+        rank = _id_rank(names)
+    # clusters in order of their first robot by id (ranks are unique: no ties)
+    comps, inv = np.unique(comp[slots], return_inverse=True)
+    first = np.full(len(comps), len(rank), dtype=np.int64)
+    np.minimum.at(first, inv, rank[slots])
+    cluster_of = np.empty(len(comps), dtype=np.int64)
+    cluster_of[np.argsort(first)] = np.arange(len(comps))
+    label[slots] = cluster_of[inv]
+    by_cluster = slots[np.argsort(label[slots], kind="stable")].tolist()  # slots ascending
+    cut = [0, *np.cumsum(np.bincount(label[slots], minlength=len(comps))).tolist()]
+    ordered = [by_cluster[cut[i] : cut[i + 1]] for i in range(len(comps))]
     lab = label[a]
     order = np.argsort(lab, kind="stable")
     start = np.flatnonzero(np.r_[True, np.diff(lab[order]) != 0])
@@ -65,6 +77,14 @@ def cluster_pairs(
     lo = np.minimum.reduceat(bx[:, :2], start, axis=0)
     hi = np.maximum.reduceat(bx[:, 2:], start, axis=0)
     return Clusters(label=label, boxes=np.hstack([lo, hi]), members=tuple(map(tuple, ordered)))
+
+
+def _id_rank(names: Sequence[str | None]) -> IntArray:
+    """Each slot's place in id order (free slots: 0)."""
+    rank = np.zeros(len(names), dtype=np.int64)
+    live = sorted((str(nm), s) for s, nm in enumerate(names) if nm is not None)
+    rank[[s for _, s in live]] = np.arange(len(live))
+    return rank
 
 
 def _components(a: IntArray, b: IntArray, n: int) -> IntArray:
@@ -334,9 +354,7 @@ def local_zones(
     mzone, mslot = code // n, code % n
     offsets = np.searchsorted(mzone, np.arange(nz))
     if rank is None:
-        rank = np.zeros(n, dtype=np.int64)
-        live = sorted((str(nm), s) for s, nm in enumerate(names) if nm is not None)
-        rank[[s for _, s in live]] = np.arange(len(live))
+        rank = _id_rank(names)
     first = np.minimum.reduceat(rank[mslot], offsets)
     zorder = np.lexsort((zhi[:, 1], zhi[:, 0], zlo[:, 1], zlo[:, 0], first))
     boxes = np.hstack([zlo, zhi])[zorder]

@@ -99,7 +99,7 @@ class ZoneQueues:
     ) -> Outcome:
         index = state.index
         names = index.names
-        clusters = cluster_pairs(found.a, found.b, found.boxes, len(names), names)
+        clusters = cluster_pairs(found.a, found.b, found.boxes, len(names), names, rank=index.rank)
         member_ids = [frozenset(str(names[k]) for k in m) for m in clusters.members]
         zone_ids = state.zones.ids(
             index,

@@ -10,6 +10,7 @@ the default.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -74,11 +75,10 @@ class ZoneQueue:
         hit = self._cache.get((i, j))
         if hit is None:
             p0, p1, bounds = self.segments
-            lo, hi = int(bounds[j]), int(bounds[j + 1])
             ci, cj = self.candidates[i], self.candidates[j]
             x, y = ci.position
-            d = _kernels.min_distance(x, y, p0[lo:hi], p1[lo:hi]) if hi > lo else np.inf
-            if not np.isfinite(d):  # no future segment: as numpy's min of nothing would
+            d = _kernels.block_min_distance(x, y, p0, p1, bounds, j)
+            if not math.isfinite(d):  # no future segment: as numpy's min of nothing would
                 raise ValueError(f"candidate {cj.robot_id!r} has no future path")
             hit = self._cache[(i, j)] = bool(d < ci.radius + cj.radius)
         return hit
