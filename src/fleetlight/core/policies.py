@@ -262,17 +262,13 @@ def precedence_zones(
     ]
 
 
-_new_zone = Zone.__new__
-_set_fields = tuple(getattr(Zone, f).__set__ for f in Zone.__dataclass_fields__)
-if tuple(Zone.__dataclass_fields__) != (
-    "zone_id",
-    "box",
-    "stop_area",
-    "robot_ids",
-    "occupied",
-    "static",
-):  # pragma: no cover - a guard for whoever changes Zone's fields
+_new_zone = object.__new__
+_ZONE_FIELDS = ("zone_id", "box", "stop_area", "robot_ids", "occupied", "static")
+if tuple(Zone.__dataclass_fields__) != _ZONE_FIELDS or hasattr(
+    Zone, "__post_init__"
+):  # pragma: no cover - a guard for whoever changes Zone
     raise ImportError("precedence_zones' _zone must follow Zone's fields")
+_set_fields = tuple(getattr(Zone, f).__set__ for f in _ZONE_FIELDS)
 
 
 def _zone(
@@ -280,7 +276,7 @@ def _zone(
 ) -> Zone:
     """``Zone(zone_id=..., box=..., stop_area=..., robot_ids=..., occupied=...)``, filled
     through its slots (hundreds of zones an update; Zone has no checks to run)."""
-    z = _new_zone(Zone)
+    z: Zone = _new_zone(Zone)
     sid, sbox, sarea, srobots, socc, sstatic = _set_fields
     sid(z, zone_id)
     sbox(z, (box[0], box[1], box[2], box[3]))

@@ -194,14 +194,14 @@ def zone_queues(
         idx = order[z0:z1]
         before = cleared_before.get(zone_ids[c], frozenset())
         cands = tuple(
-            Candidate(
-                robot_id=cname[i],
-                distance=cdist_l[i],
-                inside_box=cin_l[i],
-                occupant=cocc_l[i],
-                committed=cname[i] in before,
-                radius=crad_l[i],
-                position=(cpos_l[i][0], cpos_l[i][1]),
+            _candidate(
+                cname[i],
+                cdist_l[i],
+                cin_l[i],
+                cocc_l[i],
+                cname[i] in before,
+                crad_l[i],
+                (cpos_l[i][0], cpos_l[i][1]),
             )
             for i in idx
         )
@@ -214,6 +214,47 @@ def zone_queues(
             )
         )
     return zones, queues
+
+
+_new = object.__new__
+_CANDIDATE_FIELDS = (
+    "robot_id",
+    "distance",
+    "inside_box",
+    "occupant",
+    "committed",
+    "radius",
+    "position",
+)
+if tuple(Candidate.__dataclass_fields__) != _CANDIDATE_FIELDS or hasattr(
+    Candidate, "__post_init__"
+):  # pragma: no cover - a guard for whoever changes Candidate
+    raise ImportError("queues._candidate must follow Candidate's fields")
+_set_id, _set_dist, _set_in, _set_occ, _set_comm, _set_rad, _set_pos = (
+    getattr(Candidate, f).__set__ for f in _CANDIDATE_FIELDS
+)
+
+
+def _candidate(
+    robot_id: str,
+    distance: float,
+    inside_box: bool,
+    occupant: bool,
+    committed: bool,
+    radius: float,
+    position: tuple[float, float],
+) -> Candidate:
+    """``Candidate(robot_id=..., ...)``, filled through its slots (hundreds of
+    candidates an update; Candidate has no checks to run)."""
+    c: Candidate = _new(Candidate)
+    _set_id(c, robot_id)
+    _set_dist(c, distance)
+    _set_in(c, inside_box)
+    _set_occ(c, occupant)
+    _set_comm(c, committed)
+    _set_rad(c, radius)
+    _set_pos(c, position)
+    return c
 
 
 def _neighbours(
