@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fleetlight as fl
-from fleetlight.core import _kernels, entries, regions, segments
+from fleetlight.core import _kernels, clustering, entries, regions, segments
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.arrival import NominalSpeedArrival
 from fleetlight.core.conflicts import ConflictIndex, near_segment_pairs
@@ -489,3 +489,15 @@ def test_zone_ids_by_serial_equal_zone_ids_by_name(
     )
     assert got.tolist() == ref
     assert got_next == ref_next
+
+
+def test_the_tile_components_kernel_equals_numpy() -> None:
+    rng = np.random.default_rng(14)
+    for k in (1, 2, 40, 400):
+        lo = rng.integers(0, 20, (k, 2)).astype(float)  # touching boxes on a grid
+        hi = lo + rng.integers(0, 3, (k, 2))
+        tile_of = rng.integers(0, 4, k)
+        got = _kernels.tile_components(lo, hi, tile_of)
+        assert np.array_equal(got, clustering.tile_components_reference(lo, hi, tile_of))
+    assert len(np.unique(got)) < k  # some merged
+    assert len(np.unique(got)) > 4  # not one per tile

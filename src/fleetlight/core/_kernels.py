@@ -790,3 +790,44 @@ def block_min_distance(
     """:func:`min_distance` over rows ``bounds[j]:bounds[j + 1]`` of ``a``-``b`` (inf for
     none)."""
     return min_distance(x, y, a[bounds[j] : bounds[j + 1]], b[bounds[j] : bounds[j + 1]])
+
+
+@njit
+def _root(parent: IntArray, x: int) -> int:
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@njit
+def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
+    """Components of the boxes ``lo``-``hi`` ((k, 2) each) that overlap (closed) within
+    the same tile, each labelled by its smallest box index: ``clustering.local_zones``'s
+    every pair within a tile, overlap test and union-find, without listing the pairs."""
+    k = len(lo)
+    parent = np.arange(k)
+    order = np.argsort(tile_of, kind="mergesort")
+    s = 0
+    while s < k:
+        e = s + 1
+        while e < k and tile_of[order[e]] == tile_of[order[s]]:
+            e += 1
+        for u in range(s, e):
+            i = order[u]
+            for v in range(u + 1, e):
+                j = order[v]
+                if (
+                    lo[i, 0] <= hi[j, 0]
+                    and lo[i, 1] <= hi[j, 1]
+                    and lo[j, 0] <= hi[i, 0]
+                    and lo[j, 1] <= hi[i, 1]
+                ):
+                    ri, rj = _root(parent, i), _root(parent, j)
+                    if ri != rj:
+                        parent[max(ri, rj)] = min(ri, rj)
+        s = e
+    out = np.empty(k, dtype=np.int64)
+    for x in range(k):
+        out[x] = _root(parent, x)
+    return out

@@ -244,6 +244,18 @@ for 50,000 pairs in a jam of 200 robots); beyond, zones come from the union of e
 boxes (:func:`_union_components`), whose cost grows with the regions, not their pairs."""
 
 
+def tile_components_reference(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
+    """``_kernels.tile_components`` in numpy (the reference it is tested against): every
+    pair within a tile, the closed overlap test, then the components."""
+    qi, qj = pairs_within(tile_of)
+    ov = (lo[qi] <= hi[qj]).all(axis=1) & (lo[qj] <= hi[qi]).all(axis=1) & (qi != qj)
+    comp = _components(qi[ov].astype(np.int64), qj[ov].astype(np.int64), len(lo))
+    # labelled by each component's smallest box (scipy numbers them 0, 1, ...)
+    first = np.full(int(comp.max()) + 1 if len(comp) else 0, len(lo), dtype=np.int64)
+    np.minimum.at(first, comp, np.arange(len(lo)))
+    return first[comp]
+
+
 def _union_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
     """Components of overlapping boxes within each tile without listing overlapping pairs
     (a jam has millions): the union of a tile's boxes falls into disjoint parts, and boxes
@@ -328,10 +340,10 @@ def local_zones(
         _, per_tile = np.unique(tile_of, return_counts=True)
     if tile_of is not None and int((per_tile * (per_tile - 1) // 2).sum()) > _TILE_PAIRS_MAX:
         comp = _union_components(lo, hi, tile_of)  # a jam: never every pair
+    elif tile_of is not None:  # every pair of regions within a tile
+        comp = _kernels.tile_components(lo, hi, tile_of)
     else:
-        if tile_of is not None:
-            qi, qj = pairs_within(tile_of)  # every pair of regions within a tile
-        elif k <= 64:
+        if k <= 64:
             qi, qj = np.triu_indices(k, 1)
         else:
             geoms = shapely.box(*lo.T, *hi.T)
