@@ -21,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import Box, FloatArray
 from fleetlight.core.clustering import (
     LocalZones,
     cluster_pairs,
@@ -254,11 +254,13 @@ def precedence_zones(
         stop_margin_diameters=config.stop_margin_diameters,
     )
     occupied = np.logical_or.reduceat(inside(fleet.position[slots], boxes[zone_of]), offsets)
-    boxes_l, areas_l, occupied_l = boxes.tolist(), areas.tolist(), occupied.tolist()
-    members = local.members
+    # boxes as tuples straight from the columns (no list per zone for the collector)
+    boxes_t: list[Box] = list(zip(*boxes.T.tolist(), strict=True))
+    areas_t: list[Box] = list(zip(*areas.T.tolist(), strict=True))
+    occupied_l, members = occupied.tolist(), local.members
     return [
-        _zone(zone_ids[i], boxes_l[i], areas_l[i], members[i], occupied_l[i])
-        for i in sorted(range(len(boxes_l)), key=zone_ids.__getitem__)
+        _zone(zone_ids[i], boxes_t[i], areas_t[i], members[i], occupied_l[i])
+        for i in sorted(range(len(boxes_t)), key=zone_ids.__getitem__)
     ]
 
 
@@ -271,16 +273,14 @@ if tuple(Zone.__dataclass_fields__) != _ZONE_FIELDS or hasattr(
 _set_fields = tuple(getattr(Zone, f).__set__ for f in _ZONE_FIELDS)
 
 
-def _zone(
-    zone_id: int, box: list[float], area: list[float], robots: frozenset[str], occupied: bool
-) -> Zone:
+def _zone(zone_id: int, box: Box, area: Box, robots: frozenset[str], occupied: bool) -> Zone:
     """``Zone(zone_id=..., box=..., stop_area=..., robot_ids=..., occupied=...)``, filled
     through its slots (hundreds of zones an update; Zone has no checks to run)."""
     z: Zone = _new_zone(Zone)
     sid, sbox, sarea, srobots, socc, sstatic = _set_fields
     sid(z, zone_id)
-    sbox(z, (box[0], box[1], box[2], box[3]))
-    sarea(z, (area[0], area[1], area[2], area[3]))
+    sbox(z, box)
+    sarea(z, area)
     srobots(z, robots)
     socc(z, occupied)
     sstatic(z, False)

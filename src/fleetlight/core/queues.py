@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fleetlight.core import _kernels
-from fleetlight.core._typing import BoolArray, FloatArray, IntArray
+from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.clustering import Clusters, stop_areas
 from fleetlight.core.conflicts import ConflictSet
 from fleetlight.core.resolution import Candidate, ZoneQueue, future_conflicts
@@ -172,20 +172,21 @@ def zone_queues(
     cin_l: list[bool] = in_box[in_stop].tolist()
     cocc_l: list[bool] = seg.occupant[cand].tolist()
     crad_l: list[float] = seg.radius[cand].tolist()
-    cpos_l: list[list[float]] = pos[cand].tolist()
+    # positions as two flat lists: no list per candidate for the collector to track
+    cx_l: list[float] = pos[cand, 0].tolist()
+    cy_l: list[float] = pos[cand, 1].tolist()
     rows_l: list[int] = rows.tolist()
-    boxes_l: list[list[float]] = boxes.tolist()
-    stops_l: list[list[float]] = stops.tolist()
+    boxes_t: list[Box] = list(zip(*boxes.T.tolist(), strict=True))
+    stops_t: list[Box] = list(zip(*stops.T.tolist(), strict=True))
     occupied_l: list[bool] = occupied.tolist()
     zones: list[Zone] = []
     queues: list[ZoneQueue] = []
     for c in range(nc):
-        b, st = boxes_l[c], stops_l[c]
         zones.append(
             Zone(
                 zone_id=zone_ids[c],
-                box=(b[0], b[1], b[2], b[3]),
-                stop_area=(st[0], st[1], st[2], st[3]),
+                box=boxes_t[c],
+                stop_area=stops_t[c],
                 robot_ids=member_ids[c],
                 occupied=occupied_l[c],
             )
@@ -201,7 +202,7 @@ def zone_queues(
                 cocc_l[i],
                 cname[i] in before,
                 crad_l[i],
-                (cpos_l[i][0], cpos_l[i][1]),
+                (cx_l[i], cy_l[i]),
             )
             for i in idx
         )
