@@ -41,6 +41,8 @@ def progress(
     The same arithmetic as ``geometry.point_segment``, in the same order."""
     n = len(starts)
     out = np.zeros(n)
+    dist = np.empty(max(counts.max(), 1) if n else 1)  # one robot's distances, kept
+    ts = np.empty(len(dist))
     for k in range(n):
         cnt = counts[k]
         if cnt == 0:
@@ -54,16 +56,13 @@ def progress(
             t = ((x - ax[i]) * abx + (y - ay[i]) * aby) / max(den, _EPS)
             t = min(max(t, 0.0), 1.0)
             d = math.hypot(x - (ax[i] + abx * t), y - (ay[i] + aby * t))
+            dist[i - lo] = d
+            ts[i - lo] = t
             if d < dmin:
                 dmin = d
         for i in range(lo, lo + cnt):
-            abx, aby = bx[i] - ax[i], by[i] - ay[i]
-            den = abx * abx + aby * aby
-            t = ((x - ax[i]) * abx + (y - ay[i]) * aby) / max(den, _EPS)
-            t = min(max(t, 0.0), 1.0)
-            d = math.hypot(x - (ax[i] + abx * t), y - (ay[i] + aby * t))
-            if d <= dmin + 1e-12:
-                out[k] = c0[i] + t * (c1[i] - c0[i])
+            if dist[i - lo] <= dmin + 1e-12:
+                out[k] = c0[i] + ts[i - lo] * (c1[i] - c0[i])
                 break
     return out
 
