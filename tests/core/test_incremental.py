@@ -326,15 +326,18 @@ def _segments(rng: np.random.Generator, n: int) -> list[FloatArray]:
     return ends
 
 
-def test_the_segment_distance_kernel_equals_segment_segment_bit_for_bit() -> None:
+def test_the_segment_kernels_equal_segment_segment_bit_for_bit() -> None:
     a0, a1, b0, b1 = _segments(np.random.default_rng(12), 20_000)
-    d, _, _ = segment_segment(a0, a1, b0, b1)
-    got = np.array(
-        [_kernels.segment_distance(*a0[i], *a1[i], *b0[i], *b1[i]) for i in range(len(d))]
-    )
-    assert np.array_equal(got, d)
-    assert np.array_equal(np.signbit(got), np.signbit(d))
-    assert (d == 0).any()
+    ref = segment_segment(a0, a1, b0, b1)
+    n = len(a0)
+    rows = np.arange(n)
+    got = _kernels.segment_rows(rows, rows + n, np.vstack([a0, b0]), np.vstack([a1, b1]))
+    for x, y in zip(got, ref, strict=True):  # distance, s, t
+        assert np.array_equal(x, y)
+        assert np.array_equal(np.signbit(x), np.signbit(y))
+    one = [_kernels.segment_distance(*a0[i], *a1[i], *b0[i], *b1[i]) for i in range(0, n, 7)]
+    assert np.array_equal(one, ref[0][::7])
+    assert (ref[0] == 0).any()
 
 
 def test_the_future_hits_kernel_equals_numpy() -> None:

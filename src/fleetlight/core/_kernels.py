@@ -707,7 +707,7 @@ def blocks_ahead(
 
 
 @njit
-def segment_distance(
+def segment_closest(
     a0x: float,
     a0y: float,
     a1x: float,
@@ -716,8 +716,8 @@ def segment_distance(
     b0y: float,
     b1x: float,
     b1y: float,
-) -> float:
-    """``geometry.segment_segment``'s distance for one pair of segments, the same
+) -> tuple[float, float, float]:
+    """``geometry.segment_segment`` for one pair of segments: (distance, s, t), the same
     construction and arithmetic in the same order (dot products as numpy's ``einsum``
     sums them: from 0, x term first)."""
     d1x, d1y = a1x - a0x, a1y - a0y
@@ -748,8 +748,42 @@ def segment_distance(
     o3 = d2x * (a0y - b0y) - d2y * (a0x - b0x)
     o4 = d2x * (a1y - b0y) - d2y * (a1x - b0x)
     if o1 * o2 < 0 and o3 * o4 < 0:
-        return 0.0
-    return math.hypot((a0x + d1x * s) - (b0x + d2x * t), (a0y + d1y * s) - (b0y + d2y * t))
+        return 0.0, s, t
+    d = math.hypot((a0x + d1x * s) - (b0x + d2x * t), (a0y + d1y * s) - (b0y + d2y * t))
+    return d, s, t
+
+
+@njit
+def segment_distance(
+    a0x: float,
+    a0y: float,
+    a1x: float,
+    a1y: float,
+    b0x: float,
+    b0y: float,
+    b1x: float,
+    b1y: float,
+) -> float:
+    """:func:`segment_closest`'s distance."""
+    return segment_closest(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y)[0]
+
+
+@njit
+def segment_rows(
+    qi: IntArray, di: IntArray, a: FloatArray, b: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``geometry.segment_segment(a[qi], b[qi], a[di], b[di])`` row by row: (distance,
+    s, t) of every pair of segments (rows ``qi`` and ``di`` of ``a``-``b``)."""
+    n = len(qi)
+    d = np.empty(n)
+    s = np.empty(n)
+    t = np.empty(n)
+    for k in range(n):
+        i, j = qi[k], di[k]
+        d[k], s[k], t[k] = segment_closest(
+            a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0], a[j, 1], b[j, 0], b[j, 1]
+        )
+    return d, s, t
 
 
 @njit

@@ -10,7 +10,6 @@ import numpy as np
 
 from fleetlight.core import _kernels
 from fleetlight.core._typing import FloatArray, IntArray
-from fleetlight.core.geometry import segment_segment
 from fleetlight.core.segments import SegmentTable
 
 
@@ -70,7 +69,8 @@ def within_reach(
     box = _kernels.reach_boxes(qi, di, owner, seg.radius, a[:, 0], a[:, 1], b[:, 0], b[:, 1])
     qi, di = qi[box], di[box]
     reach = seg.radius[owner[qi]] + seg.radius[owner[di]]
-    d, s, t = segment_segment(a[qi], b[qi], a[di], b[di])
+    # geometry.segment_segment(a[qi], b[qi], a[di], b[di]), pair by pair in a kernel
+    d, s, t = _kernels.segment_rows(qi, di, a, b)
     near = d < reach
     return qi[near], di[near], d[near], s[near], t[near]
 
