@@ -2,13 +2,23 @@
 
 Each kernel replaces a vectorised numpy expression that cost many small array passes per
 update; each has its numpy reference in the module that calls it, and the tests check the
-two agree bit for bit (``tests/core/test_kernels.py``):
+two agree bit for bit:
 
 * :func:`progress` - every robot's arc length along its own path (``SegmentStore``);
 * :func:`entry_pass` - which entries of the conflict table are ahead of both robots and
   timely (``ConflictIndex.evaluate`` with the default arrival estimate);
 * the spatial hash of segment midpoints (``fleetlight.core.spatial_hash``): insert,
-  remove and probe, so a changed path costs its own segments, not the fleet's.
+  remove and probe, so a changed path costs its own segments, not the fleet's;
+* :func:`points_at` - followers' critical points, ``np.interp`` per path
+  (``SegmentTable.points_at``);
+* :func:`region_pass` - the conflict regions of the pairs with a hit
+  (``fleetlight.core.regions``);
+* :func:`segment_closest` and its users :func:`segment_rows` (near segment pairs) and
+  :func:`future_hits` (the paper queues' future paths) - ``geometry.segment_segment``
+  per pair; :func:`blocks_ahead` and :func:`block_min_distance` - "stands in the way"
+  tests; :func:`tile_components` - precedence zones within a tile.
+
+The kernels and their references are compared in ``tests/core/test_incremental.py``.
 """
 
 from __future__ import annotations
