@@ -10,13 +10,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fleetlight as fl
-from fleetlight.core import _kernels, entries, segments
+from fleetlight.core import _kernels, clustering, entries, regions, segments
+from fleetlight.core._typing import FloatArray
 from fleetlight.core.arrival import NominalSpeedArrival
 from fleetlight.core.conflicts import ConflictIndex, near_segment_pairs
 from fleetlight.core.entries import EntryTable
-from fleetlight.core.geometry import point_segment
+from fleetlight.core.geometry import cumulative_length, point_segment, segment_segment
 from fleetlight.core.passing import PairTable, holds, holds_reference
-from fleetlight.core.paths import PathGeometry
+from fleetlight.core.paths import PathGeometry, point_at
+from fleetlight.core.queues import Fleet
+from fleetlight.core.resolution import segment_hits_reference
 from fleetlight.core.segments import SegmentTable
 from fleetlight.core.spatial_hash import SpatialHash
 
@@ -260,6 +263,99 @@ def test_the_entry_pass_kernel_equals_numpy() -> None:
         e.set_latched(ref[1])
 
 
+def test_the_region_kernel_equals_numpy_bit_for_bit() -> None:
+    rng = np.random.default_rng(5)
+    index = ConflictIndex()
+    # dense: long shared stretches (runs cut every few segments), ties in the arrival
+    # times, after changes and holes in the tables
+    index.set_paths({f"r{i}": _geom(rng, 12.0) for i in range(50)})
+    index.set_paths({f"r{i}": _geom(rng, 12.0) for i in range(0, 50, 3)})
+    n = index.n_slots
+    checked = 0
+    for step in range(6):
+        progress = rng.uniform(0, 6, n)
+        vmax = rng.uniform(0.5, 3, n) if step % 2 else np.ones(n)  # even: exact ties
+        args = (progress, np.ones(n), vmax, 3.0, NominalSpeedArrival(), False, None)
+        active, hit, ta, tb, groups = index._hits(*args)
+        e, rad = index._entries, index.segments.radius
+        got = regions.regions(e, rad, n, 4, groups, active, hit, ta, tb, progress)
+        ref = regions.regions_reference(e, rad, n, 4, groups, active, hit, ta, tb, progress)
+        for x, y in zip(got, ref, strict=True):
+            assert x.dtype == y.dtype
+            assert np.array_equal(x, y)
+        checked += len(got.run_pair) - len(got.a)  # regions beyond one per pair
+    assert checked > 0
+
+
+def test_the_blocks_kernel_equals_the_per_block_version() -> None:
+    rng = np.random.default_rng(6)
+    seg = SegmentTable([None if rng.uniform() < 0.1 else _geom(rng, 10.0) for _ in range(80)])
+    n = seg.n
+    pos = rng.uniform(0, 10, (n, 2))
+    for k in range(0, n, 5):  # robots standing exactly on a vertex of another's path
+        if seg.counts[(k + 1) % n]:
+            pos[k] = seg.a[int(seg.starts[(k + 1) % n])]
+    zeros = np.zeros(n)
+    fleet = Fleet(
+        names=[f"r{k}" for k in range(n)],
+        position=pos,
+        progress=seg.progress(pos) * rng.uniform(0, 1.2, n),
+        speed=zeros,
+        max_speed=np.ones(n),
+        segments=seg,
+        decel=np.ones(n),
+        stop_buffer=zeros,
+        brake_reach=zeros,
+    )
+    got = [fleet.blocks(x, y) for x in range(n) for y in range(n)]
+    ref = [fleet.blocks_reference(x, y) for x in range(n) for y in range(n)]
+    assert got == ref
+    assert any(got)
+    assert not all(got)
+
+
+def _segments(rng: np.random.Generator, n: int) -> list[FloatArray]:
+    """n random segments' end points, half on a small integer grid (parallel, collinear,
+    touching and crossing segments, points, signed zeros)."""
+    ends = [rng.uniform(-5, 5, (n, 2)) for _ in range(4)]
+    for e in ends:
+        e[: n // 2] = rng.integers(-2, 3, (n // 2, 2))
+        e[: n // 20] *= -1.0
+    ends[1][: n // 20] = ends[0][: n // 20]  # a is a point
+    ends[3][n // 20 : n // 10] = ends[2][n // 20 : n // 10]  # b is a point
+    return ends
+
+
+def test_the_segment_kernels_equal_segment_segment_bit_for_bit() -> None:
+    a0, a1, b0, b1 = _segments(np.random.default_rng(12), 20_000)
+    ref = segment_segment(a0, a1, b0, b1)
+    n = len(a0)
+    rows = np.arange(n)
+    got = _kernels.segment_rows(rows, rows + n, np.vstack([a0, b0]), np.vstack([a1, b1]))
+    for x, y in zip(got, ref, strict=True):  # distance, s, t
+        assert np.array_equal(x, y)
+        assert np.array_equal(np.signbit(x), np.signbit(y))
+    one = [_kernels.segment_distance(*a0[i], *a1[i], *b0[i], *b1[i]) for i in range(0, n, 7)]
+    assert np.array_equal(one, ref[0][::7])
+    assert (ref[0] == 0).any()
+
+
+def test_the_future_hits_kernel_equals_numpy() -> None:
+    rng = np.random.default_rng(13)
+    p0, p1, _, _ = _segments(rng, 600)
+    cnt = rng.integers(1, 6, 150)
+    pos = np.r_[0, np.cumsum(cnt)[:-1]]
+    keep = pos + cnt <= len(p0)
+    pos, cnt = pos[keep], cnt[keep]
+    qi, qj = np.triu_indices(len(pos), 1)
+    reach = rng.uniform(0, 1.5, len(qi))
+    args = (pos[qi], cnt[qi], pos[qj], cnt[qj], p0, p1, reach)
+    got = _kernels.future_hits(*args)
+    assert np.array_equal(got, segment_hits_reference(*args))
+    assert got.any()
+    assert not got.all()
+
+
 def test_the_point_kernels_equal_point_segment() -> None:
     rng = np.random.default_rng(4)
     for _ in range(200):
@@ -279,6 +375,27 @@ def test_the_point_kernels_equal_point_segment() -> None:
         else:
             k = int(np.argmin(np.where(ahead, d, np.inf)))
             assert got == (d[k], arc[k])
+
+
+def test_the_points_at_kernel_equals_point_at_bit_for_bit() -> None:
+    rng = np.random.default_rng(11)
+    geoms = [_geom(rng) for _ in range(200)]
+    # repeated vertices (zero-length segments) and a path that ends on a repeat
+    pts = np.array([[0.0, 0], [1, 0], [1, 0], [1, 2], [1, 2]])
+    geoms.append(PathGeometry(pts, cumulative_length(pts), 1.0, False))
+    seg = SegmentTable(geoms)
+    slots, arcs = [], []
+    for k, g in enumerate(geoms):
+        end = float(g.cum[-1])
+        # inside, before, past the end, exactly on every vertex, not a number
+        for arc in [*rng.uniform(-1, end + 1, 6), -0.0, end, *g.cum, np.nan]:
+            slots.append(k)
+            arcs.append(float(arc))
+    got = seg.points_at(np.array(slots), np.array(arcs))
+    ref = np.array([point_at(geoms[k], a) for k, a in zip(slots, arcs, strict=True)])
+    assert np.array_equal(got, ref, equal_nan=True)
+    assert np.isnan(got).any()
+    assert not np.isnan(got).all()
 
 
 @pytest.mark.slow
@@ -375,3 +492,15 @@ def test_zone_ids_by_serial_equal_zone_ids_by_name(
     )
     assert got.tolist() == ref
     assert got_next == ref_next
+
+
+def test_the_tile_components_kernel_equals_numpy() -> None:
+    rng = np.random.default_rng(14)
+    for k in (1, 2, 40, 400):
+        lo = rng.integers(0, 20, (k, 2)).astype(float)  # touching boxes on a grid
+        hi = lo + rng.integers(0, 3, (k, 2))
+        tile_of = rng.integers(0, 4, k)
+        got = _kernels.tile_components(lo, hi, tile_of)
+        assert np.array_equal(got, clustering.tile_components_reference(lo, hi, tile_of))
+    assert len(np.unique(got)) < k  # some merged
+    assert len(np.unique(got)) > 4  # not one per tile

@@ -2,13 +2,23 @@
 
 Each kernel replaces a vectorised numpy expression that cost many small array passes per
 update; each has its numpy reference in the module that calls it, and the tests check the
-two agree bit for bit (``tests/core/test_kernels.py``):
+two agree bit for bit:
 
 * :func:`progress` - every robot's arc length along its own path (``SegmentStore``);
 * :func:`entry_pass` - which entries of the conflict table are ahead of both robots and
   timely (``ConflictIndex.evaluate`` with the default arrival estimate);
 * the spatial hash of segment midpoints (``fleetlight.core.spatial_hash``): insert,
-  remove and probe, so a changed path costs its own segments, not the fleet's.
+  remove and probe, so a changed path costs its own segments, not the fleet's;
+* :func:`points_at` - followers' critical points, ``np.interp`` per path
+  (``SegmentTable.points_at``);
+* :func:`region_pass` - the conflict regions of the pairs with a hit
+  (``fleetlight.core.regions``);
+* :func:`segment_closest` and its users :func:`segment_rows` (near segment pairs) and
+  :func:`future_hits` (the paper queues' future paths) - ``geometry.segment_segment``
+  per pair; :func:`blocks_ahead` and :func:`block_min_distance` - "stands in the way"
+  tests; :func:`tile_components` - precedence zones within a tile.
+
+The kernels and their references are compared in ``tests/core/test_incremental.py``.
 """
 
 from __future__ import annotations
@@ -41,6 +51,8 @@ def progress(
     The same arithmetic as ``geometry.point_segment``, in the same order."""
     n = len(starts)
     out = np.zeros(n)
+    dist = np.empty(max(counts.max(), 1) if n else 1)  # one robot's distances, kept
+    ts = np.empty(len(dist))
     for k in range(n):
         cnt = counts[k]
         if cnt == 0:
@@ -54,16 +66,13 @@ def progress(
             t = ((x - ax[i]) * abx + (y - ay[i]) * aby) / max(den, _EPS)
             t = min(max(t, 0.0), 1.0)
             d = math.hypot(x - (ax[i] + abx * t), y - (ay[i] + aby * t))
+            dist[i - lo] = d
+            ts[i - lo] = t
             if d < dmin:
                 dmin = d
         for i in range(lo, lo + cnt):
-            abx, aby = bx[i] - ax[i], by[i] - ay[i]
-            den = abx * abx + aby * aby
-            t = ((x - ax[i]) * abx + (y - ay[i]) * aby) / max(den, _EPS)
-            t = min(max(t, 0.0), 1.0)
-            d = math.hypot(x - (ax[i] + abx * t), y - (ay[i] + aby * t))
-            if d <= dmin + 1e-12:
-                out[k] = c0[i] + t * (c1[i] - c0[i])
+            if dist[i - lo] <= dmin + 1e-12:
+                out[k] = c0[i] + ts[i - lo] * (c1[i] - c0[i])
                 break
     return out
 
@@ -471,3 +480,397 @@ def take_zone_ids(
             ids[z] = p
             taken[p] = True
     return ids
+
+
+@njit
+def _interp_block(
+    x: float, lo: int, cnt: int, c0: FloatArray, c1: FloatArray, f0: FloatArray, f1: FloatArray
+) -> float:
+    """``np.interp(x, xp, fp)`` over one slot's block of segments, where
+    ``xp = [c0[lo], ..., c0[hi - 1], c1[hi - 1]]`` and ``fp`` likewise from ``f0``/``f1``:
+    numpy's own case analysis and arithmetic (``compiled_base.c``: the last vertex with
+    ``xp[j] <= x``, an exact hit takes ``fp[j]``, else ``slope * (x - xp[j]) + fp[j]``,
+    retried from the right end on nan)."""
+    hi = lo + cnt  # xp has cnt + 1 values: c0[lo:hi] then c1[hi - 1]
+    last = c1[hi - 1]
+    if math.isnan(x):
+        return x
+    if x > last:
+        return float(f1[hi - 1])
+    if x < c0[lo]:
+        return float(f0[lo])
+    # j: the last vertex index (0..cnt) with xp[j] <= x
+    if x >= last:
+        return float(f1[hi - 1])  # j == cnt: the last vertex
+    imin, imax = 0, cnt + 1
+    while imin < imax:
+        imid = imin + ((imax - imin) >> 1)
+        xm = c0[lo + imid] if imid < cnt else last
+        if x >= xm:
+            imin = imid + 1
+        else:
+            imax = imid
+    j = imin - 1
+    xj = c0[lo + j]
+    yj = float(f0[lo + j])
+    if xj == x:
+        return yj
+    xj1 = c1[lo + j]
+    yj1 = float(f1[lo + j])
+    slope = (yj1 - yj) / (xj1 - xj)
+    res = slope * (x - xj) + yj
+    if math.isnan(res):
+        res = slope * (x - xj1) + yj1
+        if math.isnan(res) and yj == yj1:
+            res = yj
+    return float(res)
+
+
+@njit
+def points_at(
+    slots: IntArray,
+    arcs: FloatArray,
+    starts: IntArray,
+    counts: IntArray,
+    ax: FloatArray,
+    ay: FloatArray,
+    bx: FloatArray,
+    by: FloatArray,
+    c0: FloatArray,
+    c1: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """The point at arc length ``arcs[i]`` along slot ``slots[i]``'s path (clamped to it),
+    for every i at once: ``paths.point_at`` (``np.interp`` of x and of y over the path's
+    vertices) bit for bit. Every slot in ``slots`` must have segments."""
+    n = len(slots)
+    x = np.empty(n)
+    y = np.empty(n)
+    for i in range(n):
+        k = slots[i]
+        lo, cnt = starts[k], counts[k]
+        x[i] = _interp_block(arcs[i], lo, cnt, c0, c1, ax, bx)
+        y[i] = _interp_block(arcs[i], lo, cnt, c0, c1, ay, by)
+    return x, y
+
+
+@njit
+def region_pass(
+    groups: IntArray,
+    gstart: IntArray,
+    gsize: IntArray,
+    active: BoolArray,
+    hit: BoolArray,
+    a: IntArray,
+    b: IntArray,
+    ia: IntArray,
+    boxes: FloatArray,
+    ta: FloatArray,
+    tb: FloatArray,
+    start_a: FloatArray,
+    start_b: FloatArray,
+    end_a: FloatArray,
+    end_b: FloatArray,
+    n_slots: int,
+    run_segments: int,
+) -> tuple[
+    FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray,
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+]:  # fmt: skip
+    """``regions.regions_reference`` up to the sort of the pairs, in two passes over the
+    entries of ``groups``: runs of active entries and whether each has a hit; then per
+    region (a run with a hit) its box, key and first entry, and per pair (in table order)
+    its key, earliest entry (smallest min(ta, tb), the first of equals), box and the
+    extent of its region along both paths (min of the starts, max of the ends)."""
+    total = 0
+    for gi in range(len(groups)):
+        total += gsize[groups[gi]]
+    act = np.empty(total, dtype=np.int64)
+    run = np.empty(total, dtype=np.int64)
+    run_hit = np.zeros(total, dtype=np.bool_)
+    na = 0
+    nrun = 0
+    prev_key = -1
+    prev_ia = 0
+    for gi in range(len(groups)):
+        g = groups[gi]
+        s = gstart[g]
+        for e in range(s, s + gsize[g]):
+            if not active[e]:
+                continue
+            key = a[e] * n_slots + b[e]
+            i = ia[e]
+            if (
+                na == 0
+                or key != prev_key
+                or i - prev_ia > 1
+                or i // run_segments != prev_ia // run_segments
+            ):
+                nrun += 1
+            act[na] = e
+            run[na] = nrun - 1
+            if hit[e]:
+                run_hit[nrun - 1] = True
+            prev_key = key
+            prev_ia = i
+            na += 1
+    rlo = np.empty((nrun, 2))
+    rhi = np.empty((nrun, 2))
+    rkey = np.empty(nrun, dtype=np.int64)
+    rfirst = np.empty(nrun, dtype=np.int64)
+    pkey = np.empty(nrun, dtype=np.int64)
+    pj = np.empty(nrun, dtype=np.int64)
+    plo = np.empty((nrun, 2))
+    phi = np.empty((nrun, 2))
+    ra = np.empty(nrun)
+    rb = np.empty(nrun)
+    ea = np.empty(nrun)
+    eb = np.empty(nrun)
+    nreg = 0
+    npair = 0
+    prev_run = -1
+    prev_key = -1
+    t_first = 0.0
+    for m in range(na):
+        r = run[m]
+        if not run_hit[r]:
+            continue
+        e = act[m]
+        key = a[e] * n_slots + b[e]
+        x0, y0, x1, y1 = boxes[e, 0], boxes[e, 1], boxes[e, 2], boxes[e, 3]
+        tae, tbe = ta[e], tb[e]
+        tmin = tae if tae < tbe or tae != tae else tbe  # np.minimum: nan propagates
+        if r != prev_run:
+            k = nreg
+            nreg += 1
+            rlo[k, 0], rlo[k, 1], rhi[k, 0], rhi[k, 1] = x0, y0, x1, y1
+            rkey[k] = key
+            rfirst[k] = e
+        else:
+            k = nreg - 1
+            rlo[k, 0] = min(rlo[k, 0], x0)
+            rlo[k, 1] = min(rlo[k, 1], y0)
+            rhi[k, 0] = max(rhi[k, 0], x1)
+            rhi[k, 1] = max(rhi[k, 1], y1)
+        if npair == 0 or key != prev_key:
+            q = npair
+            npair += 1
+            pkey[q] = key
+            pj[q] = e
+            t_first = tmin
+            plo[q, 0], plo[q, 1], phi[q, 0], phi[q, 1] = x0, y0, x1, y1
+            ra[q], rb[q], ea[q], eb[q] = start_a[e], start_b[e], end_a[e], end_b[e]
+        else:
+            q = npair - 1
+            if tmin < t_first:
+                t_first = tmin
+                pj[q] = e
+            plo[q, 0] = min(plo[q, 0], x0)
+            plo[q, 1] = min(plo[q, 1], y0)
+            phi[q, 0] = max(phi[q, 0], x1)
+            phi[q, 1] = max(phi[q, 1], y1)
+            ra[q] = min(ra[q], start_a[e])
+            rb[q] = min(rb[q], start_b[e])
+            ea[q] = max(ea[q], end_a[e])
+            eb[q] = max(eb[q], end_b[e])
+        prev_run = r
+        prev_key = key
+    return (
+        rlo[:nreg], rhi[:nreg], rkey[:nreg], rfirst[:nreg], pkey[:npair], pj[:npair],
+        plo[:npair], phi[:npair], ra[:npair], rb[:npair], ea[:npair], eb[:npair],
+    )  # fmt: skip
+
+
+@njit
+def blocks_ahead(
+    x: int,
+    y: int,
+    occupant: BoolArray,
+    starts: IntArray,
+    counts: IntArray,
+    a: FloatArray,
+    b: FloatArray,
+    c0: FloatArray,
+    c1: FloatArray,
+    position: FloatArray,
+    progress: FloatArray,
+    radius: FloatArray,
+) -> bool:
+    """``queues.Fleet.blocks`` in one call: robot ``x`` stands on robot ``y``'s
+    remaining path (:func:`nearest_ahead` over y's block of segments, then the same
+    tests in the same arithmetic)."""
+    if occupant[y] or counts[y] == 0:
+        return False
+    lo = starts[y]
+    after = progress[y]
+    d, arc = nearest_ahead(
+        position[x, 0],
+        position[x, 1],
+        a[lo : lo + counts[y]],
+        b[lo : lo + counts[y]],
+        c0[lo : lo + counts[y]],
+        c1[lo : lo + counts[y]],
+        after,
+    )
+    if not np.isfinite(d):
+        return False
+    return bool(d < radius[x] + radius[y] and arc > after + 0.5 * radius[y])
+
+
+@njit
+def segment_closest(
+    a0x: float,
+    a0y: float,
+    a1x: float,
+    a1y: float,
+    b0x: float,
+    b0y: float,
+    b1x: float,
+    b1y: float,
+) -> tuple[float, float, float]:
+    """``geometry.segment_segment`` for one pair of segments: (distance, s, t), the same
+    construction and arithmetic in the same order (dot products as numpy's ``einsum``
+    sums them: from 0, x term first)."""
+    d1x, d1y = a1x - a0x, a1y - a0y
+    d2x, d2y = b1x - b0x, b1y - b0y
+    rx, ry = a0x - b0x, a0y - b0y
+    aa = (0.0 + d1x * d1x) + d1y * d1y
+    ee = (0.0 + d2x * d2x) + d2y * d2y
+    ff = (0.0 + d2x * rx) + d2y * ry
+    cc = (0.0 + d1x * rx) + d1y * ry
+    bb = (0.0 + d1x * d2x) + d1y * d2y
+    denom = aa * ee - bb * bb
+    safe_aa = max(aa, _EPS)
+    safe_ee = max(ee, _EPS)
+    s = (bb * ff - cc * ee) / denom if denom > _EPS * max(aa * ee, _EPS) else 0.0
+    s = min(max(s, 0.0), 1.0)
+    t = (bb * s + ff) / safe_ee
+    if t < 0.0:
+        s = min(max(-cc / safe_aa, 0.0), 1.0)
+    if t > 1.0:
+        s = min(max((bb - cc) / safe_aa, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    if aa <= _EPS:
+        s = 0.0
+    if ee <= _EPS:
+        t = 0.0
+    o1 = d1x * (b0y - a0y) - d1y * (b0x - a0x)
+    o2 = d1x * (b1y - a0y) - d1y * (b1x - a0x)
+    o3 = d2x * (a0y - b0y) - d2y * (a0x - b0x)
+    o4 = d2x * (a1y - b0y) - d2y * (a1x - b0x)
+    if o1 * o2 < 0 and o3 * o4 < 0:
+        return 0.0, s, t
+    d = math.hypot((a0x + d1x * s) - (b0x + d2x * t), (a0y + d1y * s) - (b0y + d2y * t))
+    return d, s, t
+
+
+@njit
+def segment_distance(
+    a0x: float,
+    a0y: float,
+    a1x: float,
+    a1y: float,
+    b0x: float,
+    b0y: float,
+    b1x: float,
+    b1y: float,
+) -> float:
+    """:func:`segment_closest`'s distance."""
+    return segment_closest(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y)[0]
+
+
+@njit
+def segment_rows(
+    qi: IntArray, di: IntArray, a: FloatArray, b: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``geometry.segment_segment(a[qi], b[qi], a[di], b[di])`` row by row: (distance,
+    s, t) of every pair of segments (rows ``qi`` and ``di`` of ``a``-``b``)."""
+    n = len(qi)
+    d = np.empty(n)
+    s = np.empty(n)
+    t = np.empty(n)
+    for k in range(n):
+        i, j = qi[k], di[k]
+        d[k], s[k], t[k] = segment_closest(
+            a[i, 0], a[i, 1], b[i, 0], b[i, 1], a[j, 0], a[j, 1], b[j, 0], b[j, 1]
+        )
+    return d, s, t
+
+
+@njit
+def future_hits(
+    pos_i: IntArray,
+    cnt_i: IntArray,
+    pos_j: IntArray,
+    cnt_j: IntArray,
+    p0: FloatArray,
+    p1: FloatArray,
+    reach: FloatArray,
+) -> BoolArray:
+    """For every pair k of segment blocks (``pos_i[k]``, ``cnt_i[k]`` rows of ``p0``-``p1``
+    against ``pos_j[k]``, ``cnt_j[k]``): does any segment pair come closer than
+    ``reach[k]`` (:func:`segment_distance`)?"""
+    n = len(pos_i)
+    out = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        r = reach[k]
+        for u in range(pos_i[k], pos_i[k] + cnt_i[k]):
+            for v in range(pos_j[k], pos_j[k] + cnt_j[k]):
+                d = segment_distance(
+                    p0[u, 0], p0[u, 1], p1[u, 0], p1[u, 1], p0[v, 0], p0[v, 1], p1[v, 0], p1[v, 1]
+                )
+                if d < r:
+                    out[k] = True
+                    break
+            if out[k]:
+                break
+    return out
+
+
+@njit
+def block_min_distance(
+    x: float, y: float, a: FloatArray, b: FloatArray, bounds: IntArray, j: int
+) -> float:
+    """:func:`min_distance` over rows ``bounds[j]:bounds[j + 1]`` of ``a``-``b`` (inf for
+    none)."""
+    return min_distance(x, y, a[bounds[j] : bounds[j + 1]], b[bounds[j] : bounds[j + 1]])
+
+
+@njit
+def _root(parent: IntArray, x: int) -> int:
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@njit
+def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
+    """Components of the boxes ``lo``-``hi`` ((k, 2) each) that overlap (closed) within
+    the same tile, each labelled by its smallest box index: ``clustering.local_zones``'s
+    every pair within a tile, overlap test and union-find, without listing the pairs."""
+    k = len(lo)
+    parent = np.arange(k)
+    order = np.argsort(tile_of, kind="mergesort")
+    s = 0
+    while s < k:
+        e = s + 1
+        while e < k and tile_of[order[e]] == tile_of[order[s]]:
+            e += 1
+        for u in range(s, e):
+            i = order[u]
+            for v in range(u + 1, e):
+                j = order[v]
+                if (
+                    lo[i, 0] <= hi[j, 0]
+                    and lo[i, 1] <= hi[j, 1]
+                    and lo[j, 0] <= hi[i, 0]
+                    and lo[j, 1] <= hi[i, 1]
+                ):
+                    ri, rj = _root(parent, i), _root(parent, j)
+                    if ri != rj:
+                        parent[max(ri, rj)] = min(ri, rj)
+        s = e
+    out = np.empty(k, dtype=np.int64)
+    for x in range(k):
+        out[x] = _root(parent, x)
+    return out

@@ -33,10 +33,16 @@ class Clusters:
 
 
 def cluster_pairs(
-    a: IntArray, b: IntArray, boxes: FloatArray, n: int, names: Sequence[str | None]
+    a: IntArray,
+    b: IntArray,
+    boxes: FloatArray,
+    n: int,
+    names: Sequence[str | None],
+    rank: IntArray | None = None,
 ) -> Clusters:
     """Connected components of the conflict graph (edges a-b), clusters ordered by their
-    smallest robot id so that the result does not depend on slot numbering.
+    smallest robot id so that the result does not depend on slot numbering. ``rank``:
+    each slot's place in id order, if the caller keeps it (else worked out from ``names``).
 
     >>> import numpy as np
     >>> c = cluster_pairs(np.array([0, 1]), np.array([1, 2]),
@@ -52,12 +58,18 @@ def cluster_pairs(
     involved[a] = True
     involved[b] = True
     slots = np.flatnonzero(involved)
-    groups: dict[int, list[int]] = {}
-    for s, c in zip(slots.tolist(), comp[slots].tolist(), strict=True):
-        groups.setdefault(c, []).append(s)
-    ordered = sorted(groups.values(), key=lambda m: min(str(names[s]) for s in m))
-    for i, m in enumerate(ordered):
-        label[m] = i
+    if rank is None:
+        rank = _id_rank(names)
+    # clusters in order of their first robot by id (ranks are unique: no ties)
+    comps, inv = np.unique(comp[slots], return_inverse=True)
+    first = np.full(len(comps), len(rank), dtype=np.int64)
+    np.minimum.at(first, inv, rank[slots])
+    cluster_of = np.empty(len(comps), dtype=np.int64)
+    cluster_of[np.argsort(first)] = np.arange(len(comps))
+    label[slots] = cluster_of[inv]
+    by_cluster = slots[np.argsort(label[slots], kind="stable")].tolist()  # slots ascending
+    cut = [0, *np.cumsum(np.bincount(label[slots], minlength=len(comps))).tolist()]
+    ordered = [by_cluster[cut[i] : cut[i + 1]] for i in range(len(comps))]
     lab = label[a]
     order = np.argsort(lab, kind="stable")
     start = np.flatnonzero(np.r_[True, np.diff(lab[order]) != 0])
@@ -65,6 +77,14 @@ def cluster_pairs(
     lo = np.minimum.reduceat(bx[:, :2], start, axis=0)
     hi = np.maximum.reduceat(bx[:, 2:], start, axis=0)
     return Clusters(label=label, boxes=np.hstack([lo, hi]), members=tuple(map(tuple, ordered)))
+
+
+def _id_rank(names: Sequence[str | None]) -> IntArray:
+    """Each slot's place in id order (free slots: 0)."""
+    rank = np.zeros(len(names), dtype=np.int64)
+    live = sorted((str(nm), s) for s, nm in enumerate(names) if nm is not None)
+    rank[[s for _, s in live]] = np.arange(len(live))
+    return rank
 
 
 def _components(a: IntArray, b: IntArray, n: int) -> IntArray:
@@ -224,6 +244,18 @@ for 50,000 pairs in a jam of 200 robots); beyond, zones come from the union of e
 boxes (:func:`_union_components`), whose cost grows with the regions, not their pairs."""
 
 
+def tile_components_reference(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
+    """``_kernels.tile_components`` in numpy (the reference it is tested against): every
+    pair within a tile, the closed overlap test, then the components."""
+    qi, qj = pairs_within(tile_of)
+    ov = (lo[qi] <= hi[qj]).all(axis=1) & (lo[qj] <= hi[qi]).all(axis=1) & (qi != qj)
+    comp = _components(qi[ov].astype(np.int64), qj[ov].astype(np.int64), len(lo))
+    # labelled by each component's smallest box (scipy numbers them 0, 1, ...)
+    first = np.full(int(comp.max()) + 1 if len(comp) else 0, len(lo), dtype=np.int64)
+    np.minimum.at(first, comp, np.arange(len(lo)))
+    return first[comp]
+
+
 def _union_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
     """Components of overlapping boxes within each tile without listing overlapping pairs
     (a jam has millions): the union of a tile's boxes falls into disjoint parts, and boxes
@@ -252,7 +284,7 @@ def _union_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntA
     return first[comp]
 
 
-def _pairs_within(key: IntArray) -> tuple[IntArray, IntArray]:
+def pairs_within(key: IntArray) -> tuple[IntArray, IntArray]:
     """Every pair (i, j), i before j in a stable sort by ``key``, of items with equal key."""
     order = np.argsort(key, kind="stable")
     sk = key[order]
@@ -308,10 +340,10 @@ def local_zones(
         _, per_tile = np.unique(tile_of, return_counts=True)
     if tile_of is not None and int((per_tile * (per_tile - 1) // 2).sum()) > _TILE_PAIRS_MAX:
         comp = _union_components(lo, hi, tile_of)  # a jam: never every pair
+    elif tile_of is not None:  # every pair of regions within a tile
+        comp = _kernels.tile_components(lo, hi, tile_of)
     else:
-        if tile_of is not None:
-            qi, qj = _pairs_within(tile_of)  # every pair of regions within a tile
-        elif k <= 64:
+        if k <= 64:
             qi, qj = np.triu_indices(k, 1)
         else:
             geoms = shapely.box(*lo.T, *hi.T)
@@ -334,23 +366,19 @@ def local_zones(
     mzone, mslot = code // n, code % n
     offsets = np.searchsorted(mzone, np.arange(nz))
     if rank is None:
-        rank = np.zeros(n, dtype=np.int64)
-        live = sorted((str(nm), s) for s, nm in enumerate(names) if nm is not None)
-        rank[[s for _, s in live]] = np.arange(len(live))
+        rank = _id_rank(names)
     first = np.minimum.reduceat(rank[mslot], offsets)
     zorder = np.lexsort((zhi[:, 1], zhi[:, 0], zlo[:, 1], zlo[:, 0], first))
     boxes = np.hstack([zlo, zhi])[zorder]
-    sizes = np.diff(np.r_[offsets, len(mslot)])
-    named = np.array([str(nm) for nm in names], dtype=object)
-    members = []
-    slots = []
-    for z in zorder.tolist():
-        s = mslot[offsets[z] : offsets[z] + sizes[z]]
-        slots.append(s)
-        members.append(frozenset(named[s].tolist()))
+    sizes = np.diff(np.r_[offsets, len(mslot)])[zorder]
+    # every zone's members moved into zone order by one gather
+    out_off = np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64)
+    slots = mslot[np.repeat(offsets[zorder] - out_off, sizes) + np.arange(len(mslot))]
+    named = [str(names[s]) for s in slots.tolist()]
+    cut = [*out_off.tolist(), len(named)]
     return LocalZones(
         boxes=boxes,
-        members=tuple(members),
-        slots=np.concatenate(slots),
-        offsets=np.r_[0, np.cumsum(sizes[zorder])[:-1]].astype(np.int64),
+        members=tuple(frozenset(named[cut[z] : cut[z + 1]]) for z in range(nz)),
+        slots=slots,
+        offsets=out_off,
     )

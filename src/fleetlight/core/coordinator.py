@@ -35,7 +35,6 @@ from fleetlight.core.obedience import hold_partners, watch_stops
 from fleetlight.core.paths import (
     TimedPath,
     TimeTables,
-    point_at,
     refresh_geometry,
     timed_path,
 )
@@ -231,12 +230,7 @@ class Coordinator:
         zones = list(outcome.zones)
         zones.extend(self._resolve_static(robots, signals))
         asked, deadlocks = self._asked_now(outcome.replans, outcome.deadlocks, now)
-        geoms = self.state.geoms
-        points = {
-            rid: point_at(geoms[rid], arc)
-            for rid, arc in outcome.critical.items()
-            if signals.get(rid) is Signal.GO and rid in geoms
-        }
+        points = self._critical_points(outcome.critical, signals)
         result = SignalMap(
             signals,
             problems,
@@ -251,6 +245,7 @@ class Coordinator:
             zones=tuple(zones),
             found=found,
             signals=result,
+            told=signals,
             queues=outcome.queues,
             waits=outcome.waits,
         )
@@ -325,6 +320,21 @@ class Coordinator:
             return None
         return TimeTables(paths, max_speed=max_speed, now=now)
 
+    def _critical_points(
+        self, critical: Mapping[str, float], signals: Mapping[str, Signal]
+    ) -> dict[str, tuple[float, float]]:
+        """Where each follower told GO must be able to stop: the point at its critical arc
+        length along its path (``paths.point_at``), all followers in one kernel pass."""
+        geoms, slot = self.state.geoms, self.state.index.slot
+        rids = [rid for rid in critical if signals.get(rid) is Signal.GO and rid in geoms]
+        if not rids:
+            return {}
+        xy = self.state.index.segments.points_at(
+            np.array([slot[rid] for rid in rids], dtype=np.int64),
+            np.array([critical[rid] for rid in rids], dtype=np.float64),
+        ).tolist()
+        return {rid: (p[0], p[1]) for rid, p in zip(rids, xy, strict=True)}
+
     def _fleet(self) -> Fleet:
         """This update's fleet as arrays indexed by the conflict index's slots."""
         cfg = self.config
@@ -336,15 +346,27 @@ class Coordinator:
         decel = np.ones(n)
         buffer = np.zeros(n)
         robots = self.state.robots
-        reports = [robots[rid].report for rid in index.slot]
-        if reports:
-            ks = np.fromiter(index.slot.values(), dtype=np.int64, count=len(reports))
-            pos[ks] = [r.position for r in reports]
-            speed[ks] = [r.speed for r in reports]
-            vmax[ks] = [r.max_speed for r in reports]
-            bt = cfg.brake_time
-            decel[ks] = [r.max_speed / bt if r.max_decel is None else r.max_decel for r in reports]
-            buffer[ks] = [cfg.stop_buffer_diameters * 2 * r.radius for r in reports]
+        nan = float("nan")  # no max_decel (a reported one is finite)
+        rows = [
+            (
+                r.position[0],
+                r.position[1],
+                r.speed,
+                r.max_speed,
+                r.radius,
+                nan if r.max_decel is None else r.max_decel,
+            )
+            for r in (robots[rid].report for rid in index.slot)
+        ]
+        if rows:
+            ks = np.fromiter(index.slot.values(), dtype=np.int64, count=len(rows))
+            cols = np.array(rows, dtype=np.float64).T
+            pos[ks, 0], pos[ks, 1] = cols[0], cols[1]
+            speed[ks], vmax[ks] = cols[2], cols[3]
+            # the same arithmetic as per report: max_speed / brake_time without max_decel,
+            # stop_buffer_diameters * 2 * radius
+            decel[ks] = np.where(np.isnan(cols[5]), cols[3] / cfg.brake_time, cols[5])
+            buffer[ks] = cfg.stop_buffer_diameters * 2 * cols[4]
         seg = index.segments
         return Fleet(
             names=index.names,
@@ -382,12 +404,13 @@ class Coordinator:
 
     def _track_still(self, now: float) -> None:
         """Since when each robot told GO at the last update has stood still."""
-        cfg = self.config
-        last = self.state.last.signals
+        stall = self.config.stall_speed
+        told = self.state.last.told.get
         still = self.state.still_since
+        go = Signal.GO
         for rid, t in self.state.robots.items():
             r = t.report
-            if last.get(rid) is Signal.GO and r.speed < cfg.stall_speed * r.max_speed:
+            if told(rid) is go and r.speed < stall * r.max_speed:
                 still.setdefault(rid, r.stamp)
             else:
                 still.pop(rid, None)
@@ -401,12 +424,13 @@ class Coordinator:
         cfg = self.config
         if cfg.stop_grace is None:
             return {}
-        told = self.state.last.signals
+        told = self.state.last.told
         robots = self.state.robots
+        stop = Signal.STOP
         reports = {
             rid: robots[rid].report
             for rid, s in told.items()
-            if s is Signal.STOP and rid in robots and rid not in occupants
+            if s is stop and rid in robots and rid not in occupants
         }
         decel = {rid: _decel(r, cfg) for rid, r in reports.items()}
         self.state.watches = watch_stops(

@@ -21,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from fleetlight.core._typing import FloatArray
+from fleetlight.core._typing import Box, FloatArray
 from fleetlight.core.clustering import (
     LocalZones,
     cluster_pairs,
@@ -99,7 +99,7 @@ class ZoneQueues:
     ) -> Outcome:
         index = state.index
         names = index.names
-        clusters = cluster_pairs(found.a, found.b, found.boxes, len(names), names)
+        clusters = cluster_pairs(found.a, found.b, found.boxes, len(names), names, rank=index.rank)
         member_ids = [frozenset(str(names[k]) for k in m) for m in clusters.members]
         zone_ids = state.zones.ids(
             index,
@@ -207,7 +207,8 @@ class Precedence:
         live_pairs = {
             (a, b) if a < b else (b, a)
             for a, b in (
-                (str(names[x]), str(names[y])) for x, y in zip(found.a, found.b, strict=False)
+                (str(names[x]), str(names[y]))
+                for x, y in zip(found.a.tolist(), found.b.tolist(), strict=False)
             )
         }
         now, asked = state.now, state.asked
@@ -256,25 +257,37 @@ def precedence_zones(
         stop_margin_diameters=config.stop_margin_diameters,
     )
     occupied = np.logical_or.reduceat(inside(fleet.position[slots], boxes[zone_of]), offsets)
-    out = [
-        Zone(
-            zone_id=zid,
-            box=(box[0], box[1], box[2], box[3]),
-            stop_area=(area[0], area[1], area[2], area[3]),
-            robot_ids=robots,
-            occupied=occ,
-        )
-        for box, area, robots, zid, occ in zip(
-            boxes.tolist(),
-            areas.tolist(),
-            local.members,
-            zone_ids,
-            occupied.tolist(),
-            strict=True,
-        )
+    # boxes as tuples straight from the columns (no list per zone for the collector)
+    boxes_t: list[Box] = list(zip(*boxes.T.tolist(), strict=True))
+    areas_t: list[Box] = list(zip(*areas.T.tolist(), strict=True))
+    occupied_l, members = occupied.tolist(), local.members
+    return [
+        _zone(zone_ids[i], boxes_t[i], areas_t[i], members[i], occupied_l[i])
+        for i in sorted(range(len(boxes_t)), key=zone_ids.__getitem__)
     ]
-    out.sort(key=lambda z: int(z.zone_id))
-    return out
+
+
+_new_zone = object.__new__
+_ZONE_FIELDS = ("zone_id", "box", "stop_area", "robot_ids", "occupied", "static")
+if tuple(Zone.__dataclass_fields__) != _ZONE_FIELDS or hasattr(
+    Zone, "__post_init__"
+):  # pragma: no cover - a guard for whoever changes Zone
+    raise ImportError("precedence_zones' _zone must follow Zone's fields")
+_set_fields = tuple(getattr(Zone, f).__set__ for f in _ZONE_FIELDS)
+
+
+def _zone(zone_id: int, box: Box, area: Box, robots: frozenset[str], occupied: bool) -> Zone:
+    """``Zone(zone_id=..., box=..., stop_area=..., robot_ids=..., occupied=...)``, filled
+    through its slots (hundreds of zones an update; Zone has no checks to run)."""
+    z: Zone = _new_zone(Zone)
+    sid, sbox, sarea, srobots, socc, sstatic = _set_fields
+    sid(z, zone_id)
+    sbox(z, box)
+    sarea(z, area)
+    srobots(z, robots)
+    socc(z, occupied)
+    sstatic(z, False)
+    return z
 
 
 def as_policy(policy: ResolutionPolicy | PrecedencePolicy) -> Policy:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fleetlight.core import _kernels
-from fleetlight.core._typing import BoolArray, FloatArray, IntArray
+from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.clustering import Clusters, stop_areas
 from fleetlight.core.conflicts import ConflictSet
 from fleetlight.core.resolution import Candidate, ZoneQueue, future_conflicts
@@ -47,6 +47,24 @@ class Fleet:
     def blocks(self, x: int, y: int) -> bool:
         """Robot ``x`` stands in front of robot ``y`` on ``y``'s remaining path: the point
         of that path closest to ``x`` lies ahead of ``y`` and within reach of ``x``."""
+        seg = self.segments
+        return _kernels.blocks_ahead(
+            x,
+            y,
+            seg.occupant,
+            seg.starts,
+            seg.counts,
+            seg.a,
+            seg.b,
+            seg.c0,
+            seg.c1,
+            self.position,
+            self.progress,
+            seg.radius,
+        )
+
+    def blocks_reference(self, x: int, y: int) -> bool:
+        """:meth:`blocks` with the kernel per segment block only (the reference)."""
         seg = self.segments
         if seg.occupant[y] or seg.counts[y] == 0:
             return False
@@ -131,77 +149,148 @@ def zone_queues(
     owner, p0, p1 = seg.futures(cand, fleet.progress, reach)
     pairs = future_conflicts(owner, p0, p1, cand, cand_lab, seg.radius)
 
-    per: list[list[int]] = [[] for _ in range(nc)]
-    for i, c in enumerate(cand_lab.tolist()):
-        per[c].append(i)
-    # Two robots in a detected conflict never both get GO while it stands, whatever
-    # their horizons say; without this a waiting robot is released as soon as its
-    # horizon clears the other's and then caught again: the signal flickers.
-    where = {int(k): i for i, k in enumerate(cand.tolist())}
-    direct = [
-        (where[x], where[y])
-        for x, y in zip(found.a.tolist(), found.b.tolist(), strict=True)
-        if x in where and y in where
-    ]
-    adj: dict[int, set[int]] = {}
-    for i, j in [*pairs, *direct]:
-        adj.setdefault(i, set()).add(j)
-        adj.setdefault(j, set()).add(i)
-    starts = np.searchsorted(owner, cand)
-    ends = np.searchsorted(owner, cand, side="right")
     # every candidate's values as Python objects once (numpy scalar indexing per field
     # and candidate cost more than the rest of the loop)
     cand_l: list[int] = cand.tolist()
+    lab_l: list[int] = cand_lab.tolist()
     cname = [str(names[k]) for k in cand_l]
+    # the queues' order: zone after zone, candidates by id within a zone
+    order = sorted(range(len(cand_l)), key=lambda i: (lab_l[i], cname[i]))
+    gorder = np.array(order, dtype=np.int64)
+    zstart = np.searchsorted(cand_lab[gorder], np.arange(nc + 1)).tolist()
+    local = np.empty(len(order), dtype=np.int64)  # each candidate's place in its queue
+    local[gorder] = np.arange(len(order)) - np.repeat(zstart[:-1], np.diff(zstart))
+    neighbours = _neighbours(pairs, found, cand, cand_lab, local, gorder)
+    # every queue's future segments, cut from one gather over all candidates
+    starts = np.searchsorted(owner, cand)
+    lengths = (np.searchsorted(owner, cand, side="right") - starts)[gorder]
+    rows: IntArray = np.zeros(len(order) + 1, dtype=np.int64)
+    rows[1:] = np.cumsum(lengths)
+    take = np.repeat(starts[gorder] - rows[:-1], lengths) + np.arange(int(rows[-1]))
+    q0, q1 = p0[take], p1[take]
     cdist_l: list[float] = dist[in_stop].tolist()
     cin_l: list[bool] = in_box[in_stop].tolist()
     cocc_l: list[bool] = seg.occupant[cand].tolist()
     crad_l: list[float] = seg.radius[cand].tolist()
-    cpos_l: list[list[float]] = pos[cand].tolist()
-    seg_len = (ends - starts).tolist()
-    boxes_l: list[list[float]] = boxes.tolist()
-    stops_l: list[list[float]] = stops.tolist()
+    # positions as two flat lists: no list per candidate for the collector to track
+    cx_l: list[float] = pos[cand, 0].tolist()
+    cy_l: list[float] = pos[cand, 1].tolist()
+    rows_l: list[int] = rows.tolist()
+    boxes_t: list[Box] = list(zip(*boxes.T.tolist(), strict=True))
+    stops_t: list[Box] = list(zip(*stops.T.tolist(), strict=True))
     occupied_l: list[bool] = occupied.tolist()
     zones: list[Zone] = []
     queues: list[ZoneQueue] = []
     for c in range(nc):
-        b, st = boxes_l[c], stops_l[c]
         zones.append(
             Zone(
                 zone_id=zone_ids[c],
-                box=(b[0], b[1], b[2], b[3]),
-                stop_area=(st[0], st[1], st[2], st[3]),
+                box=boxes_t[c],
+                stop_area=stops_t[c],
                 robot_ids=member_ids[c],
                 occupied=occupied_l[c],
             )
         )
-        idx = sorted(per[c], key=cname.__getitem__)
-        local = {g: li for li, g in enumerate(idx)}
+        z0, z1 = zstart[c], zstart[c + 1]
+        idx = order[z0:z1]
         before = cleared_before.get(zone_ids[c], frozenset())
         cands = tuple(
-            Candidate(
-                robot_id=cname[i],
-                distance=cdist_l[i],
-                inside_box=cin_l[i],
-                occupant=cocc_l[i],
-                committed=cname[i] in before,
-                radius=crad_l[i],
-                position=(cpos_l[i][0], cpos_l[i][1]),
+            _candidate(
+                cname[i],
+                cdist_l[i],
+                cin_l[i],
+                cocc_l[i],
+                cname[i] in before,
+                crad_l[i],
+                (cx_l[i], cy_l[i]),
             )
             for i in idx
         )
-        neighbours = tuple(frozenset(local[j] for j in adj.get(i, ()) if j in local) for i in idx)
-        lengths = np.array([seg_len[i] for i in idx], dtype=np.int64)
-        bounds: IntArray = np.zeros(len(idx) + 1, dtype=np.int64)
-        bounds[1:] = np.cumsum(lengths)
-        first = starts[idx] if idx else np.zeros(0, dtype=np.int64)
-        take = np.repeat(first - bounds[:-1], lengths) + np.arange(int(bounds[-1]))
+        r0, r1 = rows_l[z0], rows_l[z1]
         queues.append(
             ZoneQueue(
-                candidates=cands, neighbours=neighbours, segments=(p0[take], p1[take], bounds)
+                candidates=cands,
+                neighbours=neighbours[z0:z1],
+                segments=(q0[r0:r1], q1[r0:r1], rows[z0 : z1 + 1] - r0),
             )
         )
     return zones, queues
+
+
+_new = object.__new__
+_CANDIDATE_FIELDS = (
+    "robot_id",
+    "distance",
+    "inside_box",
+    "occupant",
+    "committed",
+    "radius",
+    "position",
+)
+if tuple(Candidate.__dataclass_fields__) != _CANDIDATE_FIELDS or hasattr(
+    Candidate, "__post_init__"
+):  # pragma: no cover - a guard for whoever changes Candidate
+    raise ImportError("queues._candidate must follow Candidate's fields")
+_set_id, _set_dist, _set_in, _set_occ, _set_comm, _set_rad, _set_pos = (
+    getattr(Candidate, f).__set__ for f in _CANDIDATE_FIELDS
+)
+
+
+def _candidate(
+    robot_id: str,
+    distance: float,
+    inside_box: bool,
+    occupant: bool,
+    committed: bool,
+    radius: float,
+    position: tuple[float, float],
+) -> Candidate:
+    """``Candidate(robot_id=..., ...)``, filled through its slots (hundreds of
+    candidates an update; Candidate has no checks to run)."""
+    c: Candidate = _new(Candidate)
+    _set_id(c, robot_id)
+    _set_dist(c, distance)
+    _set_in(c, inside_box)
+    _set_occ(c, occupant)
+    _set_comm(c, committed)
+    _set_rad(c, radius)
+    _set_pos(c, position)
+    return c
+
+
+def _neighbours(
+    pairs: Sequence[tuple[int, int]],
+    found: ConflictSet,
+    cand: IntArray,
+    cand_lab: IntArray,
+    local: IntArray,
+    gorder: IntArray,
+) -> tuple[frozenset[int], ...]:
+    """Each candidate's neighbours in its queue (by place in the queue), candidates in
+    queue order (``gorder``): their future paths conflict (``pairs``, indices into
+    ``cand``), or they are a detected conflict."""
+    # Two robots in a detected conflict never both get GO while it stands, whatever
+    # their horizons say; without this a waiting robot is released as soon as its
+    # horizon clears the other's and then caught again: the signal flickers.
+    where = np.full(int(cand.max()) + 1 if len(cand) else 0, -1, dtype=np.int64)
+    where[cand] = np.arange(len(cand))
+    fa, fb = found.a, found.b
+    ok = (fa < len(where)) & (fb < len(where))
+    da, db = where[fa[ok]], where[fb[ok]]
+    both = (da >= 0) & (db >= 0)
+    fi = np.array([i for i, _ in pairs], dtype=np.int64)
+    fj = np.array([j for _, j in pairs], dtype=np.int64)
+    ei = np.r_[fi, da[both], fj, db[both]]
+    ej = np.r_[fj, db[both], fi, da[both]]
+    same = cand_lab[ei] == cand_lab[ej]  # a neighbour counts only in its own queue
+    ei, ej = ei[same], ej[same]
+    # group by candidate in queue order
+    place = np.empty(len(gorder), dtype=np.int64)
+    place[gorder] = np.arange(len(gorder))
+    by = np.argsort(place[ei], kind="stable")
+    cut = np.searchsorted(place[ei][by], np.arange(len(gorder) + 1)).tolist()
+    nb: list[int] = local[ej[by]].tolist()
+    return tuple(frozenset(nb[cut[q] : cut[q + 1]]) for q in range(len(gorder)))
 
 
 def inside(xy: FloatArray, boxes: FloatArray) -> BoolArray:

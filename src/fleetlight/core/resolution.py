@@ -10,6 +10,7 @@ the default.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -18,7 +19,8 @@ import numpy as np
 import shapely
 
 from fleetlight.core import _kernels
-from fleetlight.core._typing import Box, FloatArray, IntArray
+from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
+from fleetlight.core.clustering import pairs_within
 from fleetlight.core.geometry import segment_segment
 from fleetlight.core.precedence import PrecedencePolicy
 from fleetlight.core.types import Deadlock, DeadlockKind, ReplanReason, ReplanRequest, Signal, Zone
@@ -73,11 +75,10 @@ class ZoneQueue:
         hit = self._cache.get((i, j))
         if hit is None:
             p0, p1, bounds = self.segments
-            lo, hi = int(bounds[j]), int(bounds[j + 1])
             ci, cj = self.candidates[i], self.candidates[j]
             x, y = ci.position
-            d = _kernels.min_distance(x, y, p0[lo:hi], p1[lo:hi]) if hi > lo else np.inf
-            if not np.isfinite(d):  # no future segment: as numpy's min of nothing would
+            d = _kernels.block_min_distance(x, y, p0, p1, bounds, j)
+            if not math.isfinite(d):  # no future segment: as numpy's min of nothing would
                 raise ValueError(f"candidate {cj.robot_id!r} has no future path")
             hit = self._cache[(i, j)] = bool(d < ci.radius + cj.radius)
         return hit
@@ -214,6 +215,16 @@ def policy_from_name(name: str) -> ResolutionPolicy | PrecedencePolicy:
     raise ValueError(f"unknown resolution policy {name!r}; known: 'paper', 'precedence'")
 
 
+_GROUP_PAIRS_MAX = 200_000
+"""Up to this many pairs of candidates within the same group, :func:`future_conflicts`
+tests them all (one vectorised pass); beyond, a box tree finds the overlapping ones."""
+
+
+def _pairs_in_groups(group: IntArray) -> int:
+    _, size = np.unique(group, return_counts=True)
+    return int((size * (size - 1) // 2).sum())
+
+
 def future_conflicts(
     owner: np.ndarray,
     p0: FloatArray,
@@ -243,24 +254,46 @@ def future_conflicts(
     if k <= 64:  # a dense overlap test is cheaper than building a tree
         ov = (lo[:, None, :] <= hi[None, :, :]).all(-1) & (lo[None, :, :] <= hi[:, None, :]).all(-1)
         qi, qj = np.nonzero(np.triu(ov, 1))
-    else:
+    elif _pairs_in_groups(group) <= _GROUP_PAIRS_MAX:
+        # only pairs within a group count: test all of those (closed boxes, as the tree's
+        # "intersects" for boxes), cheaper than a tree over every candidate
+        qi, qj = pairs_within(group)
+        ov = (lo[qi] <= hi[qj]).all(axis=1) & (lo[qj] <= hi[qi]).all(axis=1)
+        qi, qj = qi[ov], qj[ov]
+    else:  # a jam: huge groups, never every pair
         boxes = shapely.box(*lo.T, *hi.T)
         qi, qj = shapely.STRtree(boxes).query(boxes, predicate="intersects")
     keep = (qi < qj) & (group[qi] == group[qj])
     qi, qj = qi[keep], qj[keep]
     if qi.size == 0:
         return []
-    ni, nj = cnt[qi], cnt[qj]
-    sizes = ni * nj
+    # every segment pair of the two futures, in a kernel that stops at the first hit
+    # (``geometry.segment_segment``'s distance; ``segment_hits_reference`` in numpy)
+    any_hit = _kernels.future_hits(
+        pos[qi], cnt[qi], pos[qj], cnt[qj], p0, p1, radius[slots][qi] + radius[slots][qj]
+    )
+    return list(zip(qi[any_hit].tolist(), qj[any_hit].tolist(), strict=True))
+
+
+def segment_hits_reference(
+    pos_i: IntArray,
+    cnt_i: IntArray,
+    pos_j: IntArray,
+    cnt_j: IntArray,
+    p0: FloatArray,
+    p1: FloatArray,
+    reach: FloatArray,
+) -> BoolArray:
+    """``_kernels.future_hits`` in numpy: every segment pair at once through
+    ``geometry.segment_segment`` (the reference the kernel is tested against)."""
+    sizes = cnt_i * cnt_j
     total = int(sizes.sum())
     offs = np.repeat(np.cumsum(sizes) - sizes, sizes)
     local = np.arange(total) - offs
-    nj_rep = np.repeat(nj, sizes)
-    si = np.repeat(pos[qi], sizes) + local // nj_rep
-    sj = np.repeat(pos[qj], sizes) + local % nj_rep
+    nj_rep = np.repeat(cnt_j, sizes)
+    si = np.repeat(pos_i, sizes) + local // nj_rep
+    sj = np.repeat(pos_j, sizes) + local % nj_rep
     d, _, _ = segment_segment(p0[si], p1[si], p0[sj], p1[sj])
-    reach = np.repeat(radius[slots][qi] + radius[slots][qj], sizes)
-    hit = (d < reach).astype(np.int8)
-    starts = np.cumsum(sizes) - sizes
-    any_hit = np.maximum.reduceat(hit, starts) > 0
-    return list(zip(qi[any_hit].tolist(), qj[any_hit].tolist(), strict=True))
+    hit = np.zeros(len(pos_i), dtype=bool)
+    np.logical_or.at(hit, np.repeat(np.arange(len(pos_i)), sizes), d < np.repeat(reach, sizes))
+    return hit
