@@ -121,13 +121,7 @@ def accept(
             path = r.path
             if known.failed or basis is None or path is None:
                 change, basis = new, path
-            elif (
-                # path_change's first answer, inline: the same plan re-sent
-                old.radius == r.radius
-                and (old.path_version is None or r.path_version is None)
-                and (q := old.path) is not None
-                and (q is path or (q.shape == path.shape and q.tobytes() == path.tobytes()))
-            ):
+            elif _resent(old, r):
                 change = same
             else:
                 change = path_change(old, basis, r, trim_tolerance * r.radius)
@@ -152,6 +146,21 @@ def _fail(robots: dict[str, Tracked], robot_id: str) -> None:
         robots[robot_id] = replace(known, failed=True, change=PathChange.NEW)
 
 
+def _resent(old: RobotReport, new: RobotReport) -> bool:
+    """``new`` re-sends ``old``'s plan: the same radius and the same points (the same
+    array, or equal bytes), where the two do not both carry a ``path_version`` (then the
+    versions decide, in :func:`path_change`). The commonest case of an update, checked
+    in :func:`accept` before the full comparison."""
+    if old.radius != new.radius or (old.path_version is not None and new.path_version is not None):
+        return False
+    q, p = old.path, new.path
+    return (
+        q is not None
+        and p is not None
+        and (q is p or (q.shape == p.shape and q.tobytes() == p.tobytes()))
+    )
+
+
 def path_change(
     old: RobotReport, basis: FloatArray, new: RobotReport, tolerance: float
 ) -> PathChange:
@@ -174,10 +183,7 @@ def path_change(
     assert p is not None
     if old.path_version is not None and new.path_version is not None:
         return PathChange.SAME if old.path_version == new.path_version else PathChange.NEW
-    q = old.path
-    if q is p:
-        return PathChange.SAME
-    if q is not None and q.shape == p.shape and q.tobytes() == p.tobytes():
+    if _resent(old, new):
         return PathChange.SAME
     # trimmed: the new path's points after the first are the basis's last points, and
     # the first lies on the basis segment that leads into them
