@@ -213,6 +213,23 @@ def test_run_cycles_on_input_and_stops_when_asked():
     assert t.closed
 
 
+def test_run_keeps_what_was_alive_at_start_out_of_the_collectors_scans():
+    import gc
+
+    t = MemoryTransport()
+    loop = ServiceLoop(Coordinator(), [t], config=ServiceConfig(rate_hz=50, status_every=0))
+    stop = threading.Event()
+    thread = threading.Thread(target=loop.run, args=(stop,))
+    before = gc.get_freeze_count()
+    thread.start()
+    try:
+        assert _until(lambda: t.inbox is not None and gc.get_freeze_count() > before)
+    finally:
+        loop.stop_on(stop)()
+        thread.join(timeout=10)
+    assert gc.get_freeze_count() == 0  # undone when the loop returns
+
+
 def test_inbox_keeps_the_newest_item_per_robot():
     box = Inbox()
     t = MemoryTransport()

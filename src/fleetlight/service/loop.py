@@ -11,6 +11,7 @@ service means STOP on every robot.
 
 from __future__ import annotations
 
+import gc
 import logging
 import math
 import threading
@@ -225,8 +226,16 @@ class ServiceLoop:
             self.recorder = None
 
     def run(self, stop: threading.Event) -> None:
-        """Cycle until ``stop`` is set: at once on new input, else every period."""
+        """Cycle until ``stop`` is set: at once on new input, else every period.
+
+        Everything alive once the transports are open (mostly the imported libraries:
+        numba, scipy, shapely, networkx; about 100,000 objects) is moved out of the
+        garbage collector's view (``gc.freeze``, undone when it returns): a full
+        collection then scans only what the loop itself made, instead of stalling an
+        update (70 ms for those objects on the loaded 2-core machine, 0.0 ms frozen)."""
         self.open()
+        gc.collect()
+        gc.freeze()
         period = 1.0 / self.config.rate_hz
         next_full = self.clock()
         next_status = next_full + self.config.status_every
@@ -262,6 +271,7 @@ class ServiceLoop:
             if notifier is not None:
                 notifier.stopping()
             self.close()
+            gc.unfreeze()
 
     def stop_on(self, stop: threading.Event) -> Callable[[], None]:
         """A callback that stops :meth:`run` from a signal handler or another thread."""
