@@ -175,3 +175,30 @@ def test_ask_ahead_is_left_out_of_records_at_its_default() -> None:
     assert AHEAD.to_dict()["ask_ahead"] == 1.0
     with pytest.raises(ValueError, match="ask_ahead"):
         fl.CoordinatorConfig(policy="precedence", ask_ahead=0.0)
+
+
+def _parked_appears(config: fl.CoordinatorConfig) -> tuple[fl.SignalMap, fl.SignalMap]:
+    """A robot parks 1.25 m ahead of b's region line as b drives by at 0.8 m/s (it
+    could still stop one reaction later): b's signals at that update and the next, b
+    never replanning."""
+    path = np.array([[25.0, 0.0], [25.0, 45.0]])
+    coord = fl.Coordinator(config)
+    coord.update([_driving("b", path, 20.3, 0.8, 0.0)], now=0.0)
+    first = coord.update(
+        [_driving("b", path, 20.5, 0.8, 0.1), _with(_parked("p", 25.0, 26.5), 0.1)], now=0.1
+    )
+    then = coord.update(
+        [_driving("b", path, 20.58, 0.8, 0.2), _with(_parked("p", 25.0, 26.5), 0.2)], now=0.2
+    )
+    return first, then
+
+
+def test_a_robot_asked_to_go_around_at_once_drives_on_while_it_can_still_stop() -> None:
+    first, then = _parked_appears(PLAIN)
+    assert first["b"] is STOP  # held and asked in one update: the replan lifts it (a pulse)
+    assert first.replans["b"].reason == "occupant"
+    first, then = _parked_appears(AHEAD)
+    assert first["b"] is GO  # asked, and left to drive: it can still stop
+    assert first.replans["b"].reason == "occupant"
+    assert then["b"] is STOP  # its plan did not change: held now, not asked again
+    assert "b" not in then.replans

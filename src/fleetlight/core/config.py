@@ -93,7 +93,9 @@ class CoordinatorConfig:
     that the replan lifts a moment later (a STOP pulse). Such a request names every
     occupant it would wait for, so that it does not go around one only to meet the next.
     Likewise a cycle of robots that would wait for each other within that distance (four
-    robots at a four-way crossing) is broken before the first of them stops.
+    robots at a four-way crossing) is broken before the first of them stops, and a robot
+    held and asked to go around in one update drives on for that update while it can still
+    stop one ``reaction_time`` later.
     ``None``: asked and broken once held, as in the committed studies; ``fleetlight
     serve`` uses 1.0."""
     stop_grace: float | None = 0.3

@@ -49,6 +49,11 @@ class Motion:
     """A follower within this distance of its stop, not yet held, is asked to go around
     an occupant or a long wait now (``CoordinatorConfig.ask_ahead``, see
     ``fleetlight.core.repairs.ask_ahead``); None: only once held."""
+    step_reach: FloatArray | None = None
+    """How far each robot may drive before the answer to its next report reaches it (top
+    speed times ``CoordinatorConfig.reaction_time``), set with ``ask_distance``: a robot
+    newly asked to replan is left to drive while it can still stop this much later
+    (``fleetlight.core.repairs.defer_for_replans``)."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

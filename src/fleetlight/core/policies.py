@@ -202,6 +202,9 @@ class Precedence:
             ask_distance=(
                 None if config.ask_ahead is None else hold + config.ask_ahead * fleet.max_speed
             ),
+            step_reach=(
+                None if config.ask_ahead is None else fleet.max_speed * config.reaction_time
+            ),
         )
         # only pairs still in conflict keep their order
         live_pairs = {

@@ -75,6 +75,7 @@ def resolve_precedence(
         repairs.ask_detours(t, r, detour_after)
     repairs.break_cycles(t, r, history, max_repairs)
     repairs.ask_ahead(t, r, detour_after)
+    repairs.defer_for_replans(t, r, history)
     names = t.names
     edges = tuple(
         sorted((str(names[f]), str(names[r.leader_of[k]])) for f, ks in r.waits.items() for k in ks)

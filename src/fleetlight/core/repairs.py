@@ -234,6 +234,36 @@ def break_cycles_ahead(t: PairTable, r: Resolution, max_repairs: int) -> None:
         )
 
 
+def defer_for_replans(t: PairTable, r: Resolution, history: History) -> None:
+    """A robot held only now, and asked in this update to go around a parked robot or a
+    long wait (``ReplanReason.OCCUPANT`` / ``DETOUR``, a request not sent before within
+    ``replan_retry``), is left to drive for this update if it can still stop before each
+    of its regions one reaction later (``Motion.step_reach``, with ``ask_ahead``): its new
+    path usually arrives before the next update, and the STOP it would have had is never
+    sent (a STOP that the replan lifts a tenth of a second later is a pulse). If the new
+    path still meets the region, or none comes, it is held at the next update, the
+    request then being a recent one; the invariant holds throughout, since it can stop
+    before the region at either update. Robots of a jam stay held."""
+    m = t.motion
+    if m.step_reach is None:
+        return
+    names = t.names
+    jam = {s for k in r.jammed for s in (t.a[k], t.b[k])}
+    kinds = (ReplanReason.OCCUPANT, ReplanReason.DETOUR)
+    for f in sorted(r.held - r.was_held - jam):
+        rid = str(names[f])
+        req = r.replans.get(rid)
+        if req is None or req.reason not in kinds or rid in history.recent:
+            continue
+        ks = r.waits.get(f)
+        if not ks or m.occupant[f]:
+            continue  # held for no pair of its own (a jam's leader): it stays held
+        if any(t.dist(k, f) <= float(m.stop_distance[f] + m.step_reach[f]) for k in ks):
+            continue
+        r.held.discard(f)
+        del r.waits[f]
+
+
 def _occupant_boxes(t: PairTable, r: Resolution, f: int) -> tuple[Box, ...]:
     """The footprints ``f`` must keep out of to pass every occupant on its remaining path
     (every occupant it follows in a conflict, near or far, each once, by slot): going
@@ -363,6 +393,7 @@ __all__ = [
     "ask_detours",
     "break_cycles",
     "break_cycles_ahead",
+    "defer_for_replans",
     "go_around_occupants",
     "pass_the_stalled",
     "repair_jams",
