@@ -64,6 +64,21 @@ SYSTEM_TEXT = {
     D: "no coordinator: the robots' own DWA and LIDAR only",
 }
 
+GUIDED = "-guided"
+
+
+def describe_system(system: str) -> str:
+    """A system's one-line description for reports; ``...-guided``: the same system with
+    traffic-flow guidance."""
+    base = system.removesuffix(GUIDED)
+    text = SYSTEM_TEXT.get(base, "a system this report does not describe")
+    if system.endswith(GUIDED) and base in SYSTEM_TEXT:
+        text += (
+            ", with traffic-flow guidance (the fleet's planned flows, priced into each robot's A*)"
+        )
+    return text
+
+
 _VERDICT_MARK = {
     Verdict.AGREES: "agrees",
     Verdict.PARTLY: "partly",
@@ -115,10 +130,7 @@ def _header(
         " system for each trial (paired design).",
         "",
     ]
-    out += [
-        f"- **{s}**: {SYSTEM_TEXT.get(s, 'a system this report does not describe')}."
-        for s in cov.systems
-    ]
+    out += [f"- **{s}**: {describe_system(s)}." for s in cov.systems]
     out += [
         "",
         "The paper (Gupta et al., *Virtual Traffic Lights for Multi-Robot Navigation:"
