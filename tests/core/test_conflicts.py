@@ -166,21 +166,36 @@ def test_stop_area_is_the_box_inflated_by_the_margin() -> None:
     assert z.stop_area == (z.box[0] - 4, z.box[1] - 4, z.box[2] + 4, z.box[3] + 4)
 
 
-def _drive_through(latch: bool) -> fl.Signal:
-    """a drives through the crossing while b waits; b's signal when a is on the crossing."""
+def _drive_through(
+    latch: bool,
+    *,
+    replan: bool = False,
+    latch_replans: bool = False,
+    threshold: float = 1.5,
+    b_speed: float = 3.0,
+) -> fl.Signal:
+    """a drives through the crossing while b waits; b's signal when a is on the crossing.
+    ``replan``: a sends a new plan from where it is at every step, as Nav2 does (new
+    points, not the old plan trimmed)."""
     # a is 5/3 s from the crossing, b 8/3 s: 1 s apart, within the 1.5 s threshold
-    coord = fl.Coordinator(fl.CoordinatorConfig(arrival_threshold=1.5, latch=latch))
+    config = fl.CoordinatorConfig(
+        arrival_threshold=threshold, latch=latch, latch_replans=latch_replans
+    )
+    coord = fl.Coordinator(config)
     a_path, b_path = [(20, 25), (40, 25)], [(25, 17), (25, 40)]
-    first = coord.update([report("a", a_path), report("b", b_path)], now=0.0)
+    b = report("b", b_path, max_speed=b_speed)
+    first = coord.update([report("a", a_path), b], now=0.0)
     assert first["a"] is GO
     assert first["b"] is STOP
     s = first
     for k in range(1, 9):  # a reaches x = 25 at t = 5/3 s
         t = 0.2 * k
+        x = 20 + 3.0 * t
+        path = [(x, 25), ((x + 40) / 2, 25.01 + 0.001 * k), (40, 25)] if replan else a_path
         s = coord.update(
             [
-                report("a", a_path, position=(20 + 3.0 * t, 25), stamp=t),
-                report("b", b_path, stamp=t),
+                report("a", path, position=(x, 25), stamp=t),
+                report("b", b_path, stamp=t, max_speed=b_speed),
             ],
             now=t,
         )
@@ -192,6 +207,18 @@ def test_latched_conflict_holds_the_waiting_robot_while_the_other_crosses() -> N
     # the estimates drift apart and b would be released with a on the crossing
     assert _drive_through(latch=True) is STOP
     assert _drive_through(latch=False) is GO
+
+
+def test_a_latched_conflict_survives_the_crossing_robot_s_replans_with_latch_replans() -> None:
+    # a new plan from a's position every step re-tests the pair's arrival times, which
+    # have drifted apart: without latch_replans b is released with a on the crossing (and
+    # stopped again as soon as it moves: the stutter of issue 19)
+    # b slower (1.5 m/s) and a 2.5 s threshold: a conflict at first, and arrival times
+    # that drift past the threshold as a nears the crossing while b waits
+    slow = {"threshold": 2.5, "b_speed": 1.5}
+    assert _drive_through(latch=True, replan=True, latch_replans=True, **slow) is STOP
+    assert _drive_through(latch=True, replan=True, **slow) is GO
+    assert _drive_through(latch=True, latch_replans=True, **slow) is STOP
 
 
 @pytest.mark.parametrize("policy", ["paper", "precedence"])

@@ -4,6 +4,8 @@ as its leader moves on, and every invariant still holds."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -189,3 +191,90 @@ def test_a_four_way_cycle_is_broken_before_anyone_stops_when_reports_come_one_at
     for e in after:
         assert max(e.values()) == 1, e
         assert sum(e.values()) == 3, e  # one robot goes, three wait, each once
+
+
+def _four_way_replanning(
+    config: fl.CoordinatorConfig, phases: list[int], seed: int
+) -> dict[str, int]:
+    """The four-way crossing over a wire, with robots that replan as Nav2 does: poses
+    every 0.1 s at each robot's own phase (every arrival an update), and once a second
+    a new plan from where the robot is (points every 5 cm, 1 cm of jitter: new points,
+    not the old plan trimmed); in between, reports carry the last plan unchanged. A robot
+    drives its lane at its speed while its last signal is GO. STOP episodes per robot."""
+    from fleetlight.testing import Follower
+
+    fleet = [
+        Follower(robot_id=k, path=np.asarray(p, float), max_speed=0.5, radius=0.3, decel=1.0)
+        for k, p in FOUR_WAY.items()
+    ]
+    cums = [cumulative_length(f.path) for f in fleet]
+    rng = np.random.default_rng(seed)
+    coord = fl.Coordinator(config)
+    episodes = SignalEpisodes()
+    s, v = np.zeros(4), np.zeros(4)
+    plans: list[np.ndarray | None] = [None] * 4
+    told = {f.robot_id: fl.Signal.STOP for f in fleet}
+    for step in range(3000):
+        t = step * 0.01
+        fresh = [i for i in range(4) if (step - phases[i]) % 10 == 0]
+        if fresh:
+            reports = []
+            for i in fresh:
+                f, cum = fleet[i], cums[i]
+                xy = (
+                    float(np.interp(s[i], cum, f.path[:, 0])),
+                    float(np.interp(s[i], cum, f.path[:, 1])),
+                )
+                if s[i] >= cum[-1]:
+                    plans[i] = None
+                elif plans[i] is None or (step - phases[i]) % 100 == 0:
+                    ahead = np.r_[np.arange(s[i], cum[-1], 0.05), cum[-1]]
+                    pts = np.column_stack(
+                        [np.interp(ahead, cum, f.path[:, 0]), np.interp(ahead, cum, f.path[:, 1])]
+                    )
+                    pts[1:-1] += rng.normal(0.0, 0.01, (len(pts) - 2, 2))
+                    pts.setflags(write=False)
+                    plans[i] = pts
+                reports.append(
+                    fl.RobotReport(
+                        robot_id=f.robot_id,
+                        position=xy,
+                        heading=0.0,
+                        speed=float(v[i]),
+                        max_speed=f.max_speed,
+                        max_decel=f.decel,
+                        radius=f.radius,
+                        path=plans[i],
+                        stamp=t,
+                    )
+                )
+            signals = coord.update(reports, now=t)
+            told.update(signals)
+            episodes.observe(dict(signals), t)
+        for i, f in enumerate(fleet):
+            v[i] = f.max_speed if told[f.robot_id] is fl.Signal.GO else 0.0
+            s[i] = min(float(cums[i][-1]), s[i] + v[i] * 0.01)
+    return dict(episodes.episodes)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("policy", "rule"), [("paper", "queue_held"), ("precedence", "latch_replans")]
+)
+def test_robots_that_replan_every_second_are_each_stopped_at_most_once(
+    policy: str, rule: str
+) -> None:
+    # serve's defaults, robots replanning as Nav2 does. Without latch_replans (precedence)
+    # a partner's new plan re-tested the pair's drifted arrival times and released the
+    # waiting robot; without queue_held (paper) a new plan split the zone and released a
+    # robot held just inside its stop area; either was stopped again within a second
+    from fleetlight.cli.service_config import SERVE_DEFAULTS
+
+    rng = np.random.default_rng(0)
+    phases = [rng.integers(0, 10, 4).tolist() for _ in range(8)]
+    serve = fl.CoordinatorConfig(**{**SERVE_DEFAULTS, "policy": policy})
+    without = dataclasses.replace(serve, **{rule: False})
+    after = [_four_way_replanning(serve, p, k) for k, p in enumerate(phases)]
+    before = [_four_way_replanning(without, p, k) for k, p in enumerate(phases)]
+    assert all(max(e.values()) == 1 for e in after), after
+    assert any(max(e.values()) >= 2 for e in before), before

@@ -40,13 +40,22 @@ class ServiceFile:
     vda5050_table: dict[str, Any] = field(default_factory=dict)
 
 
-SERVE_DEFAULTS: dict[str, Any] = {"policy": "precedence", "release_time": 1.0, "ask_ahead": 1.0}
+SERVE_DEFAULTS: dict[str, Any] = {
+    "policy": "precedence",
+    "release_time": 1.0,
+    "ask_ahead": 1.0,
+    "latch_replans": True,
+    "queue_held": True,
+}
 """``fleetlight serve``'s ``[coordinator]`` defaults where the config file and the command
-line say nothing: the ``precedence`` policy, a held robot released only with a second of
-driving ahead of it (``CoordinatorConfig.release_time``), and a robot that would be
-stopped only to be asked to go around asked a second ahead instead
-(``CoordinatorConfig.ask_ahead``). The simulator's and the study's defaults stay the
-paper's policy, no hysteresis and no early asks."""
+line say nothing: the ``precedence`` policy; a held robot released only with a second of
+driving ahead of it (``CoordinatorConfig.release_time``); a robot that would be stopped
+only to be asked to go around asked a second ahead instead
+(``CoordinatorConfig.ask_ahead``); a conflict latched while a robot waits kept through
+its partner's replans on the same route (``CoordinatorConfig.latch_replans``); and, for
+``paper``, a held robot kept queued when a new plan splits its zone
+(``CoordinatorConfig.queue_held``). The simulator's and the studies' defaults stay the
+paper's policy, with none of these."""
 
 
 def parse_service_file(data: dict[str, Any]) -> ServiceFile:

@@ -10,7 +10,13 @@ from typing import Any
 POLICIES = ("paper", "precedence")
 """Names of the built-in resolution policies."""
 
-LATER_FIELDS: dict[str, Any] = {"stop_grace": 0.3, "release_time": None, "ask_ahead": None}
+LATER_FIELDS: dict[str, Any] = {
+    "stop_grace": 0.3,
+    "release_time": None,
+    "ask_ahead": None,
+    "latch_replans": False,
+    "queue_held": False,
+}
 """Fields added after the committed studies, with their defaults (see ``to_dict``)."""
 
 
@@ -107,6 +113,21 @@ class CoordinatorConfig:
     latch: bool = True
     """Keep a detected conflict until one of its robots has passed it, even if the
     arrival-time estimates drift apart (they do as soon as one robot is held)."""
+    latch_replans: bool = False
+    """With ``latch``: keep it also when one of its robots sends a new plan that still
+    passes through the same place. Nav2 replans about once a second from where the robot
+    is; without this, each new plan re-tests the pair's arrival times, which drift apart
+    while one robot is held: the waiting robot is released, starts, and is stopped again
+    when the times close up. ``False``: a new plan starts unlatched, as in the committed
+    studies; ``fleetlight serve`` uses ``True``."""
+    queue_held: bool = False
+    """``paper``: a robot held at the last update stays in the queue of the zone it is in
+    now, inside its stop area or not. A robot held just inside a stop area was released
+    when a new plan split its zone (the new zone, by id, had held nobody, and the plan's
+    new region put the robot just outside the new stop area), and was stopped again a
+    tenth of a second later once it moved back in. ``False``: queued only where it was
+    held in the same zone, as in the committed studies; ``fleetlight serve`` uses
+    ``True``."""
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:

@@ -27,6 +27,7 @@ from fleetlight.core import _kernels
 from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
 from fleetlight.core.entries import EntryTable
+from fleetlight.core.geometry import point_segment
 from fleetlight.core.near_pairs import near_segment_pairs, within_reach
 from fleetlight.core.paths import PathGeometry, TimeTables
 from fleetlight.core.regions import regions
@@ -117,6 +118,29 @@ _RUN_SEGMENTS = 4
 """Longest conflict region, in path segments (each at most a radius long)."""
 
 
+def _points_at(g: PathGeometry, s0: FloatArray, s1: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The points at arc lengths ``s0`` and ``s1`` along ``g`` ((m, 2) each)."""
+    pts, cum = g.points, g.cum
+    return (
+        np.column_stack([np.interp(s0, cum, pts[:, 0]), np.interp(s0, cum, pts[:, 1])]),
+        np.column_stack([np.interp(s1, cum, pts[:, 0]), np.interp(s1, cum, pts[:, 1])]),
+    )
+
+
+def _segments_near(
+    a0: FloatArray, a1: FloatArray, b0: FloatArray, b1: FloatArray, distance: float
+) -> BoolArray:
+    """(m,): whether each segment ``a0``-``a1`` has an end within ``distance`` of one of
+    the (k) segments ``b0``-``b1``, or one of those an end within ``distance`` of it: the
+    same stretch of route, give or take ``distance``."""
+    d1, _ = point_segment(a0[:, None], b0[None], b1[None])
+    d2, _ = point_segment(a1[:, None], b0[None], b1[None])
+    d3, _ = point_segment(b0[None], a0[:, None], a1[:, None])
+    d4, _ = point_segment(b1[None], a0[:, None], a1[:, None])
+    gap = np.minimum(np.minimum(d1, d2), np.minimum(d3, d4))
+    return np.asarray((gap <= distance).any(axis=1), dtype=bool)
+
+
 class ConflictIndex:
     """Incremental conflict detection over a fleet; the coordinator owns one.
 
@@ -161,8 +185,14 @@ class ConflictIndex:
             self._rank = rank
         return self._rank
 
-    def set_paths(self, geoms: Mapping[str, PathGeometry]) -> None:
-        """Replace the fleet's path geometry; recompute only pairs touching changes."""
+    def set_paths(self, geoms: Mapping[str, PathGeometry], *, carry_latches: bool = False) -> None:
+        """Replace the fleet's path geometry; recompute only pairs touching changes.
+
+        ``carry_latches``: a changed path's new entries with a partner are latched
+        where its old latched entries with that partner were, if the new path takes the
+        same route there (its segment within the robot's radius of the old one): a
+        conflict latched while one robot waits survives a replan through the same place,
+        not one that goes another way (:meth:`_carry`)."""
         removed = [rid for rid in self.slot if rid not in geoms]
         changed = sorted(
             rid
@@ -173,6 +203,7 @@ class ConflictIndex:
             return
         seg, grid, entries = self.segments, self._hash, self._entries
         stale = [self.slot[r] for r in removed] + [self.slot[r] for r in changed if r in self.slot]
+        carried = self._latched_segments(changed) if carry_latches else {}
         for k in stale:
             entries.drop_slot(k)
             grid.remove(seg.drop(k))
@@ -204,10 +235,49 @@ class ConflictIndex:
             grid.rebuild(seg, grid.cell)
         rows = [seg.put(self.slot[rid], geoms[rid]) for rid in changed]
         if rows:
+            first_block = entries.n_blocks
             query = np.concatenate(rows)
             grid.insert(seg, query)
             self._add_entries(changed, query)
+            if carried:
+                self._carry(first_block, carried)
         entries.compact()
+
+    def _latched_segments(
+        self, changed: Sequence[str]
+    ) -> dict[tuple[int, int, int], tuple[FloatArray, FloatArray]]:
+        """For each changed robot already known: its own segments (start and end points)
+        in its latched entries, by ``(a, b, its slot)``, from its old geometry."""
+        out: dict[tuple[int, int, int], tuple[FloatArray, FloatArray]] = {}
+        e = self._entries
+        for rid in changed:
+            k = self.slot.get(rid)
+            if k is None:
+                continue
+            for (pa, pb), rows in e.latched_rows(k).items():
+                lo, hi = (e.start_a, e.end_a) if pa == k else (e.start_b, e.end_b)
+                out[(pa, pb, k)] = _points_at(self._geom_at(k), lo[rows], hi[rows])
+        return out
+
+    def _carry(
+        self,
+        first_block: int,
+        carried: dict[tuple[int, int, int], tuple[FloatArray, FloatArray]],
+    ) -> None:
+        """Latch the new entries (blocks from ``first_block`` on) whose own segment, on a
+        robot in ``carried``, lies within that robot's radius of one of its old latched
+        segments with the same partner."""
+        e = self._entries
+        for pa, pb, lo, m in e.blocks_since(first_block):
+            for k, (s0, s1) in ((pa, (e.start_a, e.end_a)), (pb, (e.start_b, e.end_b))):
+                old = carried.get((pa, pb, k))
+                if old is None:
+                    continue
+                rows = np.arange(lo, lo + m)
+                g = self._geom_at(k)
+                n0, n1 = _points_at(g, s0[rows], s1[rows])
+                near = _segments_near(n0, n1, old[0], old[1], g.radius)
+                e.latch_rows(rows[near])
 
     def _add_entries(self, changed: Sequence[str], query: IntArray) -> None:
         """Entries of every pair with a changed robot, in one vectorised pass over all

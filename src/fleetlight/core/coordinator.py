@@ -198,7 +198,7 @@ class Coordinator:
             self.state.geoms, robots, occupants, cfg, self.state.progress
         )
         index = self.state.index
-        index.set_paths(self.state.geoms)
+        index.set_paths(self.state.geoms, carry_latches=cfg.latch and cfg.latch_replans)
         fleet = self._fleet()
         slots = list(index.slot.values())
         self.state.progress = dict(zip(index.slot, fleet.progress[slots].tolist(), strict=True))

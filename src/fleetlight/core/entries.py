@@ -141,6 +141,33 @@ class EntryTable:
                 if not peers:
                     del self._of_slot[other]
 
+    def latched_rows(self, slot: int) -> dict[tuple[int, int], IntArray]:
+        """The rows of ``slot``'s live latched entries, by robot pair ``(a, b)`` (slots),
+        in time proportional to that robot's entries (read before a new plan drops them)."""
+        out: dict[tuple[int, int], IntArray] = {}
+        alive, latched = self._cols["alive"], self._cols["latched"]
+        for g in self._of_slot.get(slot, ()):
+            lo, m = int(self._bstart[g]), int(self._bsize[g])
+            keep = np.flatnonzero(alive[lo : lo + m] & latched[lo : lo + m])
+            if len(keep):
+                out[(int(self._bpair[g, 0]), int(self._bpair[g, 1]))] = lo + keep
+        return out
+
+    def blocks_since(self, first_block: int) -> list[tuple[int, int, int, int]]:
+        """``(a, b, first row, rows)`` of every block from ``first_block`` on."""
+        return [
+            (
+                int(self._bpair[g, 0]),
+                int(self._bpair[g, 1]),
+                int(self._bstart[g]),
+                int(self._bsize[g]),
+            )
+            for g in range(first_block, self.n_blocks)
+        ]
+
+    def latch_rows(self, rows: IntArray) -> None:
+        self._cols["latched"][rows] = True
+
     def _reserve(self, rows: int, blocks: int) -> None:
         need = self.used + rows
         cap = len(self._cols["alive"])

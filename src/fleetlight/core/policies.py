@@ -117,6 +117,7 @@ class ZoneQueues:
             stop_margin=config.stop_margin,
             stop_margin_diameters=config.stop_margin_diameters,
             horizon=config.horizon,
+            queue_held=config.queue_held,
         )
         zoned()
         stop: set[str] = set()

@@ -120,8 +120,13 @@ def zone_queues(
     stop_margin: float | None,
     stop_margin_diameters: float,
     horizon: float,
+    queue_held: bool = False,
 ) -> tuple[list[Zone], list[ZoneQueue]]:
-    """The zones of ``clusters`` with their stop areas, and each zone's queue."""
+    """The zones of ``clusters`` with their stop areas, and each zone's queue.
+
+    A robot is queued where it is inside its zone's stop area, or was held in that zone
+    (by id) at the last update; with ``queue_held``, held in any zone at the last update
+    (a zone that split or changed id when a plan changed)."""
     seg = fleet.segments
     pos, names = fleet.position, fleet.names
     nc = len(clusters.members)
@@ -140,9 +145,11 @@ def zone_queues(
         stop_margin_diameters=stop_margin_diameters,
         reach=fleet.brake_reach,
     )
-    mem, lab, in_stop, in_box, dist, occupied = _members_at(
-        clusters, stops, pos, names, [held_before.get(z, frozenset()) for z in zone_ids[:nc]]
-    )
+    if queue_held:
+        held = [frozenset[str]().union(*held_before.values())] * nc
+    else:
+        held = [held_before.get(z, frozenset()) for z in zone_ids[:nc]]
+    mem, lab, in_stop, in_box, dist, occupied = _members_at(clusters, stops, pos, names, held)
     cand = mem[in_stop]
     cand_lab = lab[in_stop]
     reach = np.maximum(horizon * fleet.max_speed, 2 * seg.radius)

@@ -76,11 +76,33 @@ def test_odometry_speed_is_taken_as_is():
     assert f.on_pose("r", pose(0, 0, speed=0.25), received=0.0).speed == 0.25
 
 
-def test_the_same_plan_again_keeps_its_version_a_new_one_bumps_it():
+def test_the_same_plan_again_is_the_same_array_a_new_one_replaces_it():
     f = RobotAssembler(Ros2Fleet())
-    v1 = f.on_plan("r", plan(), received=0.0).path_version
-    assert f.on_plan("r", plan(PATH.copy()), received=1.0).path_version == v1
-    assert f.on_plan("r", plan(PATH + 1), received=2.0).path_version == v1 + 1
+    first = f.on_plan("r", plan(), received=0.0).path
+    assert f.on_plan("r", plan(PATH.copy()), received=1.0).path is first
+    moved = f.on_plan("r", plan(PATH + 1), received=2.0).path
+    assert moved is not first
+    assert np.array_equal(moved, PATH + 1)
+
+
+def test_a_plan_re_sent_from_the_robot_s_position_keeps_its_geometry():
+    """Nav2 has no replan counter: the adapter sends no path_version, so a plan re-sent
+    from where the robot now is reads as the old one trimmed (its conflicts, latched
+    while a partner waits, are kept), not as a new plan."""
+    from fleetlight.core.accept import PathChange
+    from fleetlight.core.coordinator import Coordinator
+
+    f = RobotAssembler(Ros2Fleet())
+    c = Coordinator()
+    full = np.array([[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]])
+    first = f.on_plan("r", plan(full), received=0.0)
+    assert first.path_version is None
+    c.update([first], now=0.0)
+    c.update(
+        [f.on_plan("r", plan(np.array([[0.5, 0.0], [2.0, 0.0], [4.0, 0.0]])), received=0.1)],
+        now=0.1,
+    )
+    assert c.state.robots["r"].change is PathChange.TRIMMED
 
 
 def test_an_empty_plan_means_no_plan():

@@ -110,7 +110,7 @@ class _Robot:
     pose_received: float = -math.inf
     speed: float = 0.0
     path: FloatArray | None = None
-    path_version: int = 0
+    """The last plan; the same array object while the plan is re-sent unchanged."""
     stamp: float = -math.inf
     placed: tuple[tuple[float, float], float] | None = None
     """The position and heading of the last report (kept when the plan empties)."""
@@ -191,7 +191,6 @@ class RobotAssembler:
         )
         if not same:
             r.path = new
-            r.path_version += 1
         return self._report(robot_id, received)
 
     def refuse(self, problem: InvalidReport) -> InvalidReport:
@@ -231,7 +230,11 @@ class RobotAssembler:
             radius=spec.radius,
             path=r.path,
             max_decel=spec.max_decel,
-            path_version=r.path_version if r.path is not None else None,
+            # No path_version: Nav2 has no replan counter, and one bumped per message
+            # would make a plan re-sent from the robot's position (trimmed) a new plan,
+            # dropping what the coordinator knows of it (latched conflicts). Without
+            # it the coordinator compares the points: the same array is a re-send, a
+            # trimmed one keeps its geometry (core.accept.path_change).
             stamp=r.stamp,
         )
 
