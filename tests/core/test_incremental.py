@@ -434,6 +434,7 @@ def test_the_holds_kernel_equals_the_python_reference() -> None:
             occupant=rng.uniform(size=n) < 0.1,
             position=np.zeros((n, 2)),
             radius=np.full(n, 1.5),
+            led_gap=rng.uniform(0, 3, n) if step % 2 else None,  # ask_ahead's rule, or not
         )
         t = PairTable.of(found, motion)
         leader_of = {k: (t.a[k] if rng.uniform() < 0.5 else t.b[k]) for k in range(len(t.a))}

@@ -341,10 +341,12 @@ def holds(
     ends: FloatArray,
     progress: FloatArray,
     hold: FloatArray,
+    gap: FloatArray,
     occupant: BoolArray,
     jam: BoolArray,
 ) -> tuple[IntArray, FloatArray, BoolArray, IntArray, IntArray]:
-    """``precedence.holds`` over arrays: pair k's leader ``lead[k]`` (-1: unordered).
+    """``precedence.holds`` over arrays: pair k's leader ``lead[k]`` (-1: unordered);
+    a region a follower leads moves its stop only if it starts more than ``gap`` ahead.
 
     Returns the followers in order of their first pair, each one's stop (arc length;
     NaN for an occupant, which has none), whether it is held, and the pairs each held
@@ -413,7 +415,7 @@ def holds(
                 j = lpairs[m]
                 s0 = regions[j, 0] if a[j] == f else regions[j, 1]
                 e0 = ends[j, 0] if a[j] == f else ends[j, 1]
-                if s0 > p and s0 < at < e0:
+                if s0 > p + gap[f] and s0 < at < e0:
                     at = s0
                     moved = True
         shift = cp - at

@@ -54,6 +54,13 @@ class Motion:
     speed times ``CoordinatorConfig.reaction_time``), set with ``ask_distance``: a robot
     newly asked to replan is left to drive while it can still stop this much later
     (``fleetlight.core.repairs.defer_for_replans``)."""
+    led_gap: FloatArray | None = None
+    """A follower's stop is moved back to the start of a region it leads (so that it
+    does not stand in its own follower's way) only if that start is farther ahead than
+    this: set with ``ask_ahead`` to its ``stop_distance``, since a robot that cannot
+    stop before that region any more will be in it whatever it is told, and a stop
+    there is a STOP at once that lasts until its own leader clears the far region (the
+    commonest short STOP left in the paper world). None: any region start ahead."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -251,7 +258,8 @@ def holds(
     """Who is held, whom each held robot waits for (its pairs), and every follower's
     stop. A follower stops before the region of its nearest leader, and never inside a
     region it leads (it would stand in its own follower's way, the seed of a gridlock):
-    if that stop lies inside one, it stops before that region instead. It is held once
+    if that stop lies inside one, it stops before that region instead (if it can still
+    stop before it, with ``Motion.led_gap``). It is held once
     within its hold distance of that stop (``Motion.release_distance`` for one held at
     the last update), or if one of its pairs is jammed.
 
@@ -272,6 +280,7 @@ def holds(
         np.ascontiguousarray(c.region_ends),
         m.progress,
         m.hold_distance if m.release_distance is None else m.release_distance,
+        np.zeros(len(m.progress)) if m.led_gap is None else m.led_gap,
         m.occupant,
         jam,
     )
@@ -353,6 +362,7 @@ def holds_reference(
     """:func:`holds` in plain Python (the reference its kernel is tested against)."""
     occ, m = t.motion.occupant, t.motion
     hold = m.hold_distance if m.release_distance is None else m.release_distance
+    gap = np.zeros(len(m.progress)) if m.led_gap is None else m.led_gap
     regions, ends = t.conflicts.regions, t.conflicts.region_ends
     jam_set = set(jammed)
     follows: dict[int, list[int]] = {}
@@ -372,7 +382,7 @@ def holds_reference(
             (float(regions[j, t.side(j, f)]), float(ends[j, t.side(j, f)]))
             for j in leads.get(f, ())
         ]
-        spans = [(s0, e0) for s0, e0 in spans if s0 > p]
+        spans = [(s0, e0) for s0, e0 in spans if s0 > p + float(gap[f])]
         stop_at = cp
         moved = True
         while moved:

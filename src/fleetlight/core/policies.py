@@ -189,12 +189,13 @@ class Precedence:
         if config.release_time is not None:
             was_held = np.array([nm in state.held_followers for nm in names], dtype=bool)
             release = np.where(was_held, hold + config.release_time * fleet.max_speed, hold)
+        stopping = stop_distance(fleet.speed, fleet.decel, 0.0, config.reaction_time)
         motion = Motion(
             names=tuple(names),
             progress=fleet.progress,
             speed=fleet.speed,
             max_speed=fleet.max_speed,
-            stop_distance=stop_distance(fleet.speed, fleet.decel, 0.0, config.reaction_time),
+            stop_distance=stopping,
             hold_distance=hold,
             occupant=fleet.segments.occupant,
             position=fleet.position,
@@ -206,6 +207,7 @@ class Precedence:
             step_reach=(
                 None if config.ask_ahead is None else fleet.max_speed * config.reaction_time
             ),
+            led_gap=None if config.ask_ahead is None else stopping,
         )
         # only pairs still in conflict keep their order
         live_pairs = {
