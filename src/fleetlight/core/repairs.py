@@ -134,23 +134,35 @@ def ask_detours(t: PairTable, r: Resolution, detour_after: float) -> None:
     """A long wait behind a moving leader (the two share a lane in opposite directions,
     or for a long stretch): the waiting robot is asked to plan a detour around the region
     the leader still has to cross, if waiting would take longer than ``detour_after``."""
-    names, m = t.names, t.motion
-    ends = t.conflicts.region_ends
+    names = t.names
     jam_followers = {r.follower(t, j) for j in r.jammed}
     for f, ks in sorted(r.waits.items()):
         rid = str(names[f])
         if rid in r.replans or f in jam_followers:
             continue
-        for k in ks:
-            lead = r.leader_of[k]
-            if lead in r.held or m.occupant[lead]:
-                continue
-            left = float(ends[k, t.side(k, lead)] - m.progress[lead]) / float(m.max_speed[lead])
-            if left > detour_after:
-                r.replans[rid] = ReplanRequest(
-                    robot_id=rid, avoid=(_box(t.conflicts.boxes[k]),), reason=ReplanReason.DETOUR
-                )
-                break
+        req = _detour_for(t, r, rid, ks, detour_after)
+        if req is not None:
+            r.replans[rid] = req
+
+
+def _detour_for(
+    t: PairTable, r: Resolution, rid: str, ks: Sequence[int], detour_after: float
+) -> ReplanRequest | None:
+    """A DETOUR request for ``rid`` around the region of the first of its pairs ``ks``
+    whose leader, moving (not held, not an occupant), still has more than
+    ``detour_after`` seconds of that region to cross at its top speed; else None."""
+    m = t.motion
+    ends = t.conflicts.region_ends
+    for k in ks:
+        lead = r.leader_of[k]
+        if lead in r.held or m.occupant[lead]:
+            continue
+        left = float(ends[k, t.side(k, lead)] - m.progress[lead]) / float(m.max_speed[lead])
+        if left > detour_after:
+            return ReplanRequest(
+                robot_id=rid, avoid=(_box(t.conflicts.boxes[k]),), reason=ReplanReason.DETOUR
+            )
+    return None
 
 
 def ask_ahead(t: PairTable, r: Resolution, detour_after: float | None) -> None:
@@ -169,7 +181,6 @@ def ask_ahead(t: PairTable, r: Resolution, detour_after: float | None) -> None:
     ahead = PairTable(t.conflicts, replace(m, release_distance=m.ask_distance), t.a, t.b, t.d)
     soon, soon_waits, _ = holds(ahead, r.leader_of, r.jammed)
     names, occ = t.names, m.occupant
-    ends = t.conflicts.region_ends
     for f in sorted(soon - r.held):
         rid = str(names[f])
         if rid in r.replans:
@@ -182,16 +193,9 @@ def ask_ahead(t: PairTable, r: Resolution, detour_after: float | None) -> None:
             continue
         if detour_after is None:
             continue
-        for k in ks:
-            lead = r.leader_of[k]
-            if lead in r.held:
-                continue
-            left = float(ends[k, t.side(k, lead)] - m.progress[lead]) / float(m.max_speed[lead])
-            if left > detour_after:
-                r.replans[rid] = ReplanRequest(
-                    robot_id=rid, avoid=(_box(t.conflicts.boxes[k]),), reason=ReplanReason.DETOUR
-                )
-                break
+        req = _detour_for(t, r, rid, ks, detour_after)
+        if req is not None:
+            r.replans[rid] = req
 
 
 def break_cycles_ahead(t: PairTable, r: Resolution, max_repairs: int) -> None:
