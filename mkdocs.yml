@@ -101,6 +101,7 @@ nav:
       - Traffic-flow guidance: results/flow.md
       - Guidance, warehouse report: results/flow/warehouse/report.md
       - Guidance, warehouse 600 s report: results/flow/warehouse-600/report.md
+      - Guidance, warehouse 200 robots 600 s report: results/flow/warehouse-200-600/report.md
       - Guidance, cross-dock 600 s report: results/flow/crossdock-600/report.md
       - Guidance, paper world 1-10 report: results/flow/paper-50/report.md
       - Guidance, paper world report: results/flow/paper/report.md
