@@ -332,11 +332,13 @@ def _find_cycle(
         for k in ks
         if (lead := leader_of[k]) in held and f != lead
     ]
-    if not edges or not _has_cycle(edges):
+    core = _cyclic_core(edges) if edges else set()
+    if not core:
         return None  # the usual case: no graph to build
     graph = nx.DiGraph()
     for f, lead, k in edges:
-        graph.add_edge(f, lead, pair=k)
+        if f in core and lead in core:
+            graph.add_edge(f, lead, pair=k)
     for comp in sorted(nx.strongly_connected_components(graph), key=min):
         if len(comp) < 2:
             continue
@@ -346,25 +348,31 @@ def _find_cycle(
     return None
 
 
-def _has_cycle(edges: Sequence[tuple[int, int, int]]) -> bool:
-    """Whether the directed graph of ``edges`` (u, v, _) has a cycle: peel off nodes that
-    nothing points at (Kahn); what cannot be peeled lies on or behind a cycle."""
-    indegree: dict[int, int] = {}
+def _cyclic_core(edges: Sequence[tuple[int, int, int]]) -> set[int]:
+    """The nodes of the directed graph of ``edges`` (u, v, _) left after peeling off, in
+    turn, nodes that nothing points at and nodes that point at nothing (Kahn, both ways):
+    every node on a cycle, and those between cycles. Empty: no cycle. The cycle search
+    then builds its graph over these only (a few robots, where the waits are hundreds)."""
     succ: dict[int, list[int]] = {}
+    pred: dict[int, list[int]] = {}
     for u, v, _ in edges:
         succ.setdefault(u, []).append(v)
-        indegree[v] = indegree.get(v, 0) + 1
-        indegree.setdefault(u, 0)
-    free = [n for n, d in indegree.items() if d == 0]
-    left = len(indegree)
-    while free:
-        n = free.pop()
-        left -= 1
-        for m in succ.get(n, ()):
-            indegree[m] -= 1
-            if indegree[m] == 0:
-                free.append(m)
-    return left > 0
+        pred.setdefault(v, []).append(u)
+        succ.setdefault(v, [])
+        pred.setdefault(u, [])
+    alive = set(succ)
+    for ins, outs in ((pred, succ), (succ, pred)):
+        degree = {n: sum(1 for m in ins[n] if m in alive) for n in alive}
+        free = [n for n, d in degree.items() if d == 0]
+        while free:
+            n = free.pop()
+            alive.discard(n)
+            for m in outs[n]:
+                if m in alive:
+                    degree[m] -= 1
+                    if degree[m] == 0:
+                        free.append(m)
+    return alive
 
 
 def _pick(
