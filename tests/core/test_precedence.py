@@ -222,3 +222,45 @@ def test_zones_are_local_never_merged_through_a_chain_of_robots() -> None:
     )
     members = sorted(sorted(z.robot_ids) for z in coord.zones)
     assert members == [["a", "b"], ["a", "c"]]
+
+
+@pytest.mark.parametrize("gap", [False, True])
+def test_a_region_it_leads_and_cannot_stop_before_does_not_move_its_stop(gap: bool) -> None:
+    # r0 (0.2 before a stretch it shares with r2 and leads, 0.4 to 14) follows r1 through
+    # a region 10 ahead, inside that stretch. Its stop moves back to the stretch's start
+    # only if it can still stop before it (Motion.led_gap, with ask_ahead): braking from
+    # its speed (1.0 to stop) it will be in the stretch anyway, and a STOP there at once
+    # would last until r1 clears.
+    names = ("r0", "r1", "r2")
+    found = ConflictSet(
+        a=np.array([0, 0]),
+        b=np.array([1, 2]),
+        boxes=np.tile([0.0, 0.0, 6.0, 6.0], (2, 1)),
+        times=np.ones((2, 2)),
+        regions=np.array([[10.0, 5.0], [0.4, 1.0]]),
+        distances=np.array([[9.8, 5.0], [0.2, 1.0]]),
+        region_ends=np.array([[12.0, 7.0], [14.0, 7.0]]),  # r0 shares a stretch with r2
+        run_boxes=np.tile([0.0, 0.0, 6.0, 6.0], (2, 1)),
+        run_pair=np.arange(2),
+    )
+    motion = Motion(
+        names=names,
+        progress=np.array([0.2, 0.0, 0.0]),
+        speed=np.array([2.0, 2.0, 0.0]),
+        max_speed=np.full(3, 3.0),
+        stop_distance=np.array([1.0, 1.0, 0.0]),
+        hold_distance=np.full(3, 2.5),
+        occupant=np.zeros(3, dtype=bool),
+        position=np.zeros((3, 2)),
+        radius=np.full(3, 0.3),
+        led_gap=np.array([1.0, 1.0, 0.0]) if gap else None,
+    )
+    orders = {("r0", "r1"): "r1", ("r0", "r2"): "r0"}
+    decision = resolve_precedence(found, motion, History(orders=orders), lambda x, y: False)
+    if gap:
+        assert "r0" not in decision.stop
+        assert decision.critical["r0"] == 10.0  # it still stops before r1's region
+    else:
+        assert "r0" in decision.stop  # the stop moved back to 0.4: held at once
+        assert decision.critical["r0"] == 0.4
+    assert "r2" in decision.stop  # r2 waits for r0 either way
