@@ -59,8 +59,8 @@ class Motion:
     does not stand in its own follower's way) only if that start is farther ahead than
     this: set with ``ask_ahead`` to its ``stop_distance``, since a robot that cannot
     stop before that region any more will be in it whatever it is told, and a stop
-    there is a STOP at once that lasts until its own leader clears the far region (the
-    commonest short STOP left in the paper world). None: any region start ahead."""
+    there is a STOP at once that lasts until its own leader clears the far region (two
+    of the short STOPs traced in the paper world). None: any region start ahead."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
