@@ -5,14 +5,16 @@ as its leader moves on, and every invariant still holds."""
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 import pytest
 
 import fleetlight as fl
+from fleetlight.core._typing import FloatArray
 from fleetlight.core.geometry import cumulative_length
 from fleetlight.service.episodes import SignalEpisodes
-from fleetlight.testing import _report, check_policy, random_followers
+from fleetlight.testing import Follower, _report, check_policy, random_followers
 
 
 def _episodes(release_time: float | None, cases: int = 25) -> SignalEpisodes:
@@ -148,26 +150,29 @@ def test_check_policy_steady_passes_two_robots_crossing(policy: str) -> None:
     drive(policy, fleet, updates=200, config=cfg, contacts=True, steady=True)
 
 
-def _four_way_one_at_a_time(config: fl.CoordinatorConfig, phases: list[int]) -> dict[str, int]:
+def _four_way_over_a_wire(
+    config: fl.CoordinatorConfig,
+    phases: list[int],
+    steps: int,
+    report: Callable[[int, Follower, FloatArray, float, float, float, int], fl.RobotReport],
+) -> dict[str, int]:
     """The four-way crossing with reports arriving one robot at a time, as over a wire:
     each robot reports every 0.1 s at its own phase (in 10 ms steps) and every arrival is
-    an update; a robot drives at its speed while its last signal is GO. STOP episodes."""
-    from fleetlight.testing import Follower
-
-    fleet = [
-        Follower(robot_id=k, path=np.asarray(p, float), max_speed=0.5, radius=0.3, decel=1.0)
-        for k, p in FOUR_WAY.items()
-    ]
+    an update; a robot drives its lane at its speed while its last signal is GO.
+    ``report(i, follower, cum, s, v, t, step)`` makes robot i's report. STOP episodes."""
+    fleet = _four_way_fleet()
     cums = [cumulative_length(f.path) for f in fleet]
     coord = fl.Coordinator(config)
     episodes = SignalEpisodes()
     s, v = np.zeros(4), np.zeros(4)
     told = {f.robot_id: fl.Signal.STOP for f in fleet}
-    for step in range(2500):
+    for step in range(steps):
         t = step * 0.01
         fresh = [i for i in range(4) if (step - phases[i]) % 10 == 0]
         if fresh:
-            reports = [_report(fleet[i], cums[i], float(s[i]), float(v[i]), t) for i in fresh]
+            reports = [
+                report(i, fleet[i], cums[i], float(s[i]), float(v[i]), t, step) for i in fresh
+            ]
             signals = coord.update(reports, now=t)
             told.update(signals)
             episodes.observe(dict(signals), t)
@@ -175,6 +180,13 @@ def _four_way_one_at_a_time(config: fl.CoordinatorConfig, phases: list[int]) -> 
             v[i] = f.max_speed if told[f.robot_id] is fl.Signal.GO else 0.0
             s[i] = min(float(cums[i][-1]), s[i] + v[i] * 0.01)
     return dict(episodes.episodes)
+
+
+def _four_way_one_at_a_time(config: fl.CoordinatorConfig, phases: list[int]) -> dict[str, int]:
+    """:func:`_four_way_over_a_wire` with each report's plan the lane still ahead."""
+    return _four_way_over_a_wire(
+        config, phases, 2500, lambda i, f, cum, s, v, t, step: _report(f, cum, s, v, t)
+    )
 
 
 @pytest.mark.slow
@@ -196,65 +208,39 @@ def test_a_four_way_cycle_is_broken_before_anyone_stops_when_reports_come_one_at
 def _four_way_replanning(
     config: fl.CoordinatorConfig, phases: list[int], seed: int
 ) -> dict[str, int]:
-    """The four-way crossing over a wire, with robots that replan as Nav2 does: poses
-    every 0.1 s at each robot's own phase (every arrival an update), and once a second
+    """:func:`_four_way_over_a_wire` with robots that replan as Nav2 does: once a second
     a new plan from where the robot is (points every 5 cm, 1 cm of jitter: new points,
-    not the old plan trimmed); in between, reports carry the last plan unchanged. A robot
-    drives its lane at its speed while its last signal is GO. STOP episodes per robot."""
-    from fleetlight.testing import Follower
-
-    fleet = [
-        Follower(robot_id=k, path=np.asarray(p, float), max_speed=0.5, radius=0.3, decel=1.0)
-        for k, p in FOUR_WAY.items()
-    ]
-    cums = [cumulative_length(f.path) for f in fleet]
+    not the old plan trimmed); in between, reports carry the last plan unchanged."""
     rng = np.random.default_rng(seed)
-    coord = fl.Coordinator(config)
-    episodes = SignalEpisodes()
-    s, v = np.zeros(4), np.zeros(4)
-    plans: list[np.ndarray | None] = [None] * 4
-    told = {f.robot_id: fl.Signal.STOP for f in fleet}
-    for step in range(3000):
-        t = step * 0.01
-        fresh = [i for i in range(4) if (step - phases[i]) % 10 == 0]
-        if fresh:
-            reports = []
-            for i in fresh:
-                f, cum = fleet[i], cums[i]
-                xy = (
-                    float(np.interp(s[i], cum, f.path[:, 0])),
-                    float(np.interp(s[i], cum, f.path[:, 1])),
-                )
-                if s[i] >= cum[-1]:
-                    plans[i] = None
-                elif plans[i] is None or (step - phases[i]) % 100 == 0:
-                    ahead = np.r_[np.arange(s[i], cum[-1], 0.05), cum[-1]]
-                    pts = np.column_stack(
-                        [np.interp(ahead, cum, f.path[:, 0]), np.interp(ahead, cum, f.path[:, 1])]
-                    )
-                    pts[1:-1] += rng.normal(0.0, 0.01, (len(pts) - 2, 2))
-                    pts.setflags(write=False)
-                    plans[i] = pts
-                reports.append(
-                    fl.RobotReport(
-                        robot_id=f.robot_id,
-                        position=xy,
-                        heading=0.0,
-                        speed=float(v[i]),
-                        max_speed=f.max_speed,
-                        max_decel=f.decel,
-                        radius=f.radius,
-                        path=plans[i],
-                        stamp=t,
-                    )
-                )
-            signals = coord.update(reports, now=t)
-            told.update(signals)
-            episodes.observe(dict(signals), t)
-        for i, f in enumerate(fleet):
-            v[i] = f.max_speed if told[f.robot_id] is fl.Signal.GO else 0.0
-            s[i] = min(float(cums[i][-1]), s[i] + v[i] * 0.01)
-    return dict(episodes.episodes)
+    plans: list[FloatArray | None] = [None] * 4
+
+    def report(
+        i: int, f: Follower, cum: FloatArray, s: float, v: float, t: float, step: int
+    ) -> fl.RobotReport:
+        xy = (float(np.interp(s, cum, f.path[:, 0])), float(np.interp(s, cum, f.path[:, 1])))
+        if s >= cum[-1]:
+            plans[i] = None
+        elif plans[i] is None or (step - phases[i]) % 100 == 0:
+            ahead = np.r_[np.arange(s, cum[-1], 0.05), cum[-1]]
+            pts = np.column_stack(
+                [np.interp(ahead, cum, f.path[:, 0]), np.interp(ahead, cum, f.path[:, 1])]
+            )
+            pts[1:-1] += rng.normal(0.0, 0.01, (len(pts) - 2, 2))
+            pts.setflags(write=False)
+            plans[i] = pts
+        return fl.RobotReport(
+            robot_id=f.robot_id,
+            position=xy,
+            heading=0.0,
+            speed=v,
+            max_speed=f.max_speed,
+            max_decel=f.decel,
+            radius=f.radius,
+            path=plans[i],
+            stamp=t,
+        )
+
+    return _four_way_over_a_wire(config, phases, 3000, report)
 
 
 @pytest.mark.slow
