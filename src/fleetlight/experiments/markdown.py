@@ -19,6 +19,7 @@ from fleetlight.experiments.coverage import Coverage, ranges
 from fleetlight.experiments.markdown_format import _ci, _diff, _f, _i, _join, _p, _table
 from fleetlight.experiments.plan import (
     DECENTRALIZED,
+    GUIDED,
     HYBRID_PAPER,
     HYBRID_PRECEDENCE,
     SEED_RULE,
@@ -64,15 +65,13 @@ SYSTEM_TEXT = {
     D: "no coordinator: the robots' own DWA and LIDAR only",
 }
 
-GUIDED = "-guided"
-
-
 def describe_system(system: str) -> str:
     """A system's one-line description for reports; ``...-guided``: the same system with
     traffic-flow guidance."""
-    base = system.removesuffix(GUIDED)
+    suffix = f"-{GUIDED}"
+    base = system.removesuffix(suffix)
     text = SYSTEM_TEXT.get(base, "a system this report does not describe")
-    if system.endswith(GUIDED) and base in SYSTEM_TEXT:
+    if system.endswith(suffix) and base in SYSTEM_TEXT:
         text += (
             ", with traffic-flow guidance (the fleet's planned flows, priced into each robot's A*)"
         )
