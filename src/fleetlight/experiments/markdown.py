@@ -65,6 +65,7 @@ SYSTEM_TEXT = {
     D: "no coordinator: the robots' own DWA and LIDAR only",
 }
 
+
 def describe_system(system: str) -> str:
     """A system's one-line description for reports; ``...-guided``: the same system with
     traffic-flow guidance."""
