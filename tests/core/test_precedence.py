@@ -264,3 +264,21 @@ def test_a_region_it_leads_and_cannot_stop_before_does_not_move_its_stop(gap: bo
         assert "r0" in decision.stop  # the stop moved back to 0.4: held at once
         assert decision.critical["r0"] == 0.4
     assert "r2" in decision.stop  # r2 waits for r0 either way
+
+
+def test_a_robot_whose_path_bends_towards_a_robot_beside_it_does_not_go_first() -> None:
+    """Two robots stand side by side 0.30 m apart (centres 3.30 m, radii 1.5), both
+    already inside their conflict region, so neither can stop before it. r054's path
+    bends towards r188 (0.11 m closer within its first metre), r188's leads away. The
+    one that is not in the other's way goes first: r188. Before, the nearest point of
+    r054's path lay too little ahead of it to count as "in the way", the tie went to
+    r054 by id, and it drove into the held r188 (a 0.04 m contact in the 200-robot
+    cross-dock, seed 2668221694, t = 336.3 s; these are its paths, moved near 0)."""
+    r054 = [(6.66, 9.99), (5.5, 9.5), (4.5, 9.5), (3.5, 8.5), (2.5, 7.5), (1.5, 7.5), (0.5, 6.5)]
+    r188 = [(7.11, 6.72), (8.5, 6.5), (10.0, 6.5), (11.5, 6.5), (12.5, 5.5), (12.5, 4.5)]
+    coord = fl.Coordinator(PRECEDENCE)
+    s = coord.update([report("r054", r054), report("r188", r188)], now=0)
+    (c,) = coord.conflicts
+    assert c.distances == (0.0, 0.0)  # both inside the region already
+    assert coord.orders == {("r054", "r188"): "r188"}
+    assert (s["r054"], s["r188"]) == (STOP, GO)

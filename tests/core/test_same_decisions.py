@@ -6,6 +6,12 @@ arrival times, distances), passing orders, critical points, replan requests and
 deadlocks. The expected hashes were recorded with revision 8af4764, the last one that
 rebuilt the segment and entry tables on every change; a change to any decision, or to
 the fleet model, changes them.
+
+The three ``precedence`` traces other than ``quiet`` were recorded again when
+``Fleet.blocks`` learnt that a robot whose path bends towards one already within reach
+beside it is in its way (a contact in the 200-robot cross-dock). The bench's robots pass
+through each other and meet that case: 279 times in ``nav2``, 3 in ``trim`` and
+``replan3``, never in ``quiet``; the ``paper`` traces do not use ``blocks``.
 """
 
 from __future__ import annotations
@@ -27,11 +33,11 @@ RECORDED = {
     ("quiet", "paper"): "27662004d6d2f932",
     ("quiet", "precedence"): "5d2b595c63a880ba",
     ("nav2", "paper"): "f94a016dc5b8c705",
-    ("nav2", "precedence"): "9fe7f97bd8d33ef4",
+    ("nav2", "precedence"): "fcd5f01aa865f53b",
     ("trim", "paper"): "4477bd263eb85281",
-    ("trim", "precedence"): "f1ad3866cff1111d",
+    ("trim", "precedence"): "a7614b77036ca28b",
     ("replan3", "paper"): "59b30cc387f4398c",
-    ("replan3", "precedence"): "621314c1c777b539",
+    ("replan3", "precedence"): "d9f03adf4040d258",
 }
 
 

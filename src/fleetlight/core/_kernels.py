@@ -696,6 +696,7 @@ def blocks_ahead(
     position: FloatArray,
     progress: FloatArray,
     radius: FloatArray,
+    noise: FloatArray,
 ) -> bool:
     """``queues.Fleet.blocks`` in one call: robot ``x`` stands on robot ``y``'s
     remaining path (:func:`nearest_ahead` over y's block of segments, then the same
@@ -715,7 +716,12 @@ def blocks_ahead(
     )
     if not np.isfinite(d):
         return False
-    return bool(d < radius[x] + radius[y] and arc > after + 0.5 * radius[y])
+    if not d < radius[x] + radius[y]:
+        return False
+    if arc > after + 0.5 * radius[y]:
+        return True
+    now = np.hypot(position[x, 0] - position[y, 0], position[x, 1] - position[y, 1])
+    return bool(d < now - noise[y])
 
 
 @njit

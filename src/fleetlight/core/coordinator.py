@@ -345,6 +345,7 @@ class Coordinator:
         vmax = np.ones(n)
         decel = np.ones(n)
         buffer = np.zeros(n)
+        noise = np.zeros(n)
         robots = self.state.robots
         nan = float("nan")  # no max_decel (a reported one is finite)
         rows = [
@@ -367,6 +368,7 @@ class Coordinator:
             # stop_buffer_diameters * 2 * radius
             decel[ks] = np.where(np.isnan(cols[5]), cols[3] / cfg.brake_time, cols[5])
             buffer[ks] = cfg.stop_buffer_diameters * 2 * cols[4]
+            noise[ks] = cfg.simplify * cols[4]
         seg = index.segments
         return Fleet(
             names=index.names,
@@ -378,6 +380,7 @@ class Coordinator:
             decel=decel,
             stop_buffer=buffer,
             brake_reach=stop_distance(vmax, decel, 0.0, cfg.reaction_time),
+            noise=noise,
         )
 
     def _asked_now(

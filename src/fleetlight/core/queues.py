@@ -43,10 +43,22 @@ class Fleet:
     brake_reach: FloatArray
     """(n,) how far each robot travels before it stands, from its nominal speed (with the
     reaction time): a stop area is never narrower than this."""
+    noise: FloatArray | None = None
+    """(n,) how far each robot's compared path may lie from the one it follows (the
+    simplification tolerance): a path ahead that comes closer to another robot than this
+    robot is now by less than this is not read as coming closer. None: 0."""
 
     def blocks(self, x: int, y: int) -> bool:
-        """Robot ``x`` stands in front of robot ``y`` on ``y``'s remaining path: the point
-        of that path closest to ``x`` lies ahead of ``y`` and within reach of ``x``."""
+        """Robot ``x`` stands in robot ``y``'s way on ``y``'s remaining path: the point of
+        that path closest to ``x`` is within reach of ``x`` (the two compared radii) and
+        either lies ahead of ``y`` (more than half ``y``'s radius), or is closer to ``x``
+        than ``y`` is now (by more than ``noise``).
+
+        The second case is two robots already side by side within reach, where ``y``'s
+        path bends towards ``x``: the nearest point is just ahead of ``y``, but driving
+        it ``y`` comes closer still (in the 200-robot cross-dock, a robot given GO beside
+        a held one 0.30 m away came to 0.04 m overlap: its path came 0.11 m closer, and
+        it cut the bend by 0.23 m)."""
         seg = self.segments
         return _kernels.blocks_ahead(
             x,
@@ -61,7 +73,13 @@ class Fleet:
             self.position,
             self.progress,
             seg.radius,
+            self._noise(),
         )
+
+    def _noise(self) -> FloatArray:
+        if self.noise is None:
+            return np.zeros(len(self.progress))
+        return self.noise
 
     def blocks_reference(self, x: int, y: int) -> bool:
         """:meth:`blocks` with the kernel per segment block only (the reference)."""
@@ -78,7 +96,12 @@ class Fleet:
         if not np.isfinite(dist):
             return False
         reach = float(seg.radius[x] + seg.radius[y])
-        return bool(dist < reach and arc > after + 0.5 * seg.radius[y])
+        if not dist < reach:
+            return False
+        if arc > after + 0.5 * seg.radius[y]:
+            return True
+        now = float(np.hypot(*(self.position[x] - self.position[y])))
+        return bool(dist < now - float(self._noise()[y]))
 
 
 def _members_at(
