@@ -4,6 +4,8 @@ kernel equals the numpy (or Python) version it replaces."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -306,12 +308,16 @@ def test_the_blocks_kernel_equals_the_per_block_version() -> None:
         decel=np.ones(n),
         stop_buffer=zeros,
         brake_reach=zeros,
+        noise=rng.uniform(0.0, 0.1, n),
     )
     got = [fleet.blocks(x, y) for x in range(n) for y in range(n)]
     ref = [fleet.blocks_reference(x, y) for x in range(n) for y in range(n)]
     assert got == ref
     assert any(got)
     assert not all(got)
+    # some pairs are in the way only because the path ahead comes closer (the second case)
+    ahead_only = replace(fleet, noise=np.full(n, np.inf))
+    assert sum(got) > sum(ahead_only.blocks(x, y) for x in range(n) for y in range(n))
 
 
 def _segments(rng: np.random.Generator, n: int) -> list[FloatArray]:
