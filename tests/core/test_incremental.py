@@ -245,7 +245,10 @@ def test_the_entry_pass_kernel_equals_numpy() -> None:
     index = ConflictIndex()
     index.set_paths({f"r{i}": _geom(rng, 25.0) for i in range(60)})
     n = index.n_slots
-    for latch in (False, True):
+    for step, latch in enumerate((False, True, False, True)):
+        if step == 2:  # new paths for some: their old blocks are dead rows now
+            kept = {rid: index.geoms[k] for rid, k in index.slot.items()}
+            index.set_paths(kept | {f"r{i}": _geom(rng, 25.0) for i in range(0, 60, 6)})
         progress = rng.uniform(0, 10, n)
         vmax = rng.uniform(0.5, 3, n)
         args = (progress, np.ones(n), vmax, 3.0, NominalSpeedArrival(), latch, None)
@@ -254,14 +257,20 @@ def test_the_entry_pass_kernel_equals_numpy() -> None:
         m = e.used
         got = [np.empty(m, dtype=bool), np.empty(m, dtype=bool), np.empty(m), np.empty(m)]
         groups = np.empty(e.n_blocks, dtype=np.int64)
+        latched = e.latched.copy()
         n_hit = _kernels.entry_pass(
-            e.a, e.b, e.sa, e.sb, e.end_a, e.end_b, e.alive, e.latched.copy(),
-            index.segments.occupant, progress, vmax, 3.0, latch, *got, e.group, groups,
+            e.a, e.b, e.sa, e.sb, e.end_a, e.end_b, e.alive, latched,
+            index.segments.occupant, progress, vmax, 3.0, latch, *got, e.gstart, e.gsize,
+            groups,
         )  # fmt: skip
-        for x, y in zip(got, ref, strict=True):
-            assert np.array_equal(x, y)
+        live = e.alive
+        assert (step >= 2) == (not live.all())
         assert np.array_equal(groups[:n_hit], np.unique(e.group[ref[1]]))
-        assert n_hit > 0
+        assert 0 < n_hit < e.n_blocks
+        for x, y in zip(got, ref, strict=True):  # every live row (dead ones are not read)
+            assert np.array_equal(x[live], y[live])
+        if latch:
+            assert np.array_equal(latched[live], ref[1][live])
         e.set_latched(ref[1])
 
 

@@ -437,7 +437,8 @@ class ConflictIndex:
                 hit,
                 ta,
                 tb,
-                entries.group,
+                entries.gstart,
+                entries.gsize,
                 hit_groups,
             )
             return active, hit, ta, tb, hit_groups[:n_hit]
