@@ -520,3 +520,10 @@ def test_the_tile_components_kernel_equals_numpy() -> None:
         assert np.array_equal(got, clustering.tile_components_reference(lo, hi, tile_of))
     assert len(np.unique(got)) < k  # some merged
     assert len(np.unique(got)) > 4  # not one per tile
+    # a jam's tile: many boxes of many sizes in one tile, equal left edges among them
+    lo = rng.uniform(0, 50, (600, 2)).round(0)
+    hi = lo + rng.exponential(1.5, (600, 2))
+    tile_of = np.zeros(600, dtype=np.int64)
+    got = _kernels.tile_components(lo, hi, tile_of)
+    assert np.array_equal(got, clustering.tile_components_reference(lo, hi, tile_of))
+    assert 1 < len(np.unique(got)) < 600

@@ -868,7 +868,12 @@ def _root(parent: IntArray, x: int) -> int:
 def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
     """Components of the boxes ``lo``-``hi`` ((k, 2) each) that overlap (closed) within
     the same tile, each labelled by its smallest box index: ``clustering.local_zones``'s
-    every pair within a tile, overlap test and union-find, without listing the pairs."""
+    every pair within a tile, overlap test and union-find, without listing the pairs.
+
+    Within a tile the boxes are swept in order of their left edge: a box is compared
+    only with those whose left edge is not past its right edge (the others cannot
+    overlap it). The components, labelled by their smallest index, do not depend on the
+    order in which their pairs are found."""
     k = len(lo)
     parent = np.arange(k)
     order = np.argsort(tile_of, kind="mergesort")
@@ -877,16 +882,18 @@ def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArr
         e = s + 1
         while e < k and tile_of[order[e]] == tile_of[order[s]]:
             e += 1
-        for u in range(s, e):
-            i = order[u]
-            for v in range(u + 1, e):
-                j = order[v]
-                if (
-                    lo[i, 0] <= hi[j, 0]
-                    and lo[i, 1] <= hi[j, 1]
-                    and lo[j, 0] <= hi[i, 0]
-                    and lo[j, 1] <= hi[i, 1]
-                ):
+        idx = order[s:e]
+        left = np.empty(e - s)
+        for u in range(e - s):
+            left[u] = lo[idx[u], 0]
+        idx = idx[np.argsort(left, kind="mergesort")]
+        for u in range(e - s):
+            i = idx[u]
+            for v in range(u + 1, e - s):
+                j = idx[v]
+                if lo[j, 0] > hi[i, 0]:
+                    break  # and every later box: left edges only grow
+                if lo[i, 1] <= hi[j, 1] and lo[j, 1] <= hi[i, 1] and lo[i, 0] <= hi[j, 0]:
                     ri, rj = _root(parent, i), _root(parent, j)
                     if ri != rj:
                         parent[max(ri, rj)] = min(ri, rj)
