@@ -527,3 +527,9 @@ def test_the_tile_components_kernel_equals_numpy() -> None:
     got = _kernels.tile_components(lo, hi, tile_of)
     assert np.array_equal(got, clustering.tile_components_reference(lo, hi, tile_of))
     assert 1 < len(np.unique(got)) < 600
+    # a dock lane: boxes strung along y, all overlapping along x (swept along y)
+    lo = np.column_stack([rng.uniform(0, 1, 600), rng.uniform(0, 300, 600)])
+    hi = lo + rng.uniform(0.5, 2.0, (600, 2))
+    got = _kernels.tile_components(lo, hi, tile_of)
+    assert np.array_equal(got, clustering.tile_components_reference(lo, hi, tile_of))
+    assert 1 < len(np.unique(got)) < 600

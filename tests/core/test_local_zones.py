@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fleetlight.core import clustering
 from fleetlight.core.clustering import local_zones
 
 
@@ -94,13 +93,8 @@ def test_zones_are_overlapping_regions_merged_within_tiles(
         assert frozenset(names[s] for s in got.slots[lo:hi].tolist()) == got.members[z]
 
 
-@pytest.mark.parametrize("pairs_max", [0, 1_000_000])
-def test_a_crowded_tile_gives_the_same_zones_as_the_reference(
-    pairs_max: int, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """A jam: hundreds of regions in a few tiles, paired all within a tile or (over the
-    budget) through a box tree."""
-    monkeypatch.setattr(clustering, "_TILE_PAIRS_MAX", pairs_max)
+def test_a_crowded_tile_gives_the_same_zones_as_the_reference() -> None:
+    """A jam: hundreds of regions in a few tiles (swept per tile, not paired)."""
     rng = np.random.default_rng(5)
     k, n = 400, 60
     lo = rng.uniform(0, 14, (k, 2))

@@ -870,10 +870,10 @@ def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArr
     the same tile, each labelled by its smallest box index: ``clustering.local_zones``'s
     every pair within a tile, overlap test and union-find, without listing the pairs.
 
-    Within a tile the boxes are swept in order of their left edge: a box is compared
-    only with those whose left edge is not past its right edge (the others cannot
-    overlap it). The components, labelled by their smallest index, do not depend on the
-    order in which their pairs are found."""
+    Within a tile the boxes are swept in order of their lower edge along the axis they
+    spread over more: a box is compared only with those whose lower edge is not past its
+    upper edge (the others cannot overlap it). The components, labelled by their
+    smallest index, do not depend on the order in which their pairs are found."""
     k = len(lo)
     parent = np.arange(k)
     order = np.argsort(tile_of, kind="mergesort")
@@ -883,17 +883,29 @@ def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArr
         while e < k and tile_of[order[e]] == tile_of[order[s]]:
             e += 1
         idx = order[s:e]
+        # sweep along the axis the boxes spread over more (fewer overlaps along it)
+        x = 0
+        if e - s > 2:
+            span = np.empty(2)
+            for ax in range(2):
+                a0, a1 = np.inf, -np.inf
+                for u in range(e - s):
+                    a0 = min(a0, lo[idx[u], ax])
+                    a1 = max(a1, lo[idx[u], ax])
+                span[ax] = a1 - a0
+            x = 1 if span[1] > span[0] else 0
+        y = 1 - x
         left = np.empty(e - s)
         for u in range(e - s):
-            left[u] = lo[idx[u], 0]
+            left[u] = lo[idx[u], x]
         idx = idx[np.argsort(left, kind="mergesort")]
         for u in range(e - s):
             i = idx[u]
             for v in range(u + 1, e - s):
                 j = idx[v]
-                if lo[j, 0] > hi[i, 0]:
-                    break  # and every later box: left edges only grow
-                if lo[i, 1] <= hi[j, 1] and lo[j, 1] <= hi[i, 1] and lo[i, 0] <= hi[j, 0]:
+                if lo[j, x] > hi[i, x]:
+                    break  # and every later box: their lower edges only grow
+                if lo[i, y] <= hi[j, y] and lo[j, y] <= hi[i, y] and lo[i, x] <= hi[j, x]:
                     ri, rj = _root(parent, i), _root(parent, j)
                     if ri != rj:
                         parent[max(ri, rj)] = min(ri, rj)

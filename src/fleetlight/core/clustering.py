@@ -238,12 +238,6 @@ def _empty_local() -> LocalZones:
     return LocalZones(boxes=np.zeros((0, 4)), members=(), slots=zi, offsets=zi)
 
 
-_TILE_PAIRS_MAX = 1_000_000
-"""Up to this many pairs of regions sharing a tile, all are tested (a vectorised pass, ~10 ms
-for 50,000 pairs in a jam of 200 robots); beyond, zones come from the union of each tile's
-boxes (:func:`_union_components`), whose cost grows with the regions, not their pairs."""
-
-
 def tile_components_reference(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
     """``_kernels.tile_components`` in numpy (the reference it is tested against): every
     pair within a tile, the closed overlap test, then the components."""
@@ -253,34 +247,6 @@ def tile_components_reference(lo: FloatArray, hi: FloatArray, tile_of: IntArray)
     # labelled by each component's smallest box (scipy numbers them 0, 1, ...)
     first = np.full(int(comp.max()) + 1 if len(comp) else 0, len(lo), dtype=np.int64)
     np.minimum.at(first, comp, np.arange(len(lo)))
-    return first[comp]
-
-
-def _union_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArray:
-    """Components of overlapping boxes within each tile without listing overlapping pairs
-    (a jam has millions): the union of a tile's boxes falls into disjoint parts, and boxes
-    that touch a common part are one component (a box touching two parts, at a corner,
-    joins them). Labels: the smallest box index of each component."""
-    k = len(lo)
-    geoms = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
-    order = np.argsort(tile_of, kind="stable")
-    starts = np.flatnonzero(np.r_[True, tile_of[order][1:] != tile_of[order][:-1]])
-    edges_i, edges_j = [], []
-    base = k
-    for idx in np.split(order, starts[1:]):
-        if len(idx) == 1:
-            continue
-        parts = shapely.get_parts(shapely.union_all(geoms[idx]))
-        bi, pi = shapely.STRtree(parts).query(geoms[idx], predicate="intersects")
-        edges_i.append(idx[bi])
-        edges_j.append(base + pi)
-        base += len(parts)
-    if not edges_i:
-        return np.arange(k, dtype=np.int64)
-    comp = _components(np.concatenate(edges_i), np.concatenate(edges_j), base)[:k]
-    # the same labels whatever the parts' numbering: each component's smallest box
-    first = np.full(int(comp.max()) + 1, k, dtype=np.int64)
-    np.minimum.at(first, comp, np.arange(k))
     return first[comp]
 
 
@@ -337,10 +303,7 @@ def local_zones(
         cell = np.floor((lo + hi) / 2 / tile).astype(np.int64)
         cell -= cell.min(axis=0)
         tile_of = cell[:, 0] * (int(cell[:, 1].max()) + 1) + cell[:, 1]
-        _, per_tile = np.unique(tile_of, return_counts=True)
-    if tile_of is not None and int((per_tile * (per_tile - 1) // 2).sum()) > _TILE_PAIRS_MAX:
-        comp = _union_components(lo, hi, tile_of)  # a jam: never every pair
-    elif tile_of is not None:  # every pair of regions within a tile
+    if tile_of is not None:  # regions that overlap within a tile (a sweep per tile)
         comp = _kernels.tile_components(lo, hi, tile_of)
     else:
         if k <= 64:
