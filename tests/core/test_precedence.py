@@ -8,6 +8,7 @@ import pytest
 import fleetlight as fl
 from fleetlight.core.conflicts import ConflictSet
 from fleetlight.core.precedence import History, Motion, resolve_precedence
+from fleetlight.testing import Follower, drive
 
 from .helpers import report
 
@@ -282,3 +283,26 @@ def test_a_robot_whose_path_bends_towards_a_robot_beside_it_does_not_go_first() 
     assert c.distances == (0.0, 0.0)  # both inside the region already
     assert coord.orders == {("r054", "r188"): "r188"}
     assert (s["r054"], s["r188"]) == (STOP, GO)
+
+
+@pytest.mark.parametrize("policy", ["precedence", "paper"])
+def test_ideal_followers_side_by_side_do_not_touch_when_one_path_bends_in(policy: str) -> None:
+    """The case above, driven (``fleetlight.testing.drive``, contacts checked): a's path
+    bends to 2.84 m from b's centre within its first metre (radii 1.5). Before the fix
+    a went first under precedence and touched the held b at the third update."""
+    a = Follower(
+        robot_id="a",
+        path=np.array([(0.0, 3.3), (-0.5, 2.8), (-12.0, 2.8)]),
+        max_speed=3.0,
+        radius=1.5,
+        decel=5.0,
+    )
+    b = Follower(
+        robot_id="b",
+        path=np.array([(0.0, 0.0), (0.0, -12.0)]),
+        max_speed=3.0,
+        radius=1.5,
+        decel=5.0,
+    )
+    coord = drive(policy, [a, b], contacts=True, updates=80)
+    assert coord.robot_ids == ["a", "b"]
