@@ -304,5 +304,4 @@ def test_ideal_followers_side_by_side_do_not_touch_when_one_path_bends_in(policy
         radius=1.5,
         decel=5.0,
     )
-    coord = drive(policy, [a, b], contacts=True, updates=80)
-    assert coord.robot_ids == ["a", "b"]
+    drive(policy, [a, b], contacts=True, updates=80)  # raises PolicyViolation on a contact

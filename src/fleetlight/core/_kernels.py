@@ -883,22 +883,11 @@ def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArr
         while e < k and tile_of[order[e]] == tile_of[order[s]]:
             e += 1
         idx = order[s:e]
+        sub = lo[idx]
         # sweep along the axis the boxes spread over more (fewer overlaps along it)
-        x = 0
-        if e - s > 2:
-            span = np.empty(2)
-            for ax in range(2):
-                a0, a1 = np.inf, -np.inf
-                for u in range(e - s):
-                    a0 = min(a0, lo[idx[u], ax])
-                    a1 = max(a1, lo[idx[u], ax])
-                span[ax] = a1 - a0
-            x = 1 if span[1] > span[0] else 0
+        x = 1 if np.ptp(sub[:, 1]) > np.ptp(sub[:, 0]) else 0
         y = 1 - x
-        left = np.empty(e - s)
-        for u in range(e - s):
-            left[u] = lo[idx[u], x]
-        idx = idx[np.argsort(left, kind="mergesort")]
+        idx = idx[np.argsort(sub[:, x], kind="mergesort")]
         for u in range(e - s):
             i = idx[u]
             for v in range(u + 1, e - s):
@@ -911,6 +900,6 @@ def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArr
                         parent[max(ri, rj)] = min(ri, rj)
         s = e
     out = np.empty(k, dtype=np.int64)
-    for x in range(k):
-        out[x] = _root(parent, x)
+    for m in range(k):
+        out[m] = _root(parent, m)
     return out

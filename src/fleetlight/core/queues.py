@@ -43,10 +43,10 @@ class Fleet:
     brake_reach: FloatArray
     """(n,) how far each robot travels before it stands, from its nominal speed (with the
     reaction time): a stop area is never narrower than this."""
-    noise: FloatArray | None = None
+    noise: FloatArray
     """(n,) how far each robot's compared path may lie from the one it follows (the
     simplification tolerance): a path ahead that comes closer to another robot than this
-    robot is now by less than this is not read as coming closer. None: 0."""
+    robot is now by less than this is not read as coming closer."""
 
     def blocks(self, x: int, y: int) -> bool:
         """Robot ``x`` stands in robot ``y``'s way on ``y``'s remaining path: the point of
@@ -73,13 +73,8 @@ class Fleet:
             self.position,
             self.progress,
             seg.radius,
-            self._noise(),
+            self.noise,
         )
-
-    def _noise(self) -> FloatArray:
-        if self.noise is None:
-            return np.zeros(len(self.progress))
-        return self.noise
 
     def blocks_reference(self, x: int, y: int) -> bool:
         """:meth:`blocks` with the kernel per segment block only (the reference)."""
@@ -101,7 +96,7 @@ class Fleet:
         if arc > after + 0.5 * seg.radius[y]:
             return True
         now = float(np.hypot(*(self.position[x] - self.position[y])))
-        return bool(dist < now - float(self._noise()[y]))
+        return bool(dist < now - float(self.noise[y]))
 
 
 def _members_at(
