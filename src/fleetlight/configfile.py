@@ -2,8 +2,10 @@
 
 The file's top level holds :class:`~fleetlight.sim.config.SimConfig` fields, its nested tables
 ``[world]``, ``[robot]``, ``[dwa]``, ``[lidar]``, ``[planner]`` and ``[scenario]``, a
-``[coordinator]`` table for :class:`fleetlight.CoordinatorConfig`, and a ``[workload]`` table
-for :class:`fleetlight.sim.workload.Workload` (map, lifelong tasks, duration). Every key is optional
+``[coordinator]`` table for :class:`fleetlight.CoordinatorConfig`, a ``[workload]`` table
+for :class:`fleetlight.sim.workload.Workload` (map, lifelong tasks, duration), and a
+``[guidance]`` table for :class:`fleetlight.core.guidance.GuidanceConfig` (the traffic
+field's bins and prices, used by the systems that run with guidance). Every key is optional
 (omitted keys keep their defaults). Unknown keys and values of the wrong type are errors that
 name the full key path, e.g. ``unknown key 'dwa.heading_wieght'``. Integers are accepted where
 a float is expected; booleans are never taken for numbers. TOML has no null, so an optional
@@ -60,6 +62,7 @@ from fleetlight.configlimits import MAX_GRID_CELLS as MAX_GRID_CELLS
 from fleetlight.configlimits import MAX_STEPS as MAX_STEPS
 from fleetlight.configlimits import DwaWork as DwaWork
 from fleetlight.core.config import CoordinatorConfig
+from fleetlight.core.guidance import GuidanceConfig
 from fleetlight.errors import ConfigError
 from fleetlight.sim.config import SimConfig
 from fleetlight.sim.workload import Workload
@@ -96,10 +99,13 @@ class RunConfig:
     coordinator: CoordinatorConfig = field(default_factory=CoordinatorConfig)
     workload: Workload = field(default_factory=Workload)
     """Map, tasks and duration (default: the paper's world, one trip per robot)."""
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+    """The traffic field's bins and prices, for the systems that run with guidance."""
 
     def to_dict(self) -> dict[str, Any]:
-        """Nested plain dict in the file's layout (SimConfig keys plus ``coordinator``, and
-        ``workload`` unless it is the paper's, so the paper study's records keep their hash).
+        """Nested plain dict in the file's layout (SimConfig keys plus ``coordinator``,
+        ``workload`` unless it is the paper's, and ``guidance`` unless it is the default, so
+        that the records made before these tables existed keep their hash).
 
         ``parse_config(c.to_dict()) == c``.
         """
@@ -107,6 +113,8 @@ class RunConfig:
         d["coordinator"] = self.coordinator.to_dict()
         if not self.workload.is_paper:
             d["workload"] = self.workload.to_dict()
+        if self.guidance != GuidanceConfig():
+            d["guidance"] = self.guidance.to_dict()
         return d
 
     def fingerprint(self) -> str:
@@ -134,7 +142,11 @@ def build(cls: type[Any], data: Any, path: str) -> Any:
 
 def _build(cls: type[Any], data: Any, path: str) -> Any:
     return tables.build(
-        cls, data, path, check=_check_value, also_known={SimConfig: ("coordinator", "workload")}
+        cls,
+        data,
+        path,
+        check=_check_value,
+        also_known={SimConfig: ("coordinator", "workload", "guidance")},
     )
 
 
@@ -146,14 +158,16 @@ def parse_config(data: Any) -> RunConfig:
     body = dict(data)
     coordinator = body.pop("coordinator", {})
     workload = body.pop("workload", {})
+    guidance = body.pop("guidance", {})
     sim = _build(SimConfig, body, "")
     coord = _build(CoordinatorConfig, coordinator, "coordinator")
     work = _build(Workload, workload, "workload")
+    flow = _build(GuidanceConfig, guidance, "guidance")
     _check_relations(sim)
     if work.robot_diameter is None and work.robot_speed is None:
         # else the config is scaled to the robot first: the commands check it scaled
         check_work(sim, seconds=sim.timeout if work.duration is None else work.duration)
-    return RunConfig(sim=sim, coordinator=coord, workload=work)
+    return RunConfig(sim=sim, coordinator=coord, workload=work, guidance=flow)
 
 
 def check_coordinator(coord: CoordinatorConfig) -> None:

@@ -17,7 +17,7 @@ from fleetlight.core.guidance import (
     path_flow,
 )
 
-CFG = GuidanceConfig(cell=2, window=10.0, windows=3, oppose=2.0, follow=0.5)
+CFG = GuidanceConfig(cell=2, window=10.0, windows=3, oppose=2.0, follow=0.5, cross=0.0)
 
 
 def _field(width: int = 20, height: int = 10, config: GuidanceConfig = CFG) -> TrafficField:
@@ -54,6 +54,19 @@ def test_opposing_flow_costs_more_than_following_flow() -> None:
     assert cost[0, WEST, 0, 3] == pytest.approx(2.0)  # against robot a
     assert cost[0, EAST, 0, 3] == pytest.approx(0.5)  # behind robot a
     assert cost[0, NORTH, 0, 3] == 0.0
+
+
+def test_crossing_flow_costs_both_perpendicular_directions_only() -> None:
+    cfg = GuidanceConfig(cell=2, window=10.0, windows=3, oppose=2.0, follow=0.5, cross=0.7)
+    f = _field(config=cfg)
+    f.set_path("a", np.array([[0.0, 1.0], [20.0, 1.0]]), now=0.0, speed=100.0)  # +x
+    f.set_path("b", np.array([[20.0, 1.5], [0.0, 1.5]]), now=0.0, speed=100.0)  # -x
+    cost = f.cost()
+    assert cost[0, NORTH, 0, 3] == pytest.approx(0.7 * 2)  # crossing a and b
+    assert cost[0, SOUTH, 0, 3] == pytest.approx(0.7 * 2)
+    assert cost[0, EAST, 0, 3] == pytest.approx(2.0 + 0.5)  # against b, behind a: no cross
+    assert f.cost(exclude="a")[0, NORTH, 0, 3] == pytest.approx(0.7)
+    assert cost[1].sum() == 0.0  # the flows lie in the first window only
 
 
 def test_a_robot_does_not_pay_for_its_own_plan() -> None:
@@ -130,7 +143,14 @@ def test_path_flow_of_a_single_point_is_empty() -> None:
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("cell", 0), ("windows", 0), ("window", 0.0), ("refresh", float("nan")), ("oppose", -1.0)],
+    [
+        ("cell", 0),
+        ("windows", 0),
+        ("window", 0.0),
+        ("refresh", float("nan")),
+        ("oppose", -1.0),
+        ("cross", float("inf")),
+    ],
 )
 def test_bad_configs_name_the_field(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=f"GuidanceConfig.{field}"):

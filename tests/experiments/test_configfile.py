@@ -20,6 +20,7 @@ from fleetlight.configfile import (
     parse_config,
 )
 from fleetlight.core.config import CoordinatorConfig
+from fleetlight.core.guidance import GuidanceConfig
 from fleetlight.sim.config import SimConfig
 
 
@@ -234,3 +235,30 @@ def test_unreadable_files_are_reported(tmp_path: Path, name: str, text: str, mes
 def test_missing_file_is_reported(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="config file not found"):
         load_config(tmp_path / "nope.toml")
+
+
+def test_the_guidance_table_sets_the_traffic_fields_prices(tmp_path: Path) -> None:
+    p = write(tmp_path, "g.toml", "[guidance]\ncross = 3\noppose = 4.5\n")
+    cfg = load_config(p)
+    assert (cfg.guidance.cross, cfg.guidance.oppose) == (3.0, 4.5)
+    assert cfg.guidance.cell == GuidanceConfig().cell  # the rest keep their defaults
+    assert load_config(write(tmp_path, "round.toml", dump_toml(cfg))) == cfg
+
+
+def test_a_default_guidance_table_leaves_the_fingerprint_as_before() -> None:
+    assert "guidance" not in RunConfig().to_dict()  # records made before the table: same hash
+    assert parse_config({"guidance": {}}).fingerprint() == RunConfig().fingerprint()
+    assert parse_config({"guidance": {"cross": 1.5}}).fingerprint() != RunConfig().fingerprint()
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"guidance": {"cross": -1.0}}, "'guidance.cross'"),
+        ({"guidance": {"windows": 0}}, "'guidance.windows'"),
+        ({"guidance": {"oppsoe": 1.0}}, "unknown key 'guidance.oppsoe'"),
+    ],
+)
+def test_a_bad_guidance_value_names_its_key(data: dict[str, object], message: str) -> None:
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        parse_config(data)

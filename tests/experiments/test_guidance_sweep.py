@@ -10,6 +10,7 @@ import pytest
 
 from fleetlight.cli import main
 from fleetlight.configfile import RunConfig
+from fleetlight.core.guidance import GuidanceConfig
 from fleetlight.experiments import SerialBackend, SweepPlan, run_sweep
 from fleetlight.experiments.plan import (
     System,
@@ -130,3 +131,41 @@ def test_experiment_guidance_on_off_from_the_command_line(
     code, _, err = cli(capsys, "experiment", "--guidance", "sometimes", "--out", str(out))
     assert code == 2
     assert "--guidance" in err
+
+
+def test_the_configs_guidance_table_prices_the_run_and_is_recorded(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    hall = tmp_path / "hall.map"
+    hall.write_text(HALL)
+    config = tmp_path / "flow.toml"
+    config.write_text("[guidance]\ncross = 5.5\noppose = 3.0\n")
+    args = ["run", "--map", str(hall), "--cell-size", "2", "--robots", "3", "--lifelong",
+            "--duration", "4", "--seed", "2", "--mode", "hybrid", "--policy", "precedence",
+            "--json"]  # fmt: skip
+    code, out, err = cli(capsys, *args, "--guidance", "--config", str(config))
+    assert code == 0, err
+    tuned = json.loads(out)
+    assert (tuned["guidance"]["cross"], tuned["guidance"]["oppose"]) == (5.5, 3.0)
+    code, out, err = cli(capsys, *args, "--guidance")
+    assert code == 0, err
+    default = json.loads(out)
+    assert default["guidance"] == GuidanceConfig().to_dict()
+    assert default["config_hash"] != tuned["config_hash"]
+    code, out, err = cli(capsys, *args, "--config", str(config))
+    assert code == 0, err
+    assert "guidance" not in json.loads(out)  # guidance off: the table prices nothing
+
+
+def test_a_sweep_runs_its_guided_systems_with_the_configs_table(tmp_path: Path) -> None:
+    hall = tmp_path / "hall.map"
+    hall.write_text(HALL)
+    config = RunConfig(
+        workload=Workload(map=str(hall), cell_size=2, lifelong=True, duration=3.0),
+        guidance=GuidanceConfig(cross=4.0),
+    )
+    plan = SweepPlan(robot_counts=(2,), trials=1, systems=(GUIDED,), base_seed=5)
+    run_sweep(tmp_path / "out", plan, config, backend=SerialBackend())
+    (record,) = [json.loads(f.read_text()) for f in (tmp_path / "out" / "trials").glob("*.json")]
+    assert record["guidance"]["cross"] == 4.0
+    assert "[guidance]" in (tmp_path / "out" / "config.toml").read_text()

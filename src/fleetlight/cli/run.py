@@ -243,7 +243,7 @@ def _simulate(
     from fleetlight.sim.lifelong import lifelong_result
 
     total = ready.sim.timeout if work.duration is None else work.duration
-    mode, guidance = system.mode, system.guidance_config
+    mode, guidance = system.mode, system.guidance_config(cfg.guidance)
     if task_source is None:
         with progress(err, "simulated", total=total, unit=" s") as advance:
             observing = [*observers, _SimClock(advance)]
@@ -272,6 +272,7 @@ def _trial_doc(
         **({} if work.map is None else {"map": work.map, "cell_size": work.cell_size}),
         "robots": [dataclasses.asdict(r) for r in result.robots],
         "scenario": result.scenario,
+        **_guidance_doc(system, cfg),
         "config_hash": cfg.fingerprint(),
         "version": fleetlight.__version__,
         "git_rev": git_revision(),
@@ -305,11 +306,18 @@ def _lifelong_doc(
         "scenario": result.scenario,
         "tasks": [[t.robot, *t.goal, t.started, t.finished] for t in life.tasks],
         "tasks_columns": TASK_COLUMNS,
+        **_guidance_doc(system, cfg),
         "config_hash": cfg.fingerprint(),
         "version": fleetlight.__version__,
         "git_rev": git_revision(),
         "files": files,
     }
+
+
+def _guidance_doc(system: System, cfg: RunConfig) -> dict[str, Any]:
+    """A guided run's ``guidance`` key: the traffic field's bins and prices it ran with."""
+    guidance = system.guidance_config(cfg.guidance)
+    return {} if guidance is None else {"guidance": guidance.to_dict()}
 
 
 class _SimClock:

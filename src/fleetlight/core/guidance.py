@@ -9,7 +9,9 @@ to cross it. A planner that adds :meth:`TrafficField.cost` to its move costs spr
 fleet over aisles and directions: moving *against* a planned flow costs ``oppose`` per
 robot, moving *with* it ``follow`` per robot (``follow`` < ``oppose``: following a robot
 down an aisle is cheap, meeting one head-on in it is what causes STOPs, dodging and
-deadlocks). Robots still plan their own paths; the field only prices them. In the spirit
+deadlocks), and *across* it ``cross`` per robot (paths that meet at right angles in an open
+area hold each other up as surely as head-on ones in an aisle). Robots still plan their own
+paths; the field only prices them. In the spirit
 of the League of Robot Runners' traffic-flow-optimised guidance (Chen et al., AAAI 2024).
 
 The field is updated incrementally: each robot's contribution is kept, and replaced only
@@ -53,6 +55,8 @@ EAST, WEST, NORTH, SOUTH = 0, 1, 2, 3
 """Direction bins: +x, -x, +y, -y (grid rows grow with y)."""
 DIRECTIONS = ("+x", "-x", "+y", "-y")
 _OPPOSITE = np.array([WEST, EAST, SOUTH, NORTH])
+_CROSSING = np.array([[NORTH, SOUTH], [NORTH, SOUTH], [EAST, WEST], [EAST, WEST]])
+"""For each direction, the two at right angles to it."""
 _STEP = 0.5
 """Paths are resampled at most this long (cells) so each piece lies in one field cell."""
 
@@ -71,6 +75,10 @@ class GuidanceConfig:
     """Extra cost (cells per cell moved) per robot planning the opposite direction there."""
     follow: float = 0.2
     """Extra cost (cells per cell moved) per robot planning the same direction there."""
+    cross: float = 0.0
+    """Extra cost (cells per cell moved) per robot planning to cross there at right angles
+    (either perpendicular direction): what spreads a fleet out of an open crossing area,
+    where paths meet from every side, onto the routes around it."""
     refresh: float = 2.0
     """Seconds after which an unchanged path's contribution is recomputed (arrival drift)."""
 
@@ -83,7 +91,7 @@ class GuidanceConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"GuidanceConfig.{name} must be finite and > 0, got {v}")
-        for name in ("oppose", "follow"):
+        for name in ("oppose", "follow", "cross"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"GuidanceConfig.{name} must be finite and >= 0, got {v}")
@@ -266,15 +274,19 @@ class TrafficField:
 
     def cost(self, exclude: str | None = None) -> FloatArray:
         """Extra move cost ``(windows, 4, rows, cols)`` per cell moved in each direction:
-        ``oppose`` x the opposite flow + ``follow`` x the same flow, without ``exclude``'s
-        own plan (a robot does not give way to itself)."""
+        ``oppose`` x the opposite flow + ``follow`` x the same flow + ``cross`` x the flows
+        at right angles, without ``exclude``'s own plan (a robot does not give way to
+        itself)."""
         flow = self.flow
         own = self._contrib.get(exclude) if exclude is not None else None
         if own is not None:
             flow = flow.copy()
             _subtract(flow, own)
         cfg = self.config
-        return np.ascontiguousarray(cfg.oppose * flow[:, _OPPOSITE] + cfg.follow * flow)
+        cost = cfg.oppose * flow[:, _OPPOSITE] + cfg.follow * flow
+        if cfg.cross:
+            cost += cfg.cross * flow[:, _CROSSING].sum(axis=2)
+        return np.ascontiguousarray(cost)
 
     def totals(self) -> FloatArray:
         """Flow per field cell over every window and direction, ``(rows, cols)``."""

@@ -118,10 +118,12 @@ class System:
         text = text if self.policy is None else f"{text} ({self.policy})"
         return f"{text} + guidance" if self.guidance else text
 
-    @property
-    def guidance_config(self) -> GuidanceConfig | None:
-        """The guidance this system runs with; None when off."""
-        return GuidanceConfig() if self.guidance else None
+    def guidance_config(self, config: GuidanceConfig | None = None) -> GuidanceConfig | None:
+        """The guidance this system runs with: ``config`` (the run config's ``[guidance]``
+        table; default: :class:`GuidanceConfig`'s defaults) when on, None when off."""
+        if not self.guidance:
+            return None
+        return GuidanceConfig() if config is None else config
 
     @property
     def is_paper(self) -> bool:

@@ -88,7 +88,7 @@ def simulate(spec: TrialSpec, config: RunConfig) -> TrialResult | LifelongResult
         sim=config.sim,
         coordinator=config.coordinator,
         policy=spec.policy,
-        guidance=spec.system.guidance_config,
+        guidance=spec.system.guidance_config(config.guidance),
     )
 
 
@@ -127,7 +127,7 @@ def preflight(plan: SweepPlan, config: RunConfig) -> None:
                 system.mode,
                 coordinator=config.coordinator,
                 policy=system.policy,
-                guidance=system.guidance_config,
+                guidance=system.guidance_config(config.guidance),
             )
             sim.step()
         except Exception as e:  # any failure here would fail every trial of the system

@@ -49,13 +49,22 @@ def test_values_are_0_to_100_and_never_unknown() -> None:
 
 
 def test_the_grid_against_a_flow_costs_more_than_the_grid_along_it() -> None:
-    field = TrafficField(GuidanceConfig(cell=1), width=10, height=2)
+    field = TrafficField(GuidanceConfig(cell=1, cross=0.0), width=10, height=2)
     field.set_path("a", np.array([[0.0, 0.5], [10.0, 0.5]]), now=0.0, speed=100.0)
     grids = guidance_grids(field, resolution=0.5, origin=(0.0, 0.0), frame="map", stamp=1.0)
     assert tuple(grids) == GUIDANCE_TOPICS
     against, along = grids["nx"].costs[0], grids["px"].costs[0]
     assert (against > along).all()
     assert grids["py"].costs.sum() == 0
+
+
+def test_with_a_crossing_price_both_grids_across_a_flow_cost_alike() -> None:
+    field = TrafficField(GuidanceConfig(cell=1, cross=1.0), width=10, height=2)
+    field.set_path("a", np.array([[0.0, 0.5], [10.0, 0.5]]), now=0.0, speed=100.0)
+    grids = guidance_grids(field, resolution=0.5, origin=(0.0, 0.0), frame="map", stamp=1.0)
+    assert grids["py"].costs[0].min() > 0
+    assert grids["py"].costs.tolist() == grids["ny"].costs.tolist()
+    assert grids["py"].costs[1].sum() == 0  # the flow is in the first row only
 
 
 class _Pub:
