@@ -238,6 +238,14 @@ def test_the_progress_kernel_equals_numpy_bit_for_bit() -> None:
         if seg.counts[k] > 1:
             pos[k] = seg.a[int(seg.starts[k]) + 1]
     assert np.array_equal(seg.progress(pos), seg.progress_reference(pos))
+    arc, off = seg.progress_offset(pos)
+    ref_arc, ref_off = seg.progress_offset_reference(pos)
+    assert np.array_equal(arc, seg.progress(pos))
+    assert np.array_equal(arc, ref_arc)
+    assert np.array_equal(off, ref_off)
+    assert (off[seg.counts == 0] == 0).all()
+    on_vertex = [k for k in range(0, seg.n, 7) if seg.counts[k] > 1]
+    assert (off[on_vertex] == 0).all()
 
 
 def test_the_entry_pass_kernel_equals_numpy() -> None:

@@ -49,8 +49,27 @@ def progress(
     """Arc length of each slot's position projected on its own block of segments: the
     nearest segment, the earliest within 1e-12 of the nearest (0 for empty slots).
     The same arithmetic as ``geometry.point_segment``, in the same order."""
+    return progress_offset(px, py, starts, counts, ax, ay, bx, by, c0, c1)[0]
+
+
+@njit
+def progress_offset(
+    px: FloatArray,
+    py: FloatArray,
+    starts: IntArray,
+    counts: IntArray,
+    ax: FloatArray,
+    ay: FloatArray,
+    bx: FloatArray,
+    by: FloatArray,
+    c0: FloatArray,
+    c1: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`progress`, and each slot's distance from its own path (the nearest segment;
+    0 for empty slots)."""
     n = len(starts)
     out = np.zeros(n)
+    off = np.zeros(n)
     dist = np.empty(max(counts.max(), 1) if n else 1)  # one robot's distances, kept
     ts = np.empty(len(dist))
     for k in range(n):
@@ -70,11 +89,12 @@ def progress(
             ts[i - lo] = t
             if d < dmin:
                 dmin = d
+        off[k] = dmin
         for i in range(lo, lo + cnt):
             if dist[i - lo] <= dmin + 1e-12:
                 out[k] = c0[i] + ts[i - lo] * (c1[i] - c0[i])
                 break
-    return out
+    return out, off
 
 
 @njit

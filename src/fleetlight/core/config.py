@@ -16,6 +16,7 @@ LATER_FIELDS: dict[str, Any] = {
     "ask_ahead": None,
     "latch_replans": False,
     "queue_held": False,
+    "path_deviation": None,
 }
 """Fields added after the committed studies, with their defaults (see ``to_dict``)."""
 
@@ -128,6 +129,16 @@ class CoordinatorConfig:
     tenth of a second later once it moved back in. ``False``: queued only where it was
     held in the same zone, as in the committed studies; ``fleetlight serve`` uses
     ``True``."""
+    path_deviation: float | None = None
+    """Robot radii: a moving robot seen farther than this from its own path has its
+    footprint grown by the excess (rounded up to quarter radii) for conflict detection,
+    so that its conflicts are found where it is, not only where its path is. A robot that
+    cuts a corner can stand beside another robot while both their paths lie beyond reach
+    of each other (a contact on the 200-robot cross-dock: two robots 1.3 and 0.8 radii
+    off their paths, paths 4.0 apart against a reach of 3.75, both told GO). With
+    ``precedence``'s clearance (``clearance_diameters``, shared by the two robots),
+    0.25 is the deviation that clearance already allows for. ``None``: paths are
+    trusted, as in the committed studies."""
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -154,6 +165,10 @@ class CoordinatorConfig:
             v = getattr(self, name)
             if not v > 0:
                 raise ValueError(f"CoordinatorConfig.{name} must be > 0, got {v}")
+        if self.path_deviation is not None and not self.path_deviation >= 0:
+            raise ValueError(
+                f"CoordinatorConfig.path_deviation must be >= 0 or None, got {self.path_deviation}"
+            )
         if self.clearance is not None and not self.clearance >= 0:
             raise ValueError(
                 f"CoordinatorConfig.clearance must be >= 0 or None, got {self.clearance}"

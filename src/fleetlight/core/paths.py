@@ -111,13 +111,15 @@ def refresh_geometry(
     occupants: frozenset[str],
     config: CoordinatorConfig,
     progress: Mapping[str, float] | None = None,
+    grown: Mapping[str, float] | None = None,
 ) -> dict[str, PathGeometry]:
     """Every robot's geometry for this update; unchanged robots keep the very same object
     (the conflict index recognises them by identity and does no work for them).
 
     ``occupants``: robots held as obstacles (stale or failed); robots without a path are
     occupants too. Footprints of moving robots are inflated by half the policy's clearance
-    each, so that two paths are compared at the sum of the radii plus the clearance.
+    each, so that two paths are compared at the sum of the radii plus the clearance, and
+    by ``grown`` (length by robot id: robots seen off their paths, ``path_deviation``).
 
     With ``config.lookahead``, a path longer than twice the lookahead distance (lookahead
     seconds at the robot's nominal speed) is compared only over a window of that length
@@ -131,12 +133,15 @@ def refresh_geometry(
     inflated: dict[float, float] = {}  # radius -> inflated radius (a fleet has few radii)
     lookahead = config.lookahead
     new = PathChange.NEW
+    wide = grown or {}
     for rid, t in robots.items():
         r = t.report
         g = previous.get(rid)
         radius = inflated.get(r.radius)
         if radius is None:
             radius = inflated[r.radius] = r.radius + config.clearance_for(r.radius) / 2
+        if wide:
+            radius += wide.get(rid, 0.0)
         ahead = None if lookahead is None else lookahead * r.max_speed
         if (
             g is not None

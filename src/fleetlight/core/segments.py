@@ -176,6 +176,26 @@ class SegmentTable:
             self._c1,
         )
 
+    def progress_offset(self, positions: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`progress`, and how far each slot's position lies from its own path (the
+        nearest segment; 0 for empty slots)."""
+        from fleetlight.core import _kernels
+
+        pos = np.asarray(positions, dtype=np.float64)
+        arc, off = _kernels.progress_offset(
+            pos[:, 0],
+            pos[:, 1],
+            self.starts,
+            self.counts,
+            self._a[:, 0],
+            self._a[:, 1],
+            self._b[:, 0],
+            self._b[:, 1],
+            self._c0,
+            self._c1,
+        )
+        return arc, off
+
     def points_at(self, slots: IntArray, arcs: FloatArray) -> FloatArray:
         """(m, 2): the point at arc length ``arcs[i]`` along slot ``slots[i]``'s path,
         clamped to it (``paths.point_at`` bit for bit, all at once); every slot must have
@@ -198,13 +218,19 @@ class SegmentTable:
 
     def progress_reference(self, positions: FloatArray) -> FloatArray:
         """:meth:`progress` in numpy (the reference the kernel is tested against)."""
+        return self.progress_offset_reference(positions)[0]
+
+    def progress_offset_reference(self, positions: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`progress_offset` in numpy (the reference the kernel is tested against)."""
         out = np.zeros(self.n)
+        off = np.zeros(self.n)
         for k in np.flatnonzero(self.counts > 0).tolist():
             lo, hi = int(self.starts[k]), int(self.starts[k] + self.counts[k])
             d, t = point_segment(positions[k], self.a[lo:hi], self.b[lo:hi])
             i = int(np.flatnonzero(d <= d.min() + 1e-12)[0])
             out[k] = self.c0[lo + i] + t[i] * (self.c1[lo + i] - self.c0[lo + i])
-        return out
+            off[k] = d.min()
+        return out, off
 
     def futures(
         self, members: IntArray, progress: FloatArray, reach: FloatArray

@@ -71,6 +71,9 @@ class CoordinatorState:
     """Every robot's path geometry, the same object while unchanged (stage 2)."""
     progress: dict[str, float] = field(default_factory=dict)
     """Arc length of each robot along its path at the last update (moves windows on)."""
+    grown: dict[str, float] = field(default_factory=dict)
+    """``path_deviation``: how much each robot seen off its path has its footprint grown
+    by (length units; robots on their paths are not listed)."""
     index: ConflictIndex = field(default_factory=ConflictIndex)
     """The incremental conflict index (stages 2 and 3)."""
     zones: ZoneMemory = field(default_factory=ZoneMemory)

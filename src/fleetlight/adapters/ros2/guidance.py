@@ -14,9 +14,10 @@ The message, field by field: ``header.frame_id`` is the fleet's frame (``map``),
 (``guidance_cell``), ``info.width`` x ``info.height`` cells, ``info.origin`` the map-frame
 pose of cell (0, 0)'s outer corner (no rotation), ``info.map_load_time`` = the stamp;
 ``data`` row-major from the origin (row = y), each cell 0 (no planned traffic against
-that direction, nor across it when ``cross`` > 0) to 100 (``saturation`` or more): ``round(100 * min(cost / saturation, 1))``
-where ``cost`` is :meth:`fleetlight.core.guidance.TrafficField.cost` summed over its time
-windows (``oppose`` x robots planning the opposite direction + ``follow`` x robots planning
+that direction, nor across it when ``cross`` > 0) to 100 (``saturation`` or more):
+``round(100 * min(cost / saturation, 1))`` where ``cost`` is
+:meth:`fleetlight.core.guidance.TrafficField.cost` summed over its time windows
+(``oppose`` x robots planning the opposite direction + ``follow`` x robots planning
 the same one + ``cross`` x robots planning either direction at right angles, per cell
 moved). Never -1 (unknown). A Nav2 costmap layer reads the grid of
 the direction a path segment takes (or, direction-agnostic, the largest of the four) and
