@@ -46,6 +46,7 @@ SERVE_DEFAULTS: dict[str, Any] = {
     "ask_ahead": 1.0,
     "latch_replans": True,
     "queue_held": True,
+    "path_deviation": 0.25,
 }
 """``fleetlight serve``'s ``[coordinator]`` defaults where the config file and the command
 line say nothing: the ``precedence`` policy; a held robot released only with a second of
@@ -54,8 +55,9 @@ only to be asked to go around asked a second ahead instead
 (``CoordinatorConfig.ask_ahead``); a conflict latched while a robot waits kept through
 its partner's replans on the same route (``CoordinatorConfig.latch_replans``); and, for
 ``paper``, a held robot kept queued when a new plan splits its zone
-(``CoordinatorConfig.queue_held``). The simulator's and the studies' defaults stay the
-paper's policy, with none of these."""
+(``CoordinatorConfig.queue_held``); and a robot seen more than a quarter of its radius off
+its own path judged where it is (``CoordinatorConfig.path_deviation``). The simulator's
+and the studies' defaults stay the paper's policy, with none of these."""
 
 
 def parse_service_file(data: dict[str, Any]) -> ServiceFile:
