@@ -103,6 +103,7 @@ nav:
       - Guidance, warehouse 600 s report: results/flow/warehouse-600/report.md
       - Guidance, warehouse 200 robots 600 s report: results/flow/warehouse-200-600/report.md
       - Guidance, cross-dock 600 s report: results/flow/crossdock-600/report.md
+      - Guidance, cross-dock 600 s with a crossing price: results/flow/crossdock-600-crossing/report.md
       - Guidance, paper world 1-10 report: results/flow/paper-50/report.md
       - Guidance, paper world report: results/flow/paper/report.md
       - ROS 2 split trials: results/ros2-split.md

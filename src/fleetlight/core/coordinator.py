@@ -20,7 +20,6 @@ holds it and calls the stages in order.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
@@ -36,6 +35,7 @@ from fleetlight.core.obedience import hold_partners, watch_stops
 from fleetlight.core.paths import (
     TimedPath,
     TimeTables,
+    grown_footprints,
     refresh_geometry,
     timed_path,
 )
@@ -195,20 +195,17 @@ class Coordinator:
         t1 = self._lap("accept", clock, t0)
 
         # 2. path geometry
-        self.state.geoms = refresh_geometry(
-            self.state.geoms, robots, occupants, cfg, self.state.progress, st.grown
-        )
-        index = self.state.index
-        index.set_paths(self.state.geoms, carry_latches=cfg.latch and cfg.latch_replans)
+        st.geoms = refresh_geometry(st.geoms, robots, occupants, cfg, st.progress, st.grown)
+        index = st.index
+        index.set_paths(st.geoms, carry_latches=cfg.latch and cfg.latch_replans)
         fleet = self._fleet()
         if cfg.path_deviation is not None:
-            grown = self._grown(fleet)
+            _, off = fleet.segments.progress_offset(fleet.position)
+            grown = grown_footprints(fleet.names, off, st.geoms, robots, cfg.path_deviation)
             if grown != st.grown:  # a robot left its path, or came back to it
                 st.grown = grown
-                self.state.geoms = refresh_geometry(
-                    self.state.geoms, robots, occupants, cfg, self.state.progress, grown
-                )
-                index.set_paths(self.state.geoms, carry_latches=cfg.latch and cfg.latch_replans)
+                st.geoms = refresh_geometry(st.geoms, robots, occupants, cfg, st.progress, grown)
+                index.set_paths(st.geoms, carry_latches=cfg.latch and cfg.latch_replans)
                 fleet = self._fleet()
         slots = list(index.slot.values())
         self.state.progress = dict(zip(index.slot, fleet.progress[slots].tolist(), strict=True))
@@ -392,27 +389,6 @@ class Coordinator:
             brake_reach=stop_distance(vmax, decel, 0.0, cfg.reaction_time),
             noise=noise,
         )
-
-    def _grown(self, fleet: Fleet) -> dict[str, float]:
-        """``path_deviation``: by how much each robot seen off its path has its footprint
-        grown: the distance beyond ``path_deviation`` radii, rounded up to quarter radii
-        (so that a robot drifting a little does not rebuild its geometry every update)."""
-        allowed = self.config.path_deviation
-        assert allowed is not None
-        _, off = fleet.segments.progress_offset(fleet.position)
-        geoms, robots = self.state.geoms, self.state.robots
-        out: dict[str, float] = {}
-        for k in np.flatnonzero(off > 0).tolist():
-            rid = fleet.names[k]
-            g = None if rid is None else geoms.get(rid)
-            if g is None or g.occupant:
-                continue
-            radius = robots[str(rid)].report.radius
-            step = radius / 4
-            excess = float(off[k]) - allowed * radius
-            if excess > 0:
-                out[str(rid)] = step * math.ceil(excess / step)
-        return out
 
     def _asked_now(
         self, replans: Sequence[ReplanRequest], deadlocks: Sequence[Deadlock], now: float

@@ -15,7 +15,8 @@ arrival-time question for all of them at once, in place of the arrival estimator
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -170,6 +171,42 @@ def refresh_geometry(
             if p is not None and p > g.cum[0] + ahead:
                 g = g.window(p, 2 * ahead)
         out[rid] = g
+    return out
+
+
+def grown_footprints(
+    names: Sequence[str | None],
+    offsets: FloatArray,
+    geoms: Mapping[str, PathGeometry],
+    robots: Mapping[str, Tracked],
+    allowed: float,
+) -> dict[str, float]:
+    """``CoordinatorConfig.path_deviation``: by how much each robot seen off its path has
+    its footprint grown (robot id -> length): its distance from its path (``offsets``, by
+    slot, named by ``names``) beyond ``allowed`` radii, rounded up to quarter radii so that
+    a robot drifting a little does not rebuild its geometry every update. Occupants stand
+    where they are reported and are not grown.
+
+    >>> from fleetlight.core.accept import accept
+    >>> from fleetlight.core.types import RobotReport
+    >>> path = np.array([[0.0, 0.0], [10.0, 0.0]])
+    >>> robots, _ = accept({}, [RobotReport(robot_id="a", position=(2.0, 1.3), heading=0.0,
+    ...     speed=1.0, max_speed=1.0, radius=1.0, path=path, stamp=0.0)], trim_tolerance=0.0)
+    >>> geoms = {"a": PathGeometry.of_path(path, 1.0, 1.0)}
+    >>> grown_footprints(["a"], np.array([1.3]), geoms, robots, 0.25)  # 1.05 -> 1.25
+    {'a': 1.25}
+    """
+    out: dict[str, float] = {}
+    for k in np.flatnonzero(offsets > 0).tolist():
+        rid = names[k]
+        g = None if rid is None else geoms.get(rid)
+        if rid is None or g is None or g.occupant:
+            continue
+        radius = robots[rid].report.radius
+        step = radius / 4
+        excess = float(offsets[k]) - allowed * radius
+        if excess > 0:
+            out[rid] = step * math.ceil(excess / step)
     return out
 
 
