@@ -3,8 +3,8 @@
 The case is the one contact of the 200-robot cross-dock with a crossing price
 (``docs/results/flow.md``, seed 1985590996, robots r000 and r074 at t = 505.3 s), hand-built
 from the two paths and poses dumped there: r000 cut the first corner of its path and stood
-1.3 radii off it, r074 stood 0.8 radii off its own, on the side of r000. The paths lie
-4.0 apart, beyond the reach of 3.75 (radii and precedence's clearance), so no conflict was
+1.3 cells (0.9 radii) off it, r074 stood 0.8 cells off its own, on the side of r000. The
+paths lie 4.0 apart, beyond the reach of 3.75 (radii and precedence's clearance), so no conflict was
 found and both robots were told GO; r074 drove into r000's side.
 """
 

@@ -67,6 +67,8 @@ SPEED_HELP = "--map: the robot's top speed in map units per second (m/s for map_
 GUIDANCE_HELP = (
     "Traffic-flow guidance: every plan adds the cost of the fleet's planned flows (moving"
     " against them costs more than following); with the map's .oneway aisles if present."
+    " The --config file's [guidance] table sets the prices (e.g. cross = 8.0 for open"
+    " floors)."
 )
 WORKLOAD_FLAGS = {
     "robot_diameter": "--robot-diameter",

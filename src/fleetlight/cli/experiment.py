@@ -314,7 +314,10 @@ def experiment(
     robot_diameter: float | None = DIAMETER_OPTION,
     robot_speed: float | None = SPEED_OPTION,
     guidance: str = typer.Option(
-        "off", "--guidance", help="Traffic-flow guidance per system: off, on, or on,off (both)."
+        "off",
+        "--guidance",
+        help="Traffic-flow guidance per system: off, on, or on,off (both); priced by"
+        " the --config file's [guidance] table.",
     ),
 ) -> None:
     """Run a sweep of trials (paired: every system shares each trial's seed), resumably.

@@ -130,14 +130,14 @@ class CoordinatorConfig:
     held in the same zone, as in the committed studies; ``fleetlight serve`` uses
     ``True``."""
     path_deviation: float | None = None
-    """Robot radii: a moving robot seen farther than this from its own path has its
-    footprint grown by the excess (rounded up to quarter radii) for conflict detection,
-    so that its conflicts are found where it is, not only where its path is. A robot that
-    cuts a corner can stand beside another robot while both their paths lie beyond reach
-    of each other (a contact on the 200-robot cross-dock: two robots 1.3 and 0.8 radii
-    off their paths, paths 4.0 apart against a reach of 3.75, both told GO). With
-    ``precedence``'s clearance (``clearance_diameters``, shared by the two robots),
-    0.25 is the deviation that clearance already allows for. ``None``: paths are
+    """Robot radii: a robot (not an occupant) seen farther than this from its own path
+    has its footprint grown by the excess (rounded up to quarter radii) for conflict
+    detection, so that its conflicts are found where it is, not only where its path is.
+    A robot that cuts a corner can stand beside another robot while both their paths lie
+    beyond reach of each other (a contact on the 200-robot cross-dock: two robots 0.9 and
+    0.6 radii off their paths, the paths 4.0 cells apart against a reach of 3.75, both
+    told GO). With ``precedence``'s clearance (``clearance_diameters``, shared by the two
+    robots), 0.25 is the deviation that clearance already allows for. ``None``: paths are
     trusted, as in the committed studies."""
 
     def __post_init__(self) -> None:
