@@ -326,6 +326,8 @@ def test_the_blocks_kernel_equals_the_per_block_version() -> None:
         stop_buffer=zeros,
         brake_reach=zeros,
         noise=rng.uniform(0.0, 0.1, n),
+        offset=zeros,
+        radius=np.ones(n),
     )
     got = [fleet.blocks(x, y) for x in range(n) for y in range(n)]
     ref = [fleet.blocks_reference(x, y) for x in range(n) for y in range(n)]

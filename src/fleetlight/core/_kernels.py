@@ -34,25 +34,6 @@ _EPS = 1e-12
 
 
 @njit
-def progress(
-    px: FloatArray,
-    py: FloatArray,
-    starts: IntArray,
-    counts: IntArray,
-    ax: FloatArray,
-    ay: FloatArray,
-    bx: FloatArray,
-    by: FloatArray,
-    c0: FloatArray,
-    c1: FloatArray,
-) -> FloatArray:
-    """Arc length of each slot's position projected on its own block of segments: the
-    nearest segment, the earliest within 1e-12 of the nearest (0 for empty slots).
-    The same arithmetic as ``geometry.point_segment``, in the same order."""
-    return progress_offset(px, py, starts, counts, ax, ay, bx, by, c0, c1)[0]
-
-
-@njit
 def progress_offset(
     px: FloatArray,
     py: FloatArray,
@@ -65,8 +46,10 @@ def progress_offset(
     c0: FloatArray,
     c1: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """:func:`progress`, and each slot's distance from its own path (the nearest segment;
-    0 for empty slots)."""
+    """Arc length of each slot's position projected on its own block of segments (the
+    nearest segment, the earliest within 1e-12 of the nearest), and its distance from it;
+    both 0 for empty slots. The same arithmetic as ``geometry.point_segment``, in the
+    same order."""
     n = len(starts)
     out = np.zeros(n)
     off = np.zeros(n)

@@ -200,8 +200,7 @@ class Coordinator:
         index.set_paths(st.geoms, carry_latches=cfg.latch and cfg.latch_replans)
         fleet = self._fleet()
         if cfg.path_deviation is not None:
-            _, off = fleet.segments.progress_offset(fleet.position)
-            grown = grown_footprints(fleet.names, off, st.geoms, robots, cfg.path_deviation)
+            grown = grown_footprints(fleet, st.geoms, cfg.path_deviation)
             if grown != st.grown:  # a robot left its path, or came back to it
                 st.grown = grown
                 st.geoms = refresh_geometry(st.geoms, robots, occupants, cfg, st.progress, grown)
@@ -350,9 +349,8 @@ class Coordinator:
         pos = np.zeros((n, 2))
         speed = np.zeros(n)
         vmax = np.ones(n)
-        decel = np.ones(n)
-        buffer = np.zeros(n)
-        noise = np.zeros(n)
+        decel, buffer = np.ones(n), np.zeros(n)
+        noise, radius = np.zeros(n), np.zeros(n)
         robots = self.state.robots
         nan = float("nan")  # no max_decel (a reported one is finite)
         rows = [
@@ -375,19 +373,21 @@ class Coordinator:
             # stop_buffer_diameters * 2 * radius
             decel[ks] = np.where(np.isnan(cols[5]), cols[3] / cfg.brake_time, cols[5])
             buffer[ks] = cfg.stop_buffer_diameters * 2 * cols[4]
-            noise[ks] = cfg.simplify * cols[4]
-        seg = index.segments
+            noise[ks], radius[ks] = cfg.simplify * cols[4], cols[4]
+        progress, offset = index.segments.progress_offset(pos)
         return Fleet(
             names=index.names,
             position=pos,
-            progress=seg.progress(pos),
+            progress=progress,
             speed=speed,
             max_speed=vmax,
-            segments=seg,
+            segments=index.segments,
             decel=decel,
             stop_buffer=buffer,
             brake_reach=stop_distance(vmax, decel, 0.0, cfg.reaction_time),
             noise=noise,
+            offset=offset,
+            radius=radius,
         )
 
     def _asked_now(

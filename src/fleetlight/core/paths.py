@@ -16,8 +16,9 @@ arrival-time question for all of them at once, in place of the arrival estimator
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
@@ -28,6 +29,9 @@ from fleetlight.core.accept import PathChange, Tracked
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.geometry import cumulative_length, point_segment
 from fleetlight.core.types import RobotReport
+
+if TYPE_CHECKING:
+    from fleetlight.core.queues import Fleet
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -175,38 +179,21 @@ def refresh_geometry(
 
 
 def grown_footprints(
-    names: Sequence[str | None],
-    offsets: FloatArray,
-    geoms: Mapping[str, PathGeometry],
-    robots: Mapping[str, Tracked],
-    allowed: float,
+    fleet: Fleet, geoms: Mapping[str, PathGeometry], allowed: float
 ) -> dict[str, float]:
     """``CoordinatorConfig.path_deviation``: by how much each robot seen off its path has
-    its footprint grown (robot id -> length): its distance from its path (``offsets``, by
-    slot, named by ``names``) beyond ``allowed`` radii, rounded up to quarter radii so that
-    a robot drifting a little does not rebuild its geometry every update. Occupants stand
-    where they are reported and are not grown.
-
-    >>> from fleetlight.core.accept import accept
-    >>> from fleetlight.core.types import RobotReport
-    >>> path = np.array([[0.0, 0.0], [10.0, 0.0]])
-    >>> robots, _ = accept({}, [RobotReport(robot_id="a", position=(2.0, 1.3), heading=0.0,
-    ...     speed=1.0, max_speed=1.0, radius=1.0, path=path, stamp=0.0)], trim_tolerance=0.0)
-    >>> geoms = {"a": PathGeometry.of_path(path, 1.0, 1.0)}
-    >>> grown_footprints(["a"], np.array([1.3]), geoms, robots, 0.25)  # 1.05 -> 1.25
-    {'a': 1.25}
-    """
+    its footprint grown (robot id -> length): its distance from its path
+    (``fleet.offset``) beyond ``allowed`` radii, rounded up to quarter radii so that a
+    robot drifting a little does not rebuild its geometry every update. Occupants stand
+    where they are reported and are not grown."""
+    step = fleet.radius / 4
+    excess = fleet.offset - allowed * fleet.radius
     out: dict[str, float] = {}
-    for k in np.flatnonzero(offsets > 0).tolist():
-        rid = names[k]
+    for k in np.flatnonzero(excess > 0).tolist():  # the few robots off their paths
+        rid = fleet.names[k]
         g = None if rid is None else geoms.get(rid)
-        if rid is None or g is None or g.occupant:
-            continue
-        radius = robots[rid].report.radius
-        step = radius / 4
-        excess = float(offsets[k]) - allowed * radius
-        if excess > 0:
-            out[rid] = step * math.ceil(excess / step)
+        if rid is not None and g is not None and not g.occupant:
+            out[rid] = float(step[k] * math.ceil(excess[k] / step[k]))
     return out
 
 

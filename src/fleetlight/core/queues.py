@@ -47,6 +47,11 @@ class Fleet:
     """(n,) how far each robot's compared path may lie from the one it follows (the
     simplification tolerance): a path ahead that comes closer to another robot than this
     robot is now by less than this is not read as coming closer."""
+    offset: FloatArray
+    """(n,) how far each robot stands from its own compared path (0 without one):
+    ``CoordinatorConfig.path_deviation`` grows the footprint of a robot far off it."""
+    radius: FloatArray
+    """(n,) each robot's reported radius (0 for empty slots)."""
 
     def blocks(self, x: int, y: int) -> bool:
         """Robot ``x`` stands in robot ``y``'s way on ``y``'s remaining path: the point of

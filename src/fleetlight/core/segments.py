@@ -160,21 +160,7 @@ class SegmentTable:
     def progress(self, positions: FloatArray) -> FloatArray:
         """Arc length of each slot's position projected on its own path (0 for empty
         slots); each robot takes its nearest segment, the earliest on ties (within 1e-12)."""
-        from fleetlight.core import _kernels
-
-        pos = np.asarray(positions, dtype=np.float64)
-        return _kernels.progress(
-            pos[:, 0],
-            pos[:, 1],
-            self.starts,
-            self.counts,
-            self._a[:, 0],
-            self._a[:, 1],
-            self._b[:, 0],
-            self._b[:, 1],
-            self._c0,
-            self._c1,
-        )
+        return self.progress_offset(positions)[0]
 
     def progress_offset(self, positions: FloatArray) -> tuple[FloatArray, FloatArray]:
         """:meth:`progress`, and how far each slot's position lies from its own path (the
