@@ -199,8 +199,8 @@ class Coordinator:
         index = st.index
         index.set_paths(st.geoms, carry_latches=cfg.latch and cfg.latch_replans)
         fleet = self._fleet()
-        if cfg.path_deviation is not None:
-            grown = grown_footprints(fleet, st.geoms, cfg.path_deviation)
+        if (allowed := cfg.path_deviation) is not None:
+            grown = grown_footprints(fleet.names, fleet.offset, fleet.radius, st.geoms, allowed)
             if grown != st.grown:  # a robot left its path, or came back to it
                 st.grown = grown
                 st.geoms = refresh_geometry(st.geoms, robots, occupants, cfg, st.progress, grown)

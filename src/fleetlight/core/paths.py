@@ -16,9 +16,8 @@ arrival-time question for all of them at once, in place of the arrival estimator
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
@@ -29,9 +28,6 @@ from fleetlight.core.accept import PathChange, Tracked
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.geometry import cumulative_length, point_segment
 from fleetlight.core.types import RobotReport
-
-if TYPE_CHECKING:
-    from fleetlight.core.queues import Fleet
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -179,18 +175,22 @@ def refresh_geometry(
 
 
 def grown_footprints(
-    fleet: Fleet, geoms: Mapping[str, PathGeometry], allowed: float
+    names: Sequence[str | None],
+    offset: FloatArray,
+    radius: FloatArray,
+    geoms: Mapping[str, PathGeometry],
+    allowed: float,
 ) -> dict[str, float]:
     """``CoordinatorConfig.path_deviation``: by how much each robot seen off its path has
-    its footprint grown (robot id -> length): its distance from its path
-    (``fleet.offset``) beyond ``allowed`` radii, rounded up to quarter radii so that a
-    robot drifting a little does not rebuild its geometry every update. Occupants stand
-    where they are reported and are not grown."""
-    step = fleet.radius / 4
-    excess = fleet.offset - allowed * fleet.radius
+    its footprint grown (robot id -> length): its distance from its path (``offset``, by
+    slot, named by ``names``) beyond ``allowed`` times its ``radius``, rounded up to
+    quarter radii so that a robot drifting a little does not rebuild its geometry every
+    update. Occupants stand where they are reported and are not grown."""
+    step = radius / 4
+    excess = offset - allowed * radius
     out: dict[str, float] = {}
     for k in np.flatnonzero(excess > 0).tolist():  # the few robots off their paths
-        rid = fleet.names[k]
+        rid = names[k]
         g = None if rid is None else geoms.get(rid)
         if rid is not None and g is not None and not g.occupant:
             out[rid] = float(step[k] * math.ceil(excess[k] / step[k]))
