@@ -12,8 +12,8 @@ import pytest
 
 import fleetlight as fl
 from fleetlight.core._typing import FloatArray
+from fleetlight.core.episodes import SignalEpisodes
 from fleetlight.core.geometry import cumulative_length
-from fleetlight.service.episodes import SignalEpisodes
 from fleetlight.testing import Follower, _report, check_policy, random_followers
 
 

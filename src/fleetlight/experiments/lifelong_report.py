@@ -28,6 +28,7 @@ import pandas as pd
 
 from fleetlight.experiments.coverage import Coverage
 from fleetlight.experiments.markdown_format import _ci, _diff, _f, _table
+from fleetlight.experiments.markdown_safety import _signals
 from fleetlight.experiments.plan import DECENTRALIZED, System, ordered
 from fleetlight.experiments.stats import mean_ci, paired_bootstrap
 from fleetlight.experiments.store import atomic_write_text
@@ -125,7 +126,8 @@ def _values(g: pd.DataFrame, column: str) -> np.ndarray[Any, np.dtype[np.float64
 def summarise_lifelong(trials: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     """One row per (system, n_robots): ``trials``, ``<metric>_mean/_low/_high`` for each of
     :data:`LIFELONG_METRICS`, ``tasks_completed_mean``, ``mean_task_time_mean``, and totals
-    of contacts by kind, deadlocks and replans (patience and requested)."""
+    of contacts by kind, deadlocks, replans (patience and requested), signal changes, STOP
+    episodes and short STOPs."""
     df = _with_shares(trials)
     rows: list[dict[str, object]] = []
     for (system, n), g in df.groupby(_BY, sort=True):
@@ -156,6 +158,9 @@ def summarise_lifelong(trials: pd.DataFrame, level: float = 0.95) -> pd.DataFram
             "coordinator_deadlocks",
             "replans",
             "requested_replans",
+            "signal_changes",
+            "stop_episodes",
+            "short_stops",
         ):
             v = _values(g, col) if col in g else np.full(len(g), np.nan)
             row[col] = int(np.nansum(v)) if not np.isnan(v).all() else np.nan
@@ -362,6 +367,7 @@ def render_lifelong_markdown(
     lines, systems = _lifelong_header(manifest, trials, summary, coverage)
     lines += _per_fleet_size(summary, systems)
     lines += _against_decentralized(comparison)
+    lines += _signals(summary)
     lines += _lifelong_figures(figure_names)
     lines += _lifelong_method()
     return "\n".join(lines)

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from fleetlight.experiments.claims import ERRATIC_FACTOR, PAPER, RATIO_BAND, Claim, Verdict
+from fleetlight.experiments.claims import ERRATIC_FACTOR, RATIO_BAND, Claim, Verdict
 from fleetlight.experiments.claims import observations as claim_observations
 from fleetlight.experiments.coverage import Coverage, ranges
-from fleetlight.experiments.markdown_format import _ci, _diff, _f, _i, _join, _p, _table
+from fleetlight.experiments.markdown_format import _ci, _diff, _f, _i, _join, _p, _rows, _table
+from fleetlight.experiments.markdown_safety import _safety, _signals
 from fleetlight.experiments.plan import (
     DECENTRALIZED,
     GUIDED,
@@ -24,7 +25,6 @@ from fleetlight.experiments.plan import (
     HYBRID_PRECEDENCE,
     SEED_RULE,
 )
-from fleetlight.experiments.stats import wilson
 
 __all__ = ["FIGURE_CAPTIONS", "render_markdown"]
 
@@ -85,13 +85,6 @@ _VERDICT_MARK = {
     Verdict.DIFFERS: "**differs**",
     Verdict.UNTESTED: "not tested",
 }
-
-
-def _rows(summary: pd.DataFrame) -> dict[tuple[str, int], dict[str, object]]:
-    return {
-        (str(r["system"]), int(r["n_robots"])): {str(k): v for k, v in r.items()}
-        for _, r in summary.iterrows()
-    }
 
 
 def _pair(comparison: pd.DataFrame, a: str, b: str) -> dict[int, dict[str, object]]:
@@ -365,56 +358,6 @@ def _every_system(summary: pd.DataFrame) -> list[str]:
     ]
 
 
-def _safety(summary: pd.DataFrame) -> list[str]:
-    by = _rows(summary)
-    rows = [
-        [
-            str(n),
-            s,
-            _i(r["trials"]),
-            _i(r.get("robot_collisions")),
-            _i(r.get("obstacle_collisions")),
-            _i(r.get("trials_with_robot_contact")),
-            _i(r.get("trials_with_obstacle_contact")),
-        ]
-        for (s, n), r in sorted(by.items(), key=lambda kv: (kv[0][1], kv[0][0]))
-    ]
-    out = ["## Safety: contacts", ""]
-    out += _table(
-        [
-            "Robots",
-            "System",
-            "Runs",
-            "Robot-robot contacts",
-            "Robot-obstacle contacts",
-            "Runs with a robot-robot contact",
-            "Runs with a robot-obstacle contact",
-        ],
-        rows,
-    )
-    out += [""]
-    for s in sorted({s for s, _ in by}):
-        g = summary[summary["system"] == s]
-        runs = int(g["trials"].sum())
-        anyc = int(g["trials_with_collision"].sum())
-        low, high = wilson(anyc, runs)
-        out.append(
-            f"- **{s}**: {runs:,} runs at {ranges(int(n) for n in g['n_robots'])} robots;"
-            f" {_i(g['robot_collisions'].sum())} robot-robot and"
-            f" {_i(g['obstacle_collisions'].sum())} robot-obstacle contacts; runs with any"
-            f" contact: {anyc:,} ({_f(100 * anyc / runs, 2)}%, Wilson 95% CI"
-            f" {_f(100 * low, 2)}-{_f(100 * high, 2)}%)."
-        )
-    out += [
-        "",
-        f"The paper reports {PAPER.collisions} collisions in {PAPER.runs:,} runs. A contact is one"
-        " event: two robots' centres closer than one diameter (robot-robot), or a robot's disc"
-        " over an occupied cell (robot-obstacle), counted once per contact.",
-        "",
-    ]
-    return out
-
-
 def _method(resamples: int) -> list[str]:
     return [
         "## Method",
@@ -485,6 +428,7 @@ def render_markdown(
     out += _paper_per_count(summary, comparison)
     out += _precedence(comparison, systems)
     out += _every_system(summary)
+    out += _signals(summary)
     out += _safety(summary)
     out += _method(resamples)
     return "\n".join(out)

@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
+import pandas as pd
+
 
 def _f(x: object, digits: int = 1) -> str:
     try:
@@ -52,3 +54,11 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
 
 def _join(items: Sequence[object]) -> str:
     return ", ".join(str(i) for i in items) if items else "?"
+
+
+def _rows(summary: pd.DataFrame) -> dict[tuple[str, int], dict[str, object]]:
+    """The summary's rows by (system, robot count)."""
+    return {
+        (str(r["system"]), int(r["n_robots"])): {str(k): v for k, v in r.items()}
+        for _, r in summary.iterrows()
+    }

@@ -137,6 +137,9 @@ _SUMS = (
     "deadlocks",
     "coordinator_deadlocks",
     "requested_replans",
+    "signal_changes",
+    "stop_episodes",
+    "short_stops",
 )
 
 
@@ -163,9 +166,10 @@ def summarise(trials: pd.DataFrame, level: float = 0.95) -> pd.DataFrame:
     """One row per (system, n_robots): ``trials``, ``robots``, ``reached``;
     ``<metric>_mean/_low/_high`` for each of :data:`FIGURE_METRICS` (paper units; success rate
     with the Wilson interval of ``reached / robots``), ``success_rate_sd`` (between trials),
-    ``requested_replans_mean``, totals of contacts by kind, deadlocks, coordinator deadlocks
-    and requested replans, the runs with any contact of each kind, and the largest zone of the
-    point (``zone_size_max``). Metrics a sweep did not record are NaN."""
+    ``requested_replans_mean``, totals of contacts by kind, deadlocks, coordinator
+    deadlocks, requested replans, signal changes, STOP episodes and short STOPs, the runs
+    with any contact of each kind, and the largest zone of the point (``zone_size_max``).
+    Metrics a sweep did not record are NaN."""
     rows: list[dict[str, object]] = []
     if trials.empty:
         return pd.DataFrame(columns=[*_BY, "mode", "policy", "trials"])

@@ -24,8 +24,8 @@ from typing import Protocol
 import numpy as np
 
 from fleetlight.core.coordinator import Coordinator
+from fleetlight.core.episodes import SignalEpisodes
 from fleetlight.core.types import InvalidReport, RobotReport, Signal, SignalMap
-from fleetlight.service.episodes import SignalEpisodes
 from fleetlight.service.health import DEFAULT_METRICS, parse_metrics_address
 from fleetlight.service.notify import SystemdNotifier
 from fleetlight.service.transport import Arrival, Inbox, Refusal, Tick, Transport

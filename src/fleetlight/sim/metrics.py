@@ -147,6 +147,12 @@ class RobotTotals:
     requested_replans: IntArray
     """Replans the coordinator asked for."""
     held_steps: IntArray
+    signal_changes: IntArray
+    """Changes of its signal (STOP to GO or back); the first signal is not a change."""
+    stop_episodes: IntArray
+    """STOPs after a GO, each until the next GO (``fleetlight.core.episodes``)."""
+    short_stops: IntArray
+    """STOP episodes that ended within a second (pulses)."""
 
 
 def trial_result(
@@ -190,6 +196,9 @@ def trial_result(
                 stop_time=int(totals.held_steps[i]) * dt,
                 min_separation=float(contacts.min_separation[i]),
                 requested_replans=int(totals.requested_replans[i]),
+                signal_changes=int(totals.signal_changes[i]),
+                stop_episodes=int(totals.stop_episodes[i]),
+                short_stops=int(totals.short_stops[i]),
             )
         )
     n = len(records)
@@ -216,4 +225,7 @@ def trial_result(
         requested_replans=sum(r.requested_replans for r in records),
         coordinator_deadlocks=coordinator_deadlocks,
         max_zone_robots=max_zone_robots,
+        signal_changes=sum(r.signal_changes for r in records),
+        stop_episodes=sum(r.stop_episodes for r in records),
+        short_stops=sum(r.short_stops for r in records),
     )

@@ -53,6 +53,12 @@ class RobotRecord:
     """Smallest centre distance to any other robot minus both radii (cells); inf if alone."""
     requested_replans: int = 0
     """Replans the coordinator asked of this robot (deadlock repair); not in ``replans``."""
+    signal_changes: int = 0
+    """Changes of its signal (its first signal is not one)."""
+    stop_episodes: int = 0
+    """STOPs after a GO, each until the next GO (a STOP before its first GO is not one)."""
+    short_stops: int = 0
+    """STOP episodes that ended within a second: pulses, a jerk on a real robot."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -88,6 +94,12 @@ class TrialResult:
     """Deadlocks the coordinator found in its waits-for graph (each one repaired)."""
     max_zone_robots: int = 0
     """Most robots in one zone at any update (0 without a coordinator)."""
+    signal_changes: int = 0
+    """Signal changes of all robots (``RobotRecord.signal_changes``), while not at their goal."""
+    stop_episodes: int = 0
+    """STOP episodes of all robots (``RobotRecord.stop_episodes``)."""
+    short_stops: int = 0
+    """STOP episodes that ended within a second, all robots (``RobotRecord.short_stops``)."""
     config: dict[str, Any] = field(default_factory=dict)
     """The exact SimConfig and coordinator config, as nested dicts."""
     scenario: dict[str, Any] = field(default_factory=dict)

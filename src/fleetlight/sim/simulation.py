@@ -32,7 +32,8 @@ from collections.abc import Callable, Collection, Mapping
 import numpy as np
 
 from fleetlight.core import Coordinator, CoordinatorConfig, Signal, Zone
-from fleetlight.core._typing import Box, FloatArray
+from fleetlight.core._typing import Box, FloatArray, IntArray
+from fleetlight.core.episodes import SignalEpisodes
 from fleetlight.core.guidance import GuidanceConfig, TrafficField
 from fleetlight.nav import DWA, MoveCosts, path_length
 from fleetlight.sim.config import SimConfig
@@ -184,6 +185,7 @@ class Simulation(_RobotNavigation):
         self._stuck = np.zeros(n, dtype=np.int64)
         self._held = np.zeros(n, dtype=np.bool_)
         self._held_steps = np.zeros(n, dtype=np.int64)
+        self._episodes = SignalEpisodes()
         self._signals: Mapping[str, Signal] = {}
         self._views: tuple[RobotView, ...] | None = None
         self._max_steps = _steps(cfg.timeout if duration is None else duration, cfg.dt)
@@ -326,6 +328,7 @@ class Simulation(_RobotNavigation):
                 replans=self._patience_replans.copy(),
                 requested_replans=self._requested_replans.copy(),
                 held_steps=self._held_steps.copy(),
+                **self._steadiness(),
             ),
             contacts=self._contacts,
             deadlocks=self._deadlocks.events,
@@ -352,6 +355,7 @@ class Simulation(_RobotNavigation):
                 & ~self._disobey
             )
             self._held_steps += self._held
+            self._observe_signals()
             self._views = None  # they carry the signals
             return
         if self._coordinator is None:
@@ -391,8 +395,29 @@ class Simulation(_RobotNavigation):
             & ~self._disobey
         )
         self._held_steps += self._held
+        self._observe_signals()
         if clock:
             self.phase_times["coordination"] += clock() - t0
+
+    def _observe_signals(self) -> None:
+        """Count the signal changes, STOP episodes and short STOP pulses of the robots not
+        at their goal (a robot there is an occupant, told STOP for good: not an episode)."""
+        reached, index = self._reached, self._index_of
+        self._episodes.observe(
+            {rid: s for rid, s in self._signals.items() if not reached[index[rid]]}, self.t
+        )
+
+    def _steadiness(self) -> dict[str, IntArray]:
+        """Per robot, by index: signal changes, STOP episodes, STOP pulses under a second."""
+        e = self._episodes
+        return {
+            name: np.array([counts.get(rid, 0) for rid in self._ids], dtype=np.int64)
+            for name, counts in (
+                ("signal_changes", e.changes),
+                ("stop_episodes", e.episodes),
+                ("short_stops", e.short),
+            )
+        }
 
     def replan(self, robot_id: str, avoid: tuple[Box, ...]) -> None:
         """A coordinator's replan request reaching robot ``robot_id`` from elsewhere (a
