@@ -17,6 +17,7 @@ LATER_FIELDS: dict[str, Any] = {
     "latch_replans": False,
     "queue_held": False,
     "path_deviation": None,
+    "min_stop": None,
 }
 """Fields added after the committed studies, with their defaults (see ``to_dict``)."""
 
@@ -105,6 +106,13 @@ class CoordinatorConfig:
     stop one ``reaction_time`` later.
     ``None``: asked and broken once held, as in the committed studies; ``fleetlight
     serve`` uses 1.0."""
+    min_stop: float | None = None
+    """Seconds: a robot told STOP stays told STOP at least this long, as a traffic signal
+    keeps a minimum red (``fleetlight.core.min_stop``). A STOP lifted a few tenths of a
+    second after it was given (a leader clearing a crossing just after its follower
+    reached its hold point) is a jerk on a real robot; this makes it a stand and one
+    start. It only ever holds longer. ``None``: as in the committed studies;
+    ``fleetlight serve`` uses 1.0."""
     stop_grace: float | None = 0.3
     """Seconds after a STOP, on top of ``reaction_time``, within which a robot must be
     seen braking (its reported speed falling, its travel within its stopping distance;
@@ -181,6 +189,7 @@ class CoordinatorConfig:
             "stop_grace",
             "release_time",
             "ask_ahead",
+            "min_stop",
         ):
             v = getattr(self, name)
             if v is not None and not v > 0:

@@ -27,10 +27,11 @@ from typing import Any
 import numpy as np
 
 from fleetlight.core._typing import FloatArray
-from fleetlight.core.accept import Tracked, accept
+from fleetlight.core.accept import accept
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict
+from fleetlight.core.min_stop import keep_stopped
 from fleetlight.core.obedience import hold_partners, watch_stops
 from fleetlight.core.paths import (
     TimedPath,
@@ -44,7 +45,7 @@ from fleetlight.core.precedence import Pair, PrecedencePolicy
 from fleetlight.core.queues import Fleet
 from fleetlight.core.resolution import ResolutionPolicy, ZoneQueue, policy_from_name
 from fleetlight.core.state import CoordinatorState, Snapshot
-from fleetlight.core.static_zones import StaticZone, StaticZoneState, Visitor, resolve_static
+from fleetlight.core.static_zones import StaticZone, StaticZoneState, resolve_static_zones
 from fleetlight.core.types import (
     Deadlock,
     InvalidReport,
@@ -234,7 +235,15 @@ class Coordinator:
         # 6. signals
         signals = {rid: Signal.STOP if rid in stop else Signal.GO for rid in sorted(robots)}
         zones = list(outcome.zones)
-        zones.extend(self._resolve_static(robots, signals))
+        if self.static_zones:
+            reps = {rid: t.report for rid, t in robots.items()}
+            held, views = resolve_static_zones(self.static_zones, st.static, reps)
+            signals.update(dict.fromkeys(held, Signal.STOP))
+            zones.extend(views)
+        if cfg.min_stop is not None:
+            signals, st.stopped_since = keep_stopped(
+                signals, st.stopped_since, now=now, min_stop=cfg.min_stop
+            )
         asked, deadlocks = self._asked_now(outcome.replans, outcome.deadlocks, now)
         points = self._critical_points(outcome.critical, signals)
         result = SignalMap(
@@ -459,35 +468,6 @@ class Coordinator:
         t = float(clock())
         self.stage_times[stage] += t - since
         return t
-
-    def _resolve_static(
-        self, robots: Mapping[str, Tracked], signals: dict[str, Signal]
-    ) -> list[Zone]:
-        if not self.static_zones:
-            return []
-        ids = sorted(robots)
-        reps = {rid: robots[rid].report for rid in ids}
-        xy = np.array([reps[r].position for r in ids]).reshape(-1, 2)
-        views = []
-        for z in self.static_zones:
-            inside_, near = z.contains(xy)
-            visitors = [
-                Visitor(
-                    robot_id=ids[i],
-                    stamp=reps[ids[i]].stamp,
-                    intent=reps[ids[i]].intent,
-                    inside=bool(inside_[i]),
-                )
-                for i in np.flatnonzero(near).tolist()
-            ]
-            sig, self.state.static[z.zone_id], view = resolve_static(
-                z, self.state.static[z.zone_id], visitors
-            )
-            for rid, s in sig.items():
-                if s is Signal.STOP:
-                    signals[rid] = Signal.STOP
-            views.append(view)
-        return views
 
 
 def _decel(report: RobotReport, config: CoordinatorConfig) -> float:

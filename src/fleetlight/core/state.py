@@ -96,6 +96,8 @@ class CoordinatorState:
     """Arrival-time tables of robots that report their own (one per report)."""
     watches: dict[str, StopWatch] = field(default_factory=dict)
     """Robots told STOP, watched for obedience."""
+    stopped_since: dict[str, float] = field(default_factory=dict)
+    """``min_stop``: when each robot told STOP was first told it, this time."""
     static: dict[int | str, StaticZoneState] = field(default_factory=dict)
     """Each pre-defined intersection's first-come-first-served state."""
     last: Snapshot = field(default_factory=Snapshot)

@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 
 from fleetlight.core._typing import Box
-from fleetlight.core.types import Signal, Zone
+from fleetlight.core.types import RobotReport, Signal, Zone
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -120,3 +120,31 @@ def resolve_static(
         static=True,
     )
     return out, StaticZoneState(arrivals=arrivals, granted=frozenset(granted)), view
+
+
+def resolve_static_zones(
+    zones: Sequence[StaticZone],
+    states: dict[int | str, StaticZoneState],
+    reports: Mapping[str, RobotReport],
+) -> tuple[set[str], list[Zone]]:
+    """One update of every static zone, from every robot's last report: the robots to
+    hold, and each zone as a :class:`Zone`; ``states`` (by zone id) is updated in place."""
+    ids = sorted(reports)
+    xy = np.array([reports[r].position for r in ids]).reshape(-1, 2)
+    held: set[str] = set()
+    views = []
+    for z in zones:
+        inside, near = z.contains(xy)
+        visitors = [
+            Visitor(
+                robot_id=ids[i],
+                stamp=reports[ids[i]].stamp,
+                intent=reports[ids[i]].intent,
+                inside=bool(inside[i]),
+            )
+            for i in np.flatnonzero(near).tolist()
+        ]
+        signals, states[z.zone_id], view = resolve_static(z, states[z.zone_id], visitors)
+        held.update(rid for rid, s in signals.items() if s is Signal.STOP)
+        views.append(view)
+    return held, views
