@@ -94,6 +94,7 @@ nav:
       - The paper's protocol: results/paper-protocol.md
       - Its report: results/paper-protocol/report.md
       - Safety sweep: results/safety.md
+      - Steady signals, paper world report: results/signals/steady/report.md
       - Warehouse study: results/warehouse.md
       - Warehouse report: results/warehouse/report.md
       - Cross-dock report: results/crossdock/report.md
