@@ -71,7 +71,8 @@ def print_lifelong(summary: dict[str, Any], system: str) -> None:
         f"{system}, {s['n_robots']} robots, seed {s['seed']}, lifelong for {s['duration']:g} s:"
         f" {s['tasks_completed']} tasks completed ({s['throughput_per_hour']:.0f} per hour),"
         f" {s['tasks_in_progress']} in progress; task time mean {secs(s['mean_task_time'])},"
-        f" p95 {secs(s['p95_task_time'])}; STOP time {s['stop_time']:.1f} s (all robots);"
+        f" p95 {secs(s['p95_task_time'])}; STOP time {s['stop_time']:.1f} s (all robots),"
+        f" STOP episodes {s.get('stop_episodes', 0)} ({s.get('short_stops', 0)} under 1 s);"
         f" patience replans {s['replans']}, requested replans {s['requested_replans']};"
         f" deadlock events {s['deadlocks']}; contacts {s['robot_collisions']} robot-robot,"
         f" {s['obstacle_collisions']} robot-obstacle; {s['steps']} steps"
@@ -120,7 +121,12 @@ def print_trial(result: TrialResult, dt: float, system: str, *, wire: bool = Fal
     )
     reached = sum(r.reached for r in result.robots)
     makespan = "-" if result.makespan is None else f"{result.makespan:.1f} s"
-    coordinator = (
+    episodes = (
+        f", STOP episodes {result.stop_episodes} ({result.short_stops} under 1 s)"
+        if coordinated
+        else ""
+    )
+    coordinator = episodes + (
         f", requested replans {result.requested_replans}, coordinator deadlocks"
         f" {result.coordinator_deadlocks}, largest zone {result.max_zone_robots} robots"
         if coordinated and not wire
