@@ -154,7 +154,11 @@ def test_the_spatial_hash_finds_what_the_sorted_grid_finds(tiny_thresholds: None
         qi, di = grid.probe(seg, query)
         from fleetlight.core.conflicts import within_reach
 
-        got = set(zip(*(x.tolist() for x in within_reach(seg, qi, di)[:2]), strict=True))
+        near = within_reach(seg, qi, di)
+        got = set(zip(*(x.tolist() for x in near[:2]), strict=True))
+        # the fused kernel keeps the same pairs, in the same order, with the same figures
+        for fused, ref in zip(grid.near(seg, query), near, strict=True):
+            assert np.array_equal(fused, ref)
         compact = SegmentTable([g for g in _as_geoms(seg)])
         ref_q = np.flatnonzero(compact.owner == k)
         rq, rd, *_ = near_segment_pairs(compact, ref_q)

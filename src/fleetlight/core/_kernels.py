@@ -349,6 +349,68 @@ def hash_probe(
 
 
 @njit
+def hash_near(
+    kx: IntArray,
+    ky: IntArray,
+    used: BoolArray,
+    head: IntArray,
+    nxt: IntArray,
+    query: IntArray,
+    cx: IntArray,
+    cy: IntArray,
+    owner: IntArray,
+    radius: FloatArray,
+    a: FloatArray,
+    b: FloatArray,
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`hash_probe`, then ``near_pairs.within_reach`` on its candidates, in one pass
+    that keeps only the pairs within reach: (query row, row, distance, s, t), in the same
+    order, without the candidate arrays (ten times the pairs kept)."""
+    none = np.empty(0, dtype=np.int64)
+    cap = _probe(kx, ky, used, head, nxt, query, cx, cy, none, none, False)
+    qs = np.empty(cap, dtype=np.int64)
+    ds = np.empty(cap, dtype=np.int64)
+    dist = np.empty(cap)
+    ss = np.empty(cap)
+    ts = np.empty(cap)
+    k = 0
+    for m in range(len(query)):
+        q = query[m]
+        oq = owner[q]
+        ax, ay, bx, by = a[q, 0], a[q, 1], b[q, 0], b[q, 1]
+        qx0, qx1 = min(ax, bx), max(ax, bx)
+        qy0, qy1 = min(ay, by), max(ay, by)
+        for dx in range(-1, 2):
+            for dy in range(-1, 2):
+                h = _slot(kx, ky, used, cx[m] + dx, cy[m] + dy)
+                if not used[h]:
+                    continue
+                r = head[h]
+                while r >= 0:
+                    od = owner[r]
+                    if od != oq:
+                        reach = radius[oq] + radius[od]
+                        cx0, cx1 = a[r, 0], b[r, 0]
+                        cy0, cy1 = a[r, 1], b[r, 1]
+                        if (
+                            qx0 - reach < max(cx0, cx1)
+                            and min(cx0, cx1) - reach < qx1
+                            and qy0 - reach < max(cy0, cy1)
+                            and min(cy0, cy1) - reach < qy1
+                        ):
+                            d, s, t = segment_closest(ax, ay, bx, by, cx0, cy0, cx1, cy1)
+                            if d < reach:
+                                qs[k] = q
+                                ds[k] = r
+                                dist[k] = d
+                                ss[k] = s
+                                ts[k] = t
+                                k += 1
+                    r = nxt[r]
+    return qs[:k].copy(), ds[:k].copy(), dist[:k].copy(), ss[:k].copy(), ts[:k].copy()
+
+
+@njit
 def holds(
     lead: IntArray,
     a: IntArray,

@@ -118,6 +118,20 @@ _RUN_SEGMENTS = 4
 """Longest conflict region, in path segments (each at most a radius long)."""
 
 
+def _pair_order(rank_a: IntArray, rank_b: IntArray, ia: IntArray, ib: IntArray) -> IntArray:
+    """The order of entries by pair (a's id rank, then b's), then a's segment along a's
+    path, then b's: ``np.lexsort((ib, ia, rank_b, rank_a))``, by one sort of a combined
+    key when it fits in 63 bits (several times faster; the keys are distinct, so the
+    order is the same)."""
+    if len(ia) == 0:
+        return np.zeros(0, dtype=np.int64)
+    n = int(max(rank_a.max(), rank_b.max())) + 1
+    m = int(max(ia.max(), ib.max())) + 1
+    if (n * m) ** 2 >= 2**63:
+        return np.lexsort((ib, ia, rank_b, rank_a))
+    return np.argsort(((rank_a * n + rank_b) * m + ia) * m + ib)
+
+
 def _points_at(g: PathGeometry, s0: FloatArray, s1: FloatArray) -> tuple[FloatArray, FloatArray]:
     """The points at arc lengths ``s0`` and ``s1`` along ``g`` ((m, 2) each)."""
     pts, cum = g.points, g.cum
@@ -281,8 +295,9 @@ class ConflictIndex:
 
     def _add_entries(self, changed: Sequence[str], query: IntArray) -> None:
         """Entries of every pair with a changed robot, in one vectorised pass over all
-        changed segments (``query``, their rows) at once: candidates from the spatial
-        hash, kept where within reach (:func:`within_reach`)."""
+        changed segments (``query``, their rows) at once: the pairs within reach, from
+        the spatial hash (``SpatialHash.near``, :func:`within_reach` on its candidates in
+        one kernel pass)."""
         seg = self.segments
         n = self.n_slots
         is_changed = np.zeros(n, dtype=bool)
@@ -291,7 +306,7 @@ class ConflictIndex:
         # in chunks of query rows, so that a fleet's first update (every path new) never
         # holds every candidate pair of the fleet at once
         found = [
-            within_reach(seg, *self._hash.probe(seg, query[i : i + _QUERY_CHUNK]))
+            self._hash.near(seg, query[i : i + _QUERY_CHUNK])
             for i in range(0, len(query), _QUERY_CHUNK)
         ]
         qi, di, _, sq, sd = (np.concatenate(x) for x in zip(*found, strict=True))
@@ -308,8 +323,9 @@ class ConflictIndex:
         ta = np.where(flip, sd, sq)  # closest-point parameter along each segment
         tb = np.where(flip, sq, sd)
         a_slot, b_slot = seg.owner[ga], seg.owner[gb]
-        # rows of one robot are one block in path order: sorting by row is path order
-        order = np.lexsort((gb, ga, rank[b_slot], rank[a_slot]))
+        # rows of one robot are one block in path order: a row's index in it is path order
+        ia = ga - seg.starts[a_slot]
+        order = _pair_order(rank[a_slot], rank[b_slot], ia, gb - seg.starts[b_slot])
         ga, gb, ta, tb = ga[order], gb[order], ta[order], tb[order]
         a_slot, b_slot = a_slot[order], b_slot[order]
         sa_, sb_ = seg.a[ga], seg.b[ga]
@@ -320,7 +336,7 @@ class ConflictIndex:
         self._entries.append(
             a_slot,
             b_slot,
-            ga - seg.starts[a_slot],
+            ia[order],
             {
                 "sa": c0[ga] + ta * (c1[ga] - c0[ga]),
                 "sb": c0[gb] + tb * (c1[gb] - c0[gb]),

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from fleetlight.core import _kernels
-from fleetlight.core._typing import IntArray
+from fleetlight.core._typing import FloatArray, IntArray
 from fleetlight.core.segments import SegmentTable
 
 _HEADROOM = 1.25
@@ -129,6 +129,31 @@ class SpatialHash:
         cx, cy = self._keys(seg, query)
         return _kernels.hash_probe(
             self._kx, self._ky, self._used, self._head, self._nxt, query, cx, cy
+        )
+
+    def near(
+        self, seg: SegmentTable, query: IntArray
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray]:
+        """``near_pairs.within_reach(seg, *self.probe(seg, query))`` in one kernel pass:
+        the pairs (query row, row) of two robots within reach, with their distances and
+        closest-point parameters, in the same order."""
+        if len(query) == 0 or self.cell == 0.0:
+            zi, zf = np.zeros(0, dtype=np.int64), np.zeros(0)
+            return zi, zi, zf, zf, zf
+        cx, cy = self._keys(seg, query)
+        return _kernels.hash_near(
+            self._kx,
+            self._ky,
+            self._used,
+            self._head,
+            self._nxt,
+            query,
+            cx,
+            cy,
+            seg.owner,
+            seg.radius,
+            seg.a,
+            seg.b,
         )
 
 
