@@ -547,3 +547,22 @@ def test_the_tile_components_kernel_equals_numpy() -> None:
     got = _kernels.tile_components(lo, hi, tile_of)
     assert np.array_equal(got, clustering.tile_components_reference(lo, hi, tile_of))
     assert 1 < len(np.unique(got)) < 600
+
+
+def test_entries_are_ordered_as_lexsort_orders_them_whichever_sort_is_used() -> None:
+    from fleetlight.core.conflicts import _pair_order
+
+    rng = np.random.default_rng(5)
+    rows = 5_000
+    # entries are distinct (one per segment pair): a combined key first, n = 7, m = 30
+    n, m = 7, 30
+    key = rng.choice(n * n * m * m, rows, replace=False)
+    ra, rb, ia, ib = key // (n * m * m), key // (m * m) % n, key // m % m, key % m
+    assert np.array_equal(_pair_order(ra, rb, ia, ib), np.lexsort((ib, ia, rb, ra)))
+    # then past 63 bits (n = 3,000,000, m = 2,000): lexsort itself
+    n, m = 3_000_000, 2_000
+    ra, rb = rng.integers(0, n, rows), rng.integers(0, n, rows)
+    pairs = rng.choice(m * m, rows, replace=False)
+    ia, ib = pairs // m, pairs % m
+    assert np.array_equal(_pair_order(ra, rb, ia, ib), np.lexsort((ib, ia, rb, ra)))
+    assert len(_pair_order(*(np.zeros(0, dtype=np.int64),) * 4)) == 0

@@ -365,7 +365,7 @@ def hash_near(
 ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray]:
     """:func:`hash_probe`, then ``near_pairs.within_reach`` on its candidates, in one pass
     that keeps only the pairs within reach: (query row, row, distance, s, t), in the same
-    order, without the candidate arrays (ten times the pairs kept)."""
+    order, without materialising the candidates (about ten times as many as are kept)."""
     none = np.empty(0, dtype=np.int64)
     cap = _probe(kx, ky, used, head, nxt, query, cx, cy, none, none, False)
     qs = np.empty(cap, dtype=np.int64)
