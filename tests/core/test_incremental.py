@@ -550,7 +550,7 @@ def test_the_tile_components_kernel_equals_numpy() -> None:
 
 
 def test_entries_are_ordered_as_lexsort_orders_them_whichever_sort_is_used() -> None:
-    from fleetlight.core.conflicts import _pair_order
+    from fleetlight.core.entries import pair_order as _pair_order
 
     rng = np.random.default_rng(5)
     rows = 5_000

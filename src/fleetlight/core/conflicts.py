@@ -26,7 +26,7 @@ import numpy as np
 from fleetlight.core import _kernels
 from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
-from fleetlight.core.entries import EntryTable
+from fleetlight.core.entries import EntryTable, pair_order
 from fleetlight.core.geometry import point_segment
 from fleetlight.core.near_pairs import near_segment_pairs, within_reach
 from fleetlight.core.paths import PathGeometry, TimeTables
@@ -116,20 +116,6 @@ _QUERY_CHUNK = 16384
 """Query rows probed at once when entries are added."""
 _RUN_SEGMENTS = 4
 """Longest conflict region, in path segments (each at most a radius long)."""
-
-
-def _pair_order(rank_a: IntArray, rank_b: IntArray, ia: IntArray, ib: IntArray) -> IntArray:
-    """The order of entries by pair (a's id rank, then b's), then a's segment along a's
-    path, then b's: ``np.lexsort((ib, ia, rank_b, rank_a))``, by one sort of a combined
-    key when it fits in 63 bits (several times faster; the keys are distinct, so the
-    order is the same)."""
-    if len(ia) == 0:
-        return np.zeros(0, dtype=np.int64)
-    n = int(max(rank_a.max(), rank_b.max())) + 1
-    m = int(max(ia.max(), ib.max())) + 1
-    if (n * m) ** 2 >= 2**63:
-        return np.lexsort((ib, ia, rank_b, rank_a))
-    return np.argsort(((rank_a * n + rank_b) * m + ia) * m + ib)
 
 
 def _points_at(g: PathGeometry, s0: FloatArray, s1: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -325,7 +311,7 @@ class ConflictIndex:
         a_slot, b_slot = seg.owner[ga], seg.owner[gb]
         # rows of one robot are one block in path order: a row's index in it is path order
         ia = ga - seg.starts[a_slot]
-        order = _pair_order(rank[a_slot], rank[b_slot], ia, gb - seg.starts[b_slot])
+        order = pair_order(rank[a_slot], rank[b_slot], ia, gb - seg.starts[b_slot])
         ga, gb, ta, tb = ga[order], gb[order], ta[order], tb[order]
         a_slot, b_slot = a_slot[order], b_slot[order]
         sa_, sb_ = seg.a[ga], seg.b[ga]

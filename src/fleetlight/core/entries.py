@@ -254,4 +254,18 @@ class EntryTable:
         self._of_slot = {s: {int(new_id[g]) for g in gs} for s, gs in self._of_slot.items()}
 
 
-__all__ = ["EntryTable"]
+def pair_order(rank_a: IntArray, rank_b: IntArray, ia: IntArray, ib: IntArray) -> IntArray:
+    """The order of entries by pair (a's id rank, then b's), then a's segment along a's
+    path, then b's: ``np.lexsort((ib, ia, rank_b, rank_a))``, by one sort of a combined
+    key when it fits in 63 bits (several times faster; the keys are distinct, so the
+    order is the same)."""
+    if len(ia) == 0:
+        return np.zeros(0, dtype=np.int64)
+    n = int(max(rank_a.max(), rank_b.max())) + 1
+    m = int(max(ia.max(), ib.max())) + 1
+    if (n * m) ** 2 >= 2**63:
+        return np.lexsort((ib, ia, rank_b, rank_a))
+    return np.argsort(((rank_a * n + rank_b) * m + ia) * m + ib)
+
+
+__all__ = ["EntryTable", "pair_order"]
