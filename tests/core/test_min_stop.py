@@ -4,16 +4,14 @@ still holds under both policies."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 import fleetlight as fl
-from fleetlight.core.episodes import SignalEpisodes
-from fleetlight.core.geometry import cumulative_length
 from fleetlight.core.min_stop import keep_stopped
 from fleetlight.sim import Scenario
 from fleetlight.sim.simulation import run
-from fleetlight.testing import _report, check_policy, random_followers
+from fleetlight.testing import check_policy
+from tests.core.test_release import fleet_episodes
 
 GO, STOP = fl.Signal.GO, fl.Signal.STOP
 
@@ -35,36 +33,10 @@ def test_a_stop_is_kept_until_it_is_old_enough_and_never_made_up() -> None:
     assert since == {}
 
 
-def _episodes(config: fl.CoordinatorConfig, cases: int = 25) -> SignalEpisodes:
-    """STOP episodes of ideal followers (GO: speed up, STOP: brake) over random fleets."""
-    episodes = SignalEpisodes()
-    for case in range(cases):
-        rng = np.random.default_rng([0, case])
-        fleet = random_followers(rng, int(rng.integers(2, 9)))
-        coord = fl.Coordinator(config)
-        cums = [cumulative_length(f.path) for f in fleet]
-        s, v = np.zeros(len(fleet)), np.zeros(len(fleet))
-        for step in range(150):
-            t = step * 0.1
-            reports = [
-                _report(f, c, float(s[i]), float(v[i]), t)
-                for i, (f, c) in enumerate(zip(fleet, cums, strict=True))
-            ]
-            signals = coord.update(reports, now=t)
-            episodes.observe({f"{case}/{r}": x for r, x in signals.items()}, t)
-            for i, f in enumerate(fleet):
-                go = signals[f.robot_id] is GO
-                v[i] = (
-                    min(f.max_speed, v[i] + f.decel * 0.1) if go else max(0.0, v[i] - f.decel * 0.1)
-                )
-                s[i] = min(float(cums[i][-1]), s[i] + v[i] * 0.1)
-    return episodes
-
-
 @pytest.mark.slow
 def test_no_stop_episode_of_ideal_followers_is_shorter_than_the_minimum() -> None:
-    before = _episodes(fl.CoordinatorConfig(policy="precedence"))
-    after = _episodes(fl.CoordinatorConfig(policy="precedence", min_stop=1.0))
+    before = fleet_episodes(fl.CoordinatorConfig(policy="precedence"))
+    after = fleet_episodes(fl.CoordinatorConfig(policy="precedence", min_stop=1.0))
     assert before.total_short >= 5  # the fleets do pulse without it
     assert after.total_short == 0
     assert after.total_episodes > 0

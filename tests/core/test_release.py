@@ -17,14 +17,14 @@ from fleetlight.core.geometry import cumulative_length
 from fleetlight.testing import Follower, _report, check_policy, random_followers
 
 
-def _episodes(release_time: float | None, cases: int = 25) -> SignalEpisodes:
-    """STOP episodes of ideal followers (GO: speed up, STOP: brake) over random fleets."""
+def fleet_episodes(config: fl.CoordinatorConfig, cases: int = 25) -> SignalEpisodes:
+    """STOP episodes of ideal followers (GO: speed up, STOP: brake) over random fleets
+    under ``config`` (also used by ``test_min_stop``)."""
     episodes = SignalEpisodes()
     for case in range(cases):
         rng = np.random.default_rng([0, case])
         fleet = random_followers(rng, int(rng.integers(2, 9)))
-        cfg = fl.CoordinatorConfig(policy="precedence", release_time=release_time)
-        coord = fl.Coordinator(cfg)
+        coord = fl.Coordinator(config)
         cums = [cumulative_length(f.path) for f in fleet]
         s, v = np.zeros(len(fleet)), np.zeros(len(fleet))
         for step in range(150):
@@ -48,7 +48,8 @@ def _episodes(release_time: float | None, cases: int = 25) -> SignalEpisodes:
 
 @pytest.mark.slow
 def test_hysteresis_removes_most_short_stop_pulses() -> None:
-    before, after = _episodes(None), _episodes(1.0)
+    before = fleet_episodes(fl.CoordinatorConfig(policy="precedence"))
+    after = fleet_episodes(fl.CoordinatorConfig(policy="precedence", release_time=1.0))
     assert before.total_short >= 15  # the fleets do pulse without it
     assert after.total_short <= 0.3 * before.total_short
     assert after.total_episodes < before.total_episodes

@@ -297,8 +297,9 @@ class ConflictIndex:
         ]
         qi, di, _, sq, sd = (np.concatenate(x) for x in zip(*found, strict=True))
         oq, od = seg.owner[qi], seg.owner[di]
-        # a pair of two changed robots is found from both sides: keep it once
-        keep = (oq != od) & ~(is_changed[od] & (rank[od] < rank[oq]))
+        # (pairs of two robots only) a pair of two changed robots is found from both
+        # sides: keep it once
+        keep = ~(is_changed[od] & (rank[od] < rank[oq]))
         qi, di, sq, sd, oq, od = qi[keep], di[keep], sq[keep], sd[keep], oq[keep], od[keep]
         if qi.size == 0:
             return

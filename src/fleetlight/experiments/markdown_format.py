@@ -10,19 +10,21 @@ from collections.abc import Mapping, Sequence
 import pandas as pd
 
 
-def _f(x: object, digits: int = 1) -> str:
+def _number(x: object) -> float:
+    """``x`` as a float; NaN for a missing or non-numeric value."""
     try:
-        v = float(x)  # type: ignore[arg-type]
+        return float(x)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        return "n/a"
+        return math.nan
+
+
+def _f(x: object, digits: int = 1) -> str:
+    v = _number(x)
     return "n/a" if math.isnan(v) else f"{v:.{digits}f}"
 
 
 def _i(x: object) -> str:
-    try:
-        v = float(x)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return "n/a"
+    v = _number(x)
     return "n/a" if math.isnan(v) else f"{int(v):,}"
 
 

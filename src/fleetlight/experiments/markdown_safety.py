@@ -9,7 +9,7 @@ import pandas as pd
 
 from fleetlight.experiments.claims import PAPER
 from fleetlight.experiments.coverage import ranges
-from fleetlight.experiments.markdown_format import _f, _i, _rows, _table
+from fleetlight.experiments.markdown_format import _f, _i, _number, _rows, _table
 from fleetlight.experiments.plan import DECENTRALIZED
 from fleetlight.experiments.stats import wilson
 
@@ -25,7 +25,7 @@ def _signals(summary: pd.DataFrame) -> list[str]:
         episodes, short = _number(r.get("stop_episodes")), _number(r.get("short_stops"))
         if math.isnan(episodes):
             continue
-        runs = float(_number(r["trials"]))
+        runs = _number(r["trials"])
         share = 100 * short / episodes if episodes > 0 else math.nan
         rows.append(
             [
@@ -62,13 +62,6 @@ def _signals(summary: pd.DataFrame) -> list[str]:
         " resume to an AGV.",
         "",
     ]
-
-
-def _number(x: object) -> float:
-    try:
-        return float(x)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def _safety(summary: pd.DataFrame) -> list[str]:
