@@ -15,7 +15,7 @@ import fleetlight as fl
 from fleetlight.core import _kernels, clustering, entries, regions, segments
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.arrival import NominalSpeedArrival
-from fleetlight.core.conflicts import ConflictIndex, near_segment_pairs
+from fleetlight.core.conflicts import ConflictIndex, _segments_near, near_segment_pairs
 from fleetlight.core.entries import EntryTable
 from fleetlight.core.geometry import cumulative_length, point_segment, segment_segment
 from fleetlight.core.passing import PairTable, holds, holds_reference
@@ -404,6 +404,35 @@ def test_the_point_kernels_equal_point_segment() -> None:
         else:
             k = int(np.argmin(np.where(ahead, d, np.inf)))
             assert got == (d[k], arc[k])
+
+
+def test_the_segments_near_kernel_equals_numpy() -> None:
+    """Latch carrying's route test: the kernel (boxes first, first hit ends the row)
+    gives the numpy reference's answer, on routes that follow, cross or leave the old
+    one, and at distances equal to a pair's exact gap (where the box test must not
+    decide)."""
+    rng = np.random.default_rng(12)
+    for trial in range(300):
+        k = int(rng.integers(1, 30))
+        b = np.cumsum(rng.uniform(-1, 1, (k + 1, 2)), axis=0) + rng.uniform(0, 50, 2)
+        b0, b1 = b[:-1], b[1:]
+        m = int(rng.integers(0, 30))
+        if trial % 3 == 0:  # the old route, shifted a little: mostly near
+            a = b[: min(m, k) + 1] + rng.normal(0, 0.3, (min(m, k) + 1, 2))
+        else:  # a route of its own, crossing or far
+            a = np.cumsum(rng.uniform(-1, 1, (m + 1, 2)), axis=0) + rng.uniform(0, 50, 2)
+        a0, a1 = a[:-1], a[1:]
+        for distance in (0.0, 0.3, float(rng.uniform(0, 3))):
+            want = _segments_near(a0, a1, b0, b1, distance)
+            got = _kernels.segments_near(a0, a1, b0, b1, distance)
+            assert got.dtype == bool
+            assert got.tolist() == want.tolist()
+        if len(a0):  # a distance that is one pair's exact gap: a tie the boxes must pass
+            d, _ = point_segment(a0[:, None], b0[None], b1[None])
+            tie = float(d.min())
+            want = _segments_near(a0, a1, b0, b1, tie)
+            assert _kernels.segments_near(a0, a1, b0, b1, tie).tolist() == want.tolist()
+            assert want.any()
 
 
 def test_the_points_at_kernel_equals_point_at_bit_for_bit() -> None:

@@ -16,7 +16,9 @@ two agree bit for bit:
 * :func:`segment_closest` and its users :func:`segment_rows` (near segment pairs) and
   :func:`future_hits` (the paper queues' future paths) - ``geometry.segment_segment``
   per pair; :func:`blocks_ahead` and :func:`block_min_distance` - "stands in the way"
-  tests; :func:`tile_components` - precedence zones within a tile.
+  tests; :func:`tile_components` - precedence zones within a tile;
+* :func:`segments_near` - whether a replanned path takes a latched stretch's route
+  (``conflicts._segments_near``, for ``ConflictIndex`` carrying latches).
 
 The kernels and their references are compared in ``tests/core/test_incremental.py``.
 """
@@ -908,6 +910,39 @@ def future_hits(
                     out[k] = True
                     break
             if out[k]:
+                break
+    return out
+
+
+@njit
+def segments_near(
+    a0: FloatArray, a1: FloatArray, b0: FloatArray, b1: FloatArray, distance: float
+) -> BoolArray:
+    """``conflicts._segments_near``: whether each segment ``a0``-``a1`` has an end within
+    ``distance`` of one of the segments ``b0``-``b1``, or one of those an end within
+    ``distance`` of it; the same four point-segment distances, each pair's boxes
+    compared first (a pair whose boxes, grown by ``distance``, are apart is not near:
+    its distances are all larger), stopping at the first near one."""
+    out = np.zeros(len(a0), dtype=np.bool_)
+    # boxes apart by more than this are surely not near (rounding in the distances is
+    # far below a micrometre for coordinates within kilometres)
+    reach = distance + 1e-6
+    for i in range(len(a0)):
+        ax0, ay0, ax1, ay1 = a0[i, 0], a0[i, 1], a1[i, 0], a1[i, 1]
+        alx, ahx = min(ax0, ax1), max(ax0, ax1)
+        aly, ahy = min(ay0, ay1), max(ay0, ay1)
+        for j in range(len(b0)):
+            bx0, by0, bx1, by1 = b0[j, 0], b0[j, 1], b1[j, 0], b1[j, 1]
+            if min(bx0, bx1) - ahx > reach or alx - max(bx0, bx1) > reach:
+                continue
+            if min(by0, by1) - ahy > reach or aly - max(by0, by1) > reach:
+                continue
+            d1, _ = _point_segment(ax0, ay0, bx0, by0, bx1, by1)
+            d2, _ = _point_segment(ax1, ay1, bx0, by0, bx1, by1)
+            d3, _ = _point_segment(bx0, by0, ax0, ay0, ax1, ay1)
+            d4, _ = _point_segment(bx1, by1, ax0, ay0, ax1, ay1)
+            if min(min(d1, d2), min(d3, d4)) <= distance:
+                out[i] = True
                 break
     return out
 

@@ -132,7 +132,8 @@ def _segments_near(
 ) -> BoolArray:
     """(m,): whether each segment ``a0``-``a1`` has an end within ``distance`` of one of
     the (k) segments ``b0``-``b1``, or one of those an end within ``distance`` of it: the
-    same stretch of route, give or take ``distance``."""
+    same stretch of route, give or take ``distance``. The numpy reference of
+    ``_kernels.segments_near``, which :meth:`ConflictIndex._carry` runs."""
     d1, _ = point_segment(a0[:, None], b0[None], b1[None])
     d2, _ = point_segment(a1[:, None], b0[None], b1[None])
     d3, _ = point_segment(b0[None], a0[:, None], a1[:, None])
@@ -276,7 +277,7 @@ class ConflictIndex:
                 rows = np.arange(lo, lo + m)
                 g = self._geom_at(k)
                 n0, n1 = _points_at(g, s0[rows], s1[rows])
-                near = _segments_near(n0, n1, old[0], old[1], g.radius)
+                near = _kernels.segments_near(n0, n1, old[0], old[1], g.radius)
                 e.latch_rows(rows[near])
 
     def _add_entries(self, changed: Sequence[str], query: IntArray) -> None:
