@@ -48,6 +48,7 @@ SERVE_DEFAULTS: dict[str, Any] = {
     "queue_held": True,
     "path_deviation": 0.25,
     "min_stop": 1.0,
+    "path_lost": 4.0,
 }
 """``fleetlight serve``'s ``[coordinator]`` defaults where the config file and the command
 line say nothing: the ``precedence`` policy; a held robot released only with a second of
@@ -57,7 +58,8 @@ only to be asked to go around asked a second ahead instead
 its partner's replans on the same route (``CoordinatorConfig.latch_replans``); and, for
 ``paper``, a held robot kept queued when a new plan splits its zone
 (``CoordinatorConfig.queue_held``); and a robot seen more than a quarter of its radius off
-its own path judged where it is (``CoordinatorConfig.path_deviation``); and a STOP kept
+its own path judged where it is (``CoordinatorConfig.path_deviation``), and one more than
+four radii off it held where it stands (``CoordinatorConfig.path_lost``); and a STOP kept
 for at least a second (``CoordinatorConfig.min_stop``). The simulator's
 and the studies' defaults stay the paper's policy, with none of these."""
 

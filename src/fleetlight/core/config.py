@@ -18,6 +18,7 @@ LATER_FIELDS: dict[str, Any] = {
     "queue_held": False,
     "path_deviation": None,
     "min_stop": None,
+    "path_lost": None,
 }
 """Fields added after the committed studies, with their defaults (see ``to_dict``)."""
 
@@ -147,6 +148,16 @@ class CoordinatorConfig:
     told GO). With ``precedence``'s clearance (``clearance_diameters``, shared by the two
     robots), 0.25 is the deviation that clearance already allows for. ``None``: paths are
     trusted, as in the committed studies."""
+    path_lost: float | None = None
+    """Robot radii: a robot (not an occupant) seen farther than this from its own path has
+    lost it: the path no longer says where the robot goes (a plan not yet replaced after
+    a relocalisation, a robot pushed by hand). It is held (STOP) and stands in the picture
+    as an occupant where it is, until a report puts it within this distance of its path
+    again. Without it, ``path_deviation`` grows such a robot's footprint by the whole
+    distance: tens of metres make it conflict with every robot near its path, and make
+    every update slow (a 100-robot update took 100 ms for one robot 40 m off its plan,
+    1.3 ms without). ``None``: paths are trusted, as in the committed studies;
+    ``fleetlight serve`` uses 4."""
 
     def __post_init__(self) -> None:
         if self.policy not in POLICIES:
@@ -190,6 +201,7 @@ class CoordinatorConfig:
             "release_time",
             "ask_ahead",
             "min_stop",
+            "path_lost",
         ):
             v = getattr(self, name)
             if v is not None and not v > 0:

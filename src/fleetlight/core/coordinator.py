@@ -20,6 +20,7 @@ holds it and calls the stages in order.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
@@ -27,18 +28,18 @@ from typing import Any
 import numpy as np
 
 from fleetlight.core._typing import FloatArray
-from fleetlight.core.accept import accept
+from fleetlight.core.accept import Tracked, accept
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import Conflict
 from fleetlight.core.min_stop import keep_stopped
 from fleetlight.core.obedience import hold_partners, watch_stops
 from fleetlight.core.paths import (
-    TimedPath,
-    TimeTables,
     grown_footprints,
+    lost_paths,
     refresh_geometry,
-    timed_path,
+    still_lost,
+    time_tables,
 )
 from fleetlight.core.policies import as_policy, stop_distance
 from fleetlight.core.precedence import Pair, PrecedencePolicy
@@ -55,6 +56,8 @@ from fleetlight.core.types import (
     SignalMap,
     Zone,
 )
+
+log = logging.getLogger("fleetlight.coordinator")
 
 STAGES = ("accept", "geometry", "conflicts", "zones", "resolution", "signals")
 """Stage names of :attr:`Coordinator.stage_times`, in pipeline order."""
@@ -155,6 +158,7 @@ class Coordinator:
         self.state.robots.pop(robot_id, None)
         self.state.geoms.pop(robot_id, None)
         self.state.progress.pop(robot_id, None)
+        self.state.lost -= {robot_id}
 
     def stopping_distance(self, report: RobotReport, speed: float | None = None) -> float:
         """How far ``report``'s robot travels before it stands, from ``speed`` (default:
@@ -195,18 +199,9 @@ class Coordinator:
         disobeying = self._watch_stops(occupants)
         t1 = self._lap("accept", clock, t0)
 
-        # 2. path geometry
-        st.geoms = refresh_geometry(st.geoms, robots, occupants, cfg, st.progress, st.grown)
+        # 2. path geometry (robots that lost their paths become occupants)
+        fleet, occupants = self._geometry(robots, occupants)
         index = st.index
-        index.set_paths(st.geoms, carry_latches=cfg.latch and cfg.latch_replans)
-        fleet = self._fleet()
-        if (allowed := cfg.path_deviation) is not None:
-            grown = grown_footprints(fleet.names, fleet.offset, fleet.radius, st.geoms, allowed)
-            if grown != st.grown:  # a robot left its path, or came back to it
-                st.grown = grown
-                st.geoms = refresh_geometry(st.geoms, robots, occupants, cfg, st.progress, grown)
-                index.set_paths(st.geoms, carry_latches=cfg.latch and cfg.latch_replans)
-                fleet = self._fleet()
         slots = list(index.slot.values())
         self.state.progress = dict(zip(index.slot, fleet.progress[slots].tolist(), strict=True))
         t2 = self._lap("geometry", clock, t1)
@@ -219,7 +214,7 @@ class Coordinator:
             threshold=cfg.arrival_threshold,
             estimator=self.arrival,
             latch=cfg.latch,
-            timed=self._time_tables(now, occupants, fleet.max_speed),
+            timed=time_tables(st.timed, robots, index.slot, occupants, fleet.max_speed, now),
         )
         t3 = self._lap("conflicts", clock, t2)
 
@@ -310,30 +305,47 @@ class Coordinator:
         return self.update(reports, now=now)
 
     # -- helpers -----------------------------------------------------------------------
-    def _time_tables(
-        self, now: float, occupants: frozenset[str], max_speed: FloatArray
-    ) -> TimeTables | None:
-        """Robots that reported their own arrival times (``path_times``), by slot; each
-        report's table is built once (reports are immutable)."""
-        cache = self.state.timed
-        paths: dict[int, TimedPath] = {}
-        slot = self.state.index.slot
-        for rid, t in self.state.robots.items():
-            r = t.report
-            if r.path_times is None or rid in occupants or rid not in slot:
-                continue
-            hit = cache.get(rid)
-            if hit is None or hit[0] is not r:
-                p = timed_path(r)
-                if p is None:
-                    continue
-                hit = cache[rid] = (r, p)
-            paths[slot[rid]] = hit[1]
-        for rid in [r for r in cache if r not in self.state.robots]:
-            del cache[rid]
-        if not paths:
-            return None
-        return TimeTables(paths, max_speed=max_speed, now=now)
+    def _geometry(
+        self, robots: Mapping[str, Tracked], occupants: frozenset[str]
+    ) -> tuple[Fleet, frozenset[str]]:
+        """Stage 2: every robot's geometry in the conflict index, and the fleet as arrays;
+        with the occupants, now including the robots seen far off their paths
+        (``path_lost``). Built again only when a robot loses its path or its footprint's
+        growth changes (``path_deviation``)."""
+        cfg, st = self.config, self.state
+        limit = cfg.path_lost
+        lost = frozenset() if limit is None else still_lost(st.lost, robots, limit)
+        for rid in sorted(st.lost - lost):
+            log.info("robot %r is back on its path", rid)
+        held = occupants | lost
+
+        def build() -> Fleet:
+            st.geoms = refresh_geometry(st.geoms, robots, held, cfg, st.progress, st.grown)
+            st.index.set_paths(st.geoms, carry_latches=cfg.latch and cfg.latch_replans)
+            return self._fleet()
+
+        fleet = build()
+        if limit is not None and (
+            new := lost_paths(fleet.names, fleet.offset, fleet.radius, st.geoms, limit)
+        ):
+            for rid in sorted(new):
+                off = float(fleet.offset[st.index.slot[rid]])
+                log.warning(
+                    "robot %r is %.2f from its path (more than %g radii): held where it is"
+                    " until a report puts it back on its path",
+                    rid,
+                    off,
+                    limit,
+                )
+            lost, held = lost | new, held | new
+            fleet = build()
+        if (allowed := cfg.path_deviation) is not None:
+            grown = grown_footprints(fleet.names, fleet.offset, fleet.radius, st.geoms, allowed)
+            if grown != st.grown:  # a robot left its path, or came back to it
+                st.grown = grown
+                fleet = build()
+        st.lost = lost
+        return fleet, held
 
     def _critical_points(
         self, critical: Mapping[str, float], signals: Mapping[str, Signal]

@@ -197,6 +197,45 @@ def grown_footprints(
     return out
 
 
+def lost_paths(
+    names: Sequence[str | None],
+    offset: FloatArray,
+    radius: FloatArray,
+    geoms: Mapping[str, PathGeometry],
+    limit: float,
+) -> frozenset[str]:
+    """``CoordinatorConfig.path_lost``: the robots (not occupants) farther than ``limit``
+    times their ``radius`` from their paths (``offset``, by slot, named by ``names``)."""
+    out = []
+    for k in np.flatnonzero(offset > limit * radius).tolist():  # rare: few robots
+        rid = names[k]
+        g = None if rid is None else geoms.get(rid)
+        if rid is not None and g is not None and not g.occupant:
+            out.append(rid)
+    return frozenset(out)
+
+
+def still_lost(lost: frozenset[str], robots: Mapping[str, Tracked], limit: float) -> frozenset[str]:
+    """Of the robots lost at the last update, those still farther than ``limit`` radii
+    from the path they report now (its points as sent: an occupant has no path geometry
+    to measure against). A robot gone, or without a path, is no longer listed."""
+    out = []
+    for rid in lost:
+        t = robots.get(rid)
+        path = None if t is None else t.report.path
+        if t is None or path is None:
+            continue
+        r = t.report
+        p = np.asarray(r.position, dtype=np.float64)
+        if len(path) == 1:
+            d = float(np.hypot(*(path[0] - p)))
+        else:
+            d = float(point_segment(p, path[:-1], path[1:])[0].min())
+        if d > limit * r.radius:
+            out.append(rid)
+    return frozenset(out)
+
+
 def point_at(geom: PathGeometry, arc: float) -> tuple[float, float]:
     """The point at arc length ``arc`` along ``geom`` (clamped to the path)."""
     x = float(np.interp(arc, geom.cum, geom.points[:, 0]))
@@ -287,3 +326,33 @@ class TimeTables:
         t = np.interp(self._base[slots] + np.minimum(s, end), self._cum, self._times)
         t = t + np.maximum(s - end, 0.0) / self._vmax[slots]
         return np.asarray(np.maximum(t, 0.0))
+
+
+def time_tables(
+    cache: dict[str, tuple[RobotReport, TimedPath]],
+    robots: Mapping[str, Tracked],
+    slot: Mapping[str, int],
+    occupants: frozenset[str],
+    max_speed: FloatArray,
+    now: float,
+) -> TimeTables | None:
+    """The robots that reported their own arrival times (``path_times``), by ``slot``;
+    ``cache`` keeps each report's table (reports are immutable, so it is built once) and
+    forgets robots gone. None when no robot reported times."""
+    paths: dict[int, TimedPath] = {}
+    for rid, t in robots.items():
+        r = t.report
+        if r.path_times is None or rid in occupants or rid not in slot:
+            continue
+        hit = cache.get(rid)
+        if hit is None or hit[0] is not r:
+            p = timed_path(r)
+            if p is None:
+                continue
+            hit = cache[rid] = (r, p)
+        paths[slot[rid]] = hit[1]
+    for rid in [r for r in cache if r not in robots]:
+        del cache[rid]
+    if not paths:
+        return None
+    return TimeTables(paths, max_speed=max_speed, now=now)

@@ -74,6 +74,8 @@ class CoordinatorState:
     grown: dict[str, float] = field(default_factory=dict)
     """``path_deviation``: how much each robot seen off its path has its footprint grown
     by (length units; robots on their paths are not listed)."""
+    lost: frozenset[str] = frozenset()
+    """``path_lost``: robots held as occupants because they were seen far off their paths."""
     index: ConflictIndex = field(default_factory=ConflictIndex)
     """The incremental conflict index (stages 2 and 3)."""
     zones: ZoneMemory = field(default_factory=ZoneMemory)
