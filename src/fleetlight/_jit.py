@@ -33,3 +33,10 @@ def njit_fast(fn: F) -> F:
 def njit_inline(fn: F) -> F:
     """Like :func:`njit_fast`, and inlined into numba callers (for tiny hot helpers)."""
     return cast(F, numba.njit(cache=True, nogil=True, fastmath=set(_FASTMATH), inline="always")(fn))
+
+
+def njit_inlined(fn: F) -> F:
+    """Like :func:`njit` (IEEE-exact), and inlined into numba callers: a helper that
+    takes arrays, called per row of a hot loop, would otherwise pay a reference count
+    on each array at every call."""
+    return cast(F, numba.njit(cache=True, nogil=True, inline="always")(fn))

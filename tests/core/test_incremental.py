@@ -19,7 +19,7 @@ from fleetlight.core.conflicts import ConflictIndex, _segments_near, near_segmen
 from fleetlight.core.entries import EntryTable
 from fleetlight.core.geometry import cumulative_length, point_segment, segment_segment
 from fleetlight.core.passing import PairTable, holds, holds_reference
-from fleetlight.core.paths import PathGeometry, point_at
+from fleetlight.core.paths import PathGeometry, TimedPath, TimeTables, point_at
 from fleetlight.core.queues import Fleet
 from fleetlight.core.resolution import segment_hits_reference
 from fleetlight.core.segments import SegmentTable
@@ -252,7 +252,22 @@ def test_the_progress_kernel_equals_numpy_bit_for_bit() -> None:
     assert (off[on_vertex] == 0).all()
 
 
-def test_the_entry_pass_kernel_equals_numpy() -> None:
+def _time_tables(rng: np.random.Generator, n: int, vmax: FloatArray) -> TimeTables:
+    """Own arrival times for every third slot: tables that start before now, stretches of
+    standing (times that do not rise) and paths shorter than the entries' arc lengths."""
+    paths = {}
+    for k in range(0, n, 3):
+        m = int(rng.integers(1, 12))
+        cum = np.r_[0.0, np.cumsum(rng.uniform(0.2, 3.0, m))]
+        times = 9.0 + np.cumsum(rng.choice([0.0, 0.5, 1.7], m + 1))
+        paths[k] = TimedPath(cum, times, float(rng.uniform(0, cum[-1])))
+    return TimeTables(paths, max_speed=vmax, now=10.0)
+
+
+@pytest.mark.parametrize("own_times", [False, True])
+def test_the_entry_pass_kernel_equals_numpy(own_times: bool) -> None:
+    """The kernel, with the nominal estimate and (``own_times``) with robots' own arrival
+    times in it (``TimeTables``), against the numpy pass."""
     rng = np.random.default_rng(2)
     index = ConflictIndex()
     index.set_paths({f"r{i}": _geom(rng, 25.0) for i in range(60)})
@@ -263,7 +278,8 @@ def test_the_entry_pass_kernel_equals_numpy() -> None:
             index.set_paths(kept | {f"r{i}": _geom(rng, 25.0) for i in range(0, 60, 6)})
         progress = rng.uniform(0, 10, n)
         vmax = rng.uniform(0.5, 3, n)
-        args = (progress, np.ones(n), vmax, 3.0, NominalSpeedArrival(), latch, None)
+        timed = _time_tables(rng, n, vmax) if own_times else None
+        args = (progress, np.ones(n), vmax, 3.0, NominalSpeedArrival(), latch, timed)
         ref = index._entry_pass(*args)
         e = index._entries
         m = e.used
@@ -273,7 +289,7 @@ def test_the_entry_pass_kernel_equals_numpy() -> None:
         n_hit = _kernels.entry_pass(
             e.a, e.b, e.sa, e.sb, e.end_a, e.end_b, e.alive, latched,
             index.segments.occupant, progress, vmax, 3.0, latch, *got, e.gstart, e.gsize,
-            groups,
+            groups, timed.arrays() if timed else TimeTables.none(n),
         )  # fmt: skip
         live = e.alive
         assert (step >= 2) == (not live.all())
@@ -283,6 +299,9 @@ def test_the_entry_pass_kernel_equals_numpy() -> None:
             assert np.array_equal(x[live], y[live])
         if latch:
             assert np.array_equal(latched[live], ref[1][live])
+        if own_times:  # the tables were read: some times are not the nominal estimate
+            nominal = np.maximum(e.sa - progress[e.a], 0.0) / vmax[e.a]
+            assert (got[2] != nominal)[live].any()
         e.set_latched(ref[1])
 
 

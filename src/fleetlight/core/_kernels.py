@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from fleetlight._jit import njit
+from fleetlight._jit import njit, njit_inlined
 from fleetlight.core._typing import BoolArray, FloatArray, IntArray
 
 _EPS = 1e-12
@@ -120,6 +120,63 @@ def nearest_ahead(
     return best, arc_best
 
 
+TimedArrays = tuple[
+    BoolArray, FloatArray, FloatArray, FloatArray, IntArray, IntArray, FloatArray, FloatArray
+]
+"""A :class:`~fleetlight.core.paths.TimeTables` as arrays: per slot ``has``, ``base``,
+``start``, ``end``, and where its table lies in the next two (``first``, ``count``); then
+every table's arc lengths (each shifted by its ``base``) and times (seconds from now),
+concatenated."""
+
+
+@njit_inlined
+def _interp_rows(x: float, xp: FloatArray, fp: FloatArray, lo: int, n: int) -> float:
+    """``np.interp(x, xp, fp)`` where ``x`` lies within ``xp[lo:lo + n]`` (inclusive),
+    searched there only: numpy's own case analysis and arithmetic (``compiled_base.c``;
+    the same ``j`` as a search of the whole array, since the rows around are apart)."""
+    last = lo + n - 1
+    if x >= xp[last]:
+        return float(fp[last])
+    imin, imax = lo, last + 1
+    while imin < imax:  # j: the last row with xp[j] <= x
+        imid = imin + ((imax - imin) >> 1)
+        if x >= xp[imid]:
+            imin = imid + 1
+        else:
+            imax = imid
+    j = max(imin - 1, lo)
+    if xp[j] == x:
+        return float(fp[j])
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    res = slope * (x - xp[j]) + fp[j]
+    if math.isnan(res):
+        res = slope * (x - xp[j + 1]) + fp[j + 1]
+        if math.isnan(res) and fp[j] == fp[j + 1]:
+            res = fp[j]
+    return float(res)
+
+
+@njit_inlined
+def _own_time(
+    remaining: float,
+    vmax: float,
+    base: float,
+    start: float,
+    end: float,
+    xp: FloatArray,
+    fp: FloatArray,
+    lo: int,
+    n: int,
+) -> float:
+    """``TimeTables.arrival`` for one robot, ``remaining`` further along its path: its own
+    time there (its table: rows ``lo:lo + n`` of ``xp``, ``fp``), at its nominal speed
+    ``vmax`` past the path's end, never before now."""
+    s = start + remaining
+    t = _interp_rows(base + min(s, end), xp, fp, lo, n)
+    t = t + max(s - end, 0.0) / vmax
+    return max(t, 0.0)
+
+
 @njit
 def entry_pass(
     a: IntArray,
@@ -142,17 +199,21 @@ def entry_pass(
     gstart: IntArray,
     gsize: IntArray,
     hit_groups: IntArray,
+    timed: TimedArrays,
 ) -> int:
     """``ConflictIndex.evaluate``'s per-entry test with the nominal-speed estimate, into
     ``active``, ``hit``, ``ta`` and ``tb``, block by block (``gstart``, ``gsize``: the
     rows of each robot pair, in row order); the blocks with a hit go into
     ``hit_groups`` in order; returns how many there are. With ``latch``, ``latched``
-    becomes ``hit`` in place.
+    becomes ``hit`` in place. ``timed``: the robots that reported their own arrival
+    times (``paths.TimeTables.arrays``, whose ``has`` is all False for none), whose times
+    replace the estimate (:func:`_own_time`).
 
     A block's rows share their two robots, so what is read of the robots is read once
     per block (1.5x faster than row by row, measured side by side). A dropped block (its
     rows die together) is skipped: its rows are left as they were, since only the rows
     of blocks with a hit are read afterwards (``regions``)."""
+    has, base, start, end, first, count, xp, fp = timed
     hits = 0
     for g in range(len(gstart)):
         lo = gstart[g]
@@ -163,11 +224,20 @@ def entry_pass(
         pa, pb = progress[i], progress[j]
         oa, ob = occupant[i], occupant[j]
         va, vb = max_speed[i], max_speed[j]
+        own_a, own_b = has[i], has[j]
         any_hit = False
         for e in range(lo, hi):
             act = (oa or end_a[e] > pa) and (ob or end_b[e] > pb)
             t1 = max(sa[e] - pa, 0.0) / va
             t2 = max(sb[e] - pb, 0.0) / vb
+            if own_a:
+                t1 = _own_time(
+                    max(sa[e] - pa, 0.0), va, base[i], start[i], end[i], xp, fp, first[i], count[i]
+                )
+            if own_b:
+                t2 = _own_time(
+                    max(sb[e] - pb, 0.0), vb, base[j], start[j], end[j], xp, fp, first[j], count[j]
+                )
             timely = abs(t1 - t2) < threshold or oa or ob
             h = act and (timely or latched[e]) if latch else act and timely
             active[e] = act

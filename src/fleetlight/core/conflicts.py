@@ -415,10 +415,10 @@ class ConflictIndex:
     ) -> tuple[BoolArray, BoolArray, FloatArray, FloatArray, IntArray]:
         """Per entry: still ahead of both robots (``active``), in conflict now (``hit``),
         and the two arrival times; and the pairs' blocks with a hit (``groups``). The
-        compiled pass for the nominal-speed estimator, numpy for any other or for robots
-        with their own arrival times."""
+        compiled pass for the nominal-speed estimator (with robots' own arrival times
+        where they reported them), numpy for any other."""
         entries = self._entries
-        if type(estimator) is NominalSpeedArrival and not timed:
+        if type(estimator) is NominalSpeedArrival:
             m = entries.used
             active, hit = np.empty(m, dtype=bool), np.empty(m, dtype=bool)
             ta, tb = np.empty(m), np.empty(m)
@@ -444,6 +444,7 @@ class ConflictIndex:
                 entries.gstart,
                 entries.gsize,
                 hit_groups,
+                timed.arrays() if timed else TimeTables.none(len(progress)),
             )
             return active, hit, ta, tb, hit_groups[:n_hit]
         active, hit, ta, tb = self._entry_pass(

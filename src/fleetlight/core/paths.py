@@ -272,8 +272,9 @@ def timed_path(report: RobotReport) -> TimedPath | None:
     times = np.asarray(report.path_times)
     # repeated points (segments under a micrometre): the robot is there from the first
     # time on; TimeTables needs strictly increasing arc lengths
-    keep = np.r_[True, np.diff(cum) > 1e-6]
-    if not keep.all():
+    rises = cum[1:] - cum[:-1] > 1e-6
+    if not rises.all():
+        keep = np.concatenate(([True], rises))
         cum, times = cum[keep], times[keep]
     return TimedPath(cum, times, start)
 
@@ -303,22 +304,40 @@ class TimeTables:
         self._start = np.zeros(n)
         self._end = np.zeros(n)
         self._vmax = np.asarray(max_speed, dtype=np.float64)
+        self._first = np.zeros(n, dtype=np.int64)  # where each table lies in _cum
+        self._count = np.zeros(n, dtype=np.int64)
         cums, times = [], []
         base = 0.0
+        row = 0
         for k in sorted(paths):
             p = paths[k]
             self.has[k] = True
             self._base[k] = base
             self._start[k] = p.start
             self._end[k] = float(p.cum[-1])
+            self._first[k], self._count[k] = row, len(p.cum)
             cums.append(p.cum + base)
             times.append(p.times - now)
             base += float(p.cum[-1]) + 1.0
+            row += len(p.cum)
         self._cum = np.concatenate(cums) if cums else np.zeros(1)
         self._times = np.concatenate(times) if times else np.zeros(1)
 
     def __bool__(self) -> bool:
         return bool(self.has.any())
+
+    def arrays(self) -> _kernels.TimedArrays:
+        """The tables as the entry-pass kernel reads them (``_kernels.timed_arrival``)."""
+        return (
+            self.has, self._base, self._start, self._end, self._first, self._count,
+            self._cum, self._times,
+        )  # fmt: skip
+
+    @staticmethod
+    def none(n: int) -> _kernels.TimedArrays:
+        """:meth:`arrays` for ``n`` slots of which none reported times."""
+        z, i = np.zeros(max(n, 1)), np.zeros(max(n, 1), dtype=np.int64)
+        return (np.zeros(n, dtype=bool), z, z, z, i, i, z, z)
 
     def arrival(self, slots: IntArray, remaining: FloatArray) -> FloatArray:
         s = self._start[slots] + np.asarray(remaining, dtype=np.float64)
