@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -76,3 +77,21 @@ def test_frozen_array_path_is_taken_without_copy_but_still_checked() -> None:
     q.setflags(write=False)
     with pytest.raises(fl.InvalidReport, match=r"path\[1\]"):
         fl.RobotReport(**{**GOOD, "path": q})
+
+
+def test_a_revised_report_keeps_every_field_but_the_ones_changed() -> None:
+    r = fl.RobotReport(robot_id="a", position=(1, 2), heading=0.5, speed=0.3, max_speed=1.0,
+                       radius=0.4, path=[(1, 2), (5, 2)], path_times=[3.0, 7.0], stamp=3.0,
+                       max_decel=2.0, intent="north")  # fmt: skip
+    out = r.revised(stamp=4.5, stop_refused=True)
+    assert out is not r
+    for f in dataclasses.fields(r):
+        want = {"stamp": 4.5, "stop_refused": True}.get(f.name, getattr(r, f.name))
+        assert getattr(out, f.name) is want or getattr(out, f.name) == want, f.name
+    assert out.path is r.path  # the same read-only array: accept sees a re-sent plan
+    assert r.revised().stamp == 3.0
+    assert not r.revised().stop_refused
+    with pytest.raises(fl.InvalidReport, match="stamp"):
+        r.revised(stamp=math.nan)
+    with pytest.raises(fl.InvalidReport, match="stop_refused"):
+        r.revised(stop_refused=1)  # type: ignore[arg-type]

@@ -270,6 +270,26 @@ class RobotReport:
             object.__setattr__(r, name, value)
         return r
 
+    def revised(
+        self, *, stamp: float | None = None, stop_refused: bool | None = None
+    ) -> RobotReport:
+        """This report with a new ``stamp`` or ``stop_refused``, checked as the constructor
+        checks them; the other fields were checked when it was made and are not checked
+        again (``dataclasses.replace`` would: an adapter re-posts a robot's last report
+        with its latest command state, thousands of times a second in a large fleet)."""
+        r = object.__new__(RobotReport)
+        for name in _REPORT_FIELDS:
+            object.__setattr__(r, name, getattr(self, name))
+        if stamp is not None:
+            object.__setattr__(r, "stamp", _finite(self.robot_id, "stamp", stamp))
+        if stop_refused is not None:
+            if not isinstance(stop_refused, bool):
+                raise InvalidReport(
+                    self.robot_id, "stop_refused", f"expected true or false, got {stop_refused!r}"
+                )
+            object.__setattr__(r, "stop_refused", stop_refused)
+        return r
+
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> RobotReport:
         """Build a report from a mapping (for example decoded JSON); unknown keys are an error."""
@@ -286,6 +306,9 @@ class RobotReport:
         if missing:
             raise InvalidReport(rid, missing[0], "missing")
         return cls(**dict(data))
+
+
+_REPORT_FIELDS = tuple(RobotReport.__dataclass_fields__)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

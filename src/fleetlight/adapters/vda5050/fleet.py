@@ -43,7 +43,6 @@ that the coordinator holds its partners instead.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 from typing import Any
@@ -301,7 +300,7 @@ class Vda5050Fleet:
                 self.confirmed += 1
             robot.note_errors(t.robot_id, info)
             self._judge(t.robot_id, robot, received)
-            report = dataclasses.replace(info.report, stop_refused=robot.pause.stop_refused)
+            report = info.report.revised(stop_refused=robot.pause.stop_refused)
             robot.report = report
             robot.posted_at = received
         if problem is not None:

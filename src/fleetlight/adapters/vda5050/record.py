@@ -68,7 +68,7 @@ class RobotRecord:
         assert self.report is not None
         old = self.report
         stamp = max(old.stamp, now) if refresh else old.stamp
-        report = dataclasses.replace(old, stamp=stamp, stop_refused=self.pause.stop_refused)
+        report = old.revised(stamp=stamp, stop_refused=self.pause.stop_refused)
         self.report = report
         self.posted_at = now
         return report
