@@ -10,6 +10,7 @@ they repair.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
@@ -335,16 +336,24 @@ def _find_cycle(
     core = _cyclic_core(edges) if edges else set()
     if not core:
         return None  # the usual case: no graph to build
+    found = _core_cycle(tuple(e for e in edges if e[0] in core and e[1] in core))
+    return None if found is None else list(found)
+
+
+@functools.lru_cache(maxsize=64)
+def _core_cycle(edges: tuple[tuple[int, int, int], ...]) -> tuple[tuple[int, int], ...] | None:
+    """:func:`_find_cycle`'s search over the cyclic core's ``edges`` (follower, leader,
+    pair), in order. Cached: a jam that stands keeps the same waits update after update,
+    and networkx's search over a graph view costs a few hundred microseconds each time."""
     graph = nx.DiGraph()
     for f, lead, k in edges:
-        if f in core and lead in core:
-            graph.add_edge(f, lead, pair=k)
+        graph.add_edge(f, lead, pair=k)
     for comp in sorted(nx.strongly_connected_components(graph), key=min):
         if len(comp) < 2:
             continue
         sub = graph.subgraph(comp)
-        edges = nx.find_cycle(sub, source=min(comp))
-        return [(int(u), int(sub.edges[u, v]["pair"])) for u, v in edges]
+        cycle = nx.find_cycle(sub, source=min(comp))
+        return tuple((int(u), int(sub.edges[u, v]["pair"])) for u, v in cycle)
     return None
 
 
