@@ -72,7 +72,7 @@ def cluster_pairs(
     ordered = [by_cluster[cut[i] : cut[i + 1]] for i in range(len(comps))]
     lab = label[a]
     order = np.argsort(lab, kind="stable")
-    start = np.flatnonzero(np.r_[True, np.diff(lab[order]) != 0])
+    start = np.flatnonzero(np.concatenate(([True], np.diff(lab[order]) != 0)))
     bx = boxes[order]
     lo = np.minimum.reduceat(bx[:, :2], start, axis=0)
     hi = np.maximum.reduceat(bx[:, 2:], start, axis=0)
@@ -254,8 +254,8 @@ def pairs_within(key: IntArray) -> tuple[IntArray, IntArray]:
     """Every pair (i, j), i before j in a stable sort by ``key``, of items with equal key."""
     order = np.argsort(key, kind="stable")
     sk = key[order]
-    start = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
-    size = np.diff(np.r_[start, len(sk)])
+    start = np.flatnonzero(np.concatenate(([True], sk[1:] != sk[:-1])))
+    size = np.diff(np.concatenate((start, [len(sk)])))
     pos = np.arange(len(sk))
     end = np.repeat(start + size, size)
     after = end - pos - 1  # partners that follow each item in its group
@@ -316,16 +316,16 @@ def local_zones(
     # zones in order of their first region (the order components are labelled in)
     order = np.argsort(comp, kind="stable")
     sc = comp[order]
-    zstart = np.flatnonzero(np.r_[True, sc[1:] != sc[:-1]])
+    zstart = np.flatnonzero(np.concatenate(([True], sc[1:] != sc[:-1])))
     nz = len(zstart)
     zlo = np.minimum.reduceat(lo[order], zstart, axis=0)
     zhi = np.maximum.reduceat(hi[order], zstart, axis=0)
     zone_of = np.empty(k, dtype=np.int64)
-    zone_of[order] = np.repeat(np.arange(nz), np.diff(np.r_[zstart, k]))
+    zone_of[order] = np.repeat(np.arange(nz), np.diff(np.concatenate((zstart, [k]))))
     # members: the robots of every region's pair, once per zone
     n = len(names)
     pr = run_pair
-    code = np.unique(np.r_[zone_of * n + a[pr], zone_of * n + b[pr]])
+    code = np.unique(np.concatenate((zone_of * n + a[pr], zone_of * n + b[pr])))
     mzone, mslot = code // n, code % n
     offsets = np.searchsorted(mzone, np.arange(nz))
     if rank is None:
@@ -333,9 +333,9 @@ def local_zones(
     first = np.minimum.reduceat(rank[mslot], offsets)
     zorder = np.lexsort((zhi[:, 1], zhi[:, 0], zlo[:, 1], zlo[:, 0], first))
     boxes = np.hstack([zlo, zhi])[zorder]
-    sizes = np.diff(np.r_[offsets, len(mslot)])[zorder]
+    sizes = np.diff(np.concatenate((offsets, [len(mslot)])))[zorder]
     # every zone's members moved into zone order by one gather
-    out_off = np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64)
+    out_off = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.int64)
     slots = mslot[np.repeat(offsets[zorder] - out_off, sizes) + np.arange(len(mslot))]
     named = [str(names[s]) for s in slots.tolist()]
     cut = [*out_off.tolist(), len(named)]

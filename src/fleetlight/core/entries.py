@@ -199,7 +199,7 @@ class EntryTable:
         m = len(a)
         if m == 0:
             return
-        first = np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])]
+        first = np.concatenate(([True], (a[1:] != a[:-1]) | (b[1:] != b[:-1])))
         starts = np.flatnonzero(first)
         k = len(starts)
         self._reserve(m, k)
@@ -216,7 +216,7 @@ class EntryTable:
         cols["alive"][lo:hi] = True
         cols["group"][lo:hi] = g0 + np.cumsum(first) - 1
         self._bstart[g0 : g0 + k] = lo + starts
-        self._bsize[g0 : g0 + k] = np.diff(np.r_[starts, m])
+        self._bsize[g0 : g0 + k] = np.diff(np.concatenate((starts, [m])))
         self._bpair[g0 : g0 + k, 0] = a[starts]
         self._bpair[g0 : g0 + k, 1] = b[starts]
         for g, pa, pb in zip(
@@ -248,7 +248,7 @@ class EntryTable:
         pairs = self._bpair[:nb][bkeep]
         k = len(sizes)
         self._bsize[:k] = sizes
-        self._bstart[:k] = np.r_[0, np.cumsum(sizes)[:-1]]
+        self._bstart[:k] = np.concatenate(([0], np.cumsum(sizes)[:-1]))
         self._bpair[:k] = pairs
         self.n_blocks = k
         self._of_slot = {s: {int(new_id[g]) for g in gs} for s, gs in self._of_slot.items()}

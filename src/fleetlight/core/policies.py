@@ -180,7 +180,7 @@ class Precedence:
             rank=index.rank,
         )
         zone_ids = state.zones.ids(
-            index, local.slots, np.diff(np.r_[local.offsets, len(local.slots)])
+            index, local.slots, np.diff(np.concatenate((local.offsets, [len(local.slots)])))
         )
         zones = precedence_zones(local, zone_ids, fleet, config)
         zoned()
@@ -253,7 +253,7 @@ def precedence_zones(
     if not len(local.boxes):
         return []
     boxes, slots, offsets = local.boxes, local.slots, local.offsets
-    zone_of = np.repeat(np.arange(len(boxes)), np.diff(np.r_[offsets, len(slots)]))
+    zone_of = np.repeat(np.arange(len(boxes)), np.diff(np.concatenate((offsets, [len(slots)]))))
     areas = stop_areas(
         boxes,
         slots,

@@ -162,7 +162,7 @@ def zone_queues(
     stops = stop_areas(
         boxes,
         np.array([k for m in clusters.members for k in m], dtype=np.int64),
-        np.r_[0, np.cumsum(sizes)[:-1]].astype(np.int64),
+        np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.int64),
         seg.radius,
         stop_margin=stop_margin,
         stop_margin_diameters=stop_margin_diameters,
@@ -310,8 +310,8 @@ def _neighbours(
     both = (da >= 0) & (db >= 0)
     fi = np.array([i for i, _ in pairs], dtype=np.int64)
     fj = np.array([j for _, j in pairs], dtype=np.int64)
-    ei = np.r_[fi, da[both], fj, db[both]]
-    ej = np.r_[fj, db[both], fi, da[both]]
+    ei = np.concatenate((fi, da[both], fj, db[both]))
+    ej = np.concatenate((fj, db[both], fi, da[both]))
     same = cand_lab[ei] == cand_lab[ej]  # a neighbour counts only in its own queue
     ei, ej = ei[same], ej[same]
     # group by candidate in queue order

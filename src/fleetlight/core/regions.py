@@ -153,7 +153,7 @@ def regions_reference(
     key = act_key[in_hit]
     tmin = np.minimum(ta[idx], tb[idx])
     # one box per region (run), in table order: runs of one pair are adjacent
-    rstart = np.flatnonzero(np.r_[True, hit_run[1:] != hit_run[:-1]])
+    rstart = np.flatnonzero(np.concatenate(([True], hit_run[1:] != hit_run[:-1])))
     rbx = entries.boxes[idx]
     rlo = np.minimum.reduceat(rbx[:, :2], rstart, axis=0)
     rhi = np.maximum.reduceat(rbx[:, 2:], rstart, axis=0)
@@ -161,8 +161,8 @@ def regions_reference(
     rkey = key[rstart]
     # Per pair (its entries are one block, so contiguous in idx), in table order,
     # then the pairs sorted by key: no sort over the entries.
-    start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-    size = np.diff(np.r_[start, len(idx)])
+    start = np.flatnonzero(np.concatenate(([True], key[1:] != key[:-1])))
+    size = np.diff(np.concatenate((start, [len(idx)])))
     # the earliest entry of each pair: the smallest tmin, the first of equals
     t_first = np.minimum.reduceat(tmin, start)
     pos = np.where(tmin == np.repeat(t_first, size), np.arange(len(idx)), len(idx))
