@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 import fleetlight as fl
 
 RADIUS = 1.5
@@ -39,3 +41,25 @@ def decide(
 ) -> tuple[fl.SignalMap, fl.Coordinator]:
     coord = fl.Coordinator(config)
     return coord.update(reports, now=max(r.stamp for r in reports)), coord
+
+
+def straight_paths(rng: np.random.Generator, n: int = 12, size: float = 30.0) -> list[np.ndarray]:
+    """``n`` straight paths of 20 points between random points of a ``size`` square."""
+    starts, goals = rng.uniform(0, size, (n, 2)), rng.uniform(0, size, (n, 2))
+    return [np.linspace(s, g, 20) for s, g in zip(starts, goals, strict=True)]
+
+
+def on_paths(
+    paths: Sequence[np.ndarray],
+    positions: Sequence[np.ndarray],
+    t: float,
+    *,
+    radius: float,
+    speed: float,
+) -> list[fl.RobotReport]:
+    """Robot ``r{i:02d}`` at ``positions[i]`` on ``paths[i]`` (max speed 1), stamped ``t``."""
+    return [
+        fl.RobotReport(robot_id=f"r{i:02d}", position=(float(at[0]), float(at[1])), heading=0.0,
+                       speed=speed, max_speed=1.0, radius=radius, path=p, stamp=t)
+        for i, (p, at) in enumerate(zip(paths, positions, strict=True))
+    ]  # fmt: skip

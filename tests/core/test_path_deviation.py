@@ -16,6 +16,7 @@ import pytest
 import fleetlight as fl
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.types import RobotReport, Signal
+from tests.core.helpers import on_paths, straight_paths
 
 PATH_A = np.array(
     [(179.07, 96.76), (180.5, 95.5), (180.5, 94.5)] + [(x, 94.5) for x in range(179, 150, -1)]
@@ -73,20 +74,14 @@ def test_robots_on_their_paths_get_the_same_signals_as_without_it() -> None:
     """Robots that drive along their paths (within the allowance) are never grown: every
     signal, conflict and critical point is what the default gives."""
     rng = np.random.default_rng(4)
-    n = 12
-    starts = rng.uniform(0, 30, (n, 2))
-    goals = rng.uniform(0, 30, (n, 2))
-    paths = [np.linspace(s, g, 20) for s, g in zip(starts, goals, strict=True)]
+    paths = straight_paths(rng)
     plain = fl.Coordinator(CoordinatorConfig(policy="precedence"))
     tracked = fl.Coordinator(CoordinatorConfig(policy="precedence", path_deviation=0.25))
     for k in range(25):
         t = 0.1 * k
-        reports = []
-        for i, p in enumerate(paths):
-            at = p[min(k // 2, len(p) - 1)] + rng.uniform(-0.1, 0.1, 2)  # 0.1 off at most
-            reports.append(RobotReport(robot_id=f"r{i:02d}", position=(float(at[0]), float(at[1])),
-                                       heading=0.0, speed=0.5, max_speed=1.0, radius=0.8,
-                                       path=p, stamp=t))  # fmt: skip
+        # 0.1 off at most
+        at = [p[min(k // 2, len(p) - 1)] + rng.uniform(-0.1, 0.1, 2) for p in paths]
+        reports = on_paths(paths, at, t, radius=0.8, speed=0.5)
         a, b = plain.update(reports, t), tracked.update(reports, t)
         assert dict(a) == dict(b)
         assert a.critical_points == b.critical_points

@@ -20,6 +20,7 @@ import fleetlight as fl
 from fleetlight.cli.service_config import SERVE_DEFAULTS
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.types import RobotReport, Signal
+from tests.core.helpers import on_paths, straight_paths
 
 # A's plan runs along y = 0; B crosses x = 0 along y = 10, where A will be seen.
 PATH_A = np.array([(float(x), 0.0) for x in range(0, 21)])
@@ -108,22 +109,19 @@ def test_robots_on_their_paths_get_the_same_signals_as_without_it() -> None:
     """A fleet that follows its paths never loses one: every signal and conflict over many
     updates is what the config without ``path_lost`` gives."""
     rng = np.random.default_rng(7)
-    n = 12
-    starts, goals = rng.uniform(0, 30, (n, 2)), rng.uniform(0, 30, (n, 2))
-    paths = [np.linspace(s, g, 20) for s, g in zip(starts, goals, strict=True)]
+    paths = straight_paths(rng)
     plain = fl.Coordinator(CoordinatorConfig(policy="precedence"))
     limited = fl.Coordinator(CoordinatorConfig(policy="precedence", path_lost=4.0))
+    met = 0
     for k in range(40):
         t = 0.1 * k
-        reports = []
-        for i, p in enumerate(paths):
-            pos = p[0] + (p[-1] - p[0]) * min(1.0, 0.01 * k) + rng.normal(0, 0.2, 2)
-            reports.append(RobotReport(robot_id=f"r{i}", position=(float(pos[0]), float(pos[1])),
-                                       heading=0.0, speed=1.0, max_speed=1.0, radius=0.5,
-                                       path=p, stamp=t))  # fmt: skip
+        at = [p[0] + (p[-1] - p[0]) * min(1.0, 0.01 * k) + rng.normal(0, 0.2, 2) for p in paths]
+        reports = on_paths(paths, at, t, radius=0.5, speed=1.0)
         assert dict(limited.update(reports, now=t)) == dict(plain.update(reports, now=t))
         assert limited.conflicts == plain.conflicts
         assert limited.state.lost == frozenset()
+        met += len(plain.conflicts)
+    assert met  # the fleet does meet
 
 
 def test_config_checks_and_serve_default() -> None:

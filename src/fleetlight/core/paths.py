@@ -23,7 +23,7 @@ import numpy as np
 import shapely
 
 from fleetlight.core import _kernels
-from fleetlight.core._typing import FloatArray, IntArray
+from fleetlight.core._typing import BoolArray, FloatArray, IntArray
 from fleetlight.core.accept import PathChange, Tracked
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.geometry import cumulative_length, point_segment
@@ -188,13 +188,10 @@ def grown_footprints(
     update. Occupants stand where they are reported and are not grown."""
     step = radius / 4
     excess = offset - allowed * radius
-    out: dict[str, float] = {}
-    for k in np.flatnonzero(excess > 0).tolist():  # the few robots off their paths
-        rid = names[k]
-        g = None if rid is None else geoms.get(rid)
-        if rid is not None and g is not None and not g.occupant:
-            out[rid] = float(step[k] * math.ceil(excess[k] / step[k]))
-    return out
+    return {
+        rid: float(step[k] * math.ceil(excess[k] / step[k]))
+        for k, rid in _off_path(names, excess > 0, geoms)
+    }
 
 
 def lost_paths(
@@ -206,13 +203,21 @@ def lost_paths(
 ) -> frozenset[str]:
     """``CoordinatorConfig.path_lost``: the robots (not occupants) farther than ``limit``
     times their ``radius`` from their paths (``offset``, by slot, named by ``names``)."""
+    return frozenset(rid for _, rid in _off_path(names, offset > limit * radius, geoms))
+
+
+def _off_path(
+    names: Sequence[str | None], over: BoolArray, geoms: Mapping[str, PathGeometry]
+) -> list[tuple[int, str]]:
+    """The slots flagged ``over`` (the few robots off their paths) and their robots,
+    leaving out free slots and occupants (they stand where they are reported)."""
     out = []
-    for k in np.flatnonzero(offset > limit * radius).tolist():  # rare: few robots
+    for k in np.flatnonzero(over).tolist():
         rid = names[k]
         g = None if rid is None else geoms.get(rid)
         if rid is not None and g is not None and not g.occupant:
-            out.append(rid)
-    return frozenset(out)
+            out.append((k, rid))
+    return out
 
 
 def still_lost(lost: frozenset[str], robots: Mapping[str, Tracked], limit: float) -> frozenset[str]:
