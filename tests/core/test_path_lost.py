@@ -42,6 +42,7 @@ def test_a_robot_far_off_its_path_is_held_as_an_occupant_where_it_is(policy: str
     signals = coord.update(_reports(0.0, (0.0, 10.0), (-4.0, 10.0)), now=0.0)
     assert signals["a"] is Signal.STOP
     assert coord.state.lost == {"a"}
+    assert signals.lost == {"a"}
     assert coord.state.geoms["a"].occupant
     assert tuple(coord.state.geoms["a"].points[0]) == (0.0, 10.0)
     # b's path runs through where a stands: the conflict is found there, not at a's path

@@ -153,6 +153,24 @@ def test_a_silent_robot_becomes_a_stale_occupant_and_is_never_forgotten(rig):
     assert "stale" in tick.reasons["a"]
 
 
+def test_a_robot_far_off_its_path_is_held_with_the_reason_said():
+    clock = Clock()
+    t = MemoryTransport()
+    coordinator = Coordinator(CoordinatorConfig(path_lost=4.0))
+    loop = ServiceLoop(coordinator, [t], clock=clock)
+    loop.open()
+    t.report("a", 0.0, 3.0, EAST, at=clock.t)  # 3 m off its plan: 10 radii of 0.3
+    tick = loop.cycle()
+    assert tick.signals["a"] is Signal.STOP
+    assert tick.result.lost == {"a"}
+    assert "off its path" in tick.reasons["a"]
+    clock.t += 0.1
+    t.report("a", 0.5, 0.0, EAST, at=clock.t)  # back on it
+    tick = loop.cycle()
+    assert tick.signals["a"] is Signal.GO
+    assert "a" not in tick.reasons
+
+
 def test_a_fault_in_the_coordinator_holds_everyone_and_the_loop_goes_on(rig, caplog):
     loop, t, clock = rig
     t.report("a", 0.0, 0.0, EAST, at=clock.t)

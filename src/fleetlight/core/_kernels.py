@@ -6,7 +6,8 @@ two agree bit for bit:
 
 * :func:`progress` - every robot's arc length along its own path (``SegmentStore``);
 * :func:`entry_pass` - which entries of the conflict table are ahead of both robots and
-  timely (``ConflictIndex.evaluate`` with the default arrival estimate);
+  timely (``ConflictIndex.evaluate`` with the default arrival estimate, and robots' own
+  arrival times where they report them: ``TimeTables.arrival``);
 * the spatial hash of segment midpoints (``fleetlight.core.spatial_hash``): insert,
   remove and probe, so a changed path costs its own segments, not the fleet's;
 * :func:`points_at` - followers' critical points, ``np.interp`` per path

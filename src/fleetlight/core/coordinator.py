@@ -250,6 +250,7 @@ class Coordinator:
             critical_points=points,
             disobeying=disobeying,
             held_for=held_for,
+            lost=st.lost,
         )
         self.state.last = Snapshot(
             zones=tuple(zones),
@@ -315,8 +316,6 @@ class Coordinator:
         cfg, st = self.config, self.state
         limit = cfg.path_lost
         lost = frozenset() if limit is None else still_lost(st.lost, robots, limit)
-        for rid in sorted(st.lost - lost):
-            log.info("robot %r is back on its path", rid)
         held = occupants | lost
 
         def build() -> Fleet:
@@ -328,7 +327,7 @@ class Coordinator:
         if limit is not None and (
             new := lost_paths(fleet.names, fleet.offset, fleet.radius, st.geoms, limit)
         ):
-            for rid in sorted(new):
+            for rid in sorted(new - st.lost):  # said once, when first seen lost
                 off = float(fleet.offset[st.index.slot[rid]])
                 log.warning(
                     "robot %r is %.2f from its path (more than %g radii): held where it is"
@@ -339,6 +338,8 @@ class Coordinator:
                 )
             lost, held = lost | new, held | new
             fleet = build()
+        for rid in sorted(st.lost - lost):
+            log.info("robot %r is back on its path", rid)
         if (allowed := cfg.path_deviation) is not None:
             grown = grown_footprints(fleet.names, fleet.offset, fleet.radius, st.geoms, allowed)
             if grown != st.grown:  # a robot left its path, or came back to it

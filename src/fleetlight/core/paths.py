@@ -332,7 +332,7 @@ class TimeTables:
         return bool(self.has.any())
 
     def arrays(self) -> _kernels.TimedArrays:
-        """The tables as the entry-pass kernel reads them (``_kernels.timed_arrival``)."""
+        """The tables as the entry-pass kernel reads them (``_kernels.entry_pass``)."""
         return (
             self.has, self._base, self._start, self._end, self._first, self._count,
             self._cum, self._times,

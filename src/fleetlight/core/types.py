@@ -277,7 +277,7 @@ class RobotReport:
         checks them; the other fields were checked when it was made and are not checked
         again (``dataclasses.replace`` would: an adapter re-posts a robot's last report
         with its latest command state, thousands of times a second in a large fleet)."""
-        r = object.__new__(RobotReport)
+        r = object.__new__(type(self))
         for name in _REPORT_FIELDS:
             object.__setattr__(r, name, getattr(self, name))
         if stamp is not None:
@@ -353,8 +353,9 @@ class SignalMap(Mapping[str, Signal]):
     ones only), the replans asked for (``replans``, by robot id) and, for robots told GO
     that follow another robot through a conflict, the point on their path they may drive
     up to but not past (``critical_points``, ``(x, y)``), the robots seen not obeying a
-    STOP (``disobeying``, id -> why) and those held for them (``held_for``), so nothing is
-    silently swallowed.
+    STOP (``disobeying``, id -> why) and those held for them (``held_for``), and those held
+    where they stand because they were seen far off their own paths (``lost``,
+    ``CoordinatorConfig.path_lost``), so nothing is silently swallowed.
     """
 
     __slots__ = (
@@ -363,6 +364,7 @@ class SignalMap(Mapping[str, Signal]):
         "deadlocks",
         "disobeying",
         "held_for",
+        "lost",
         "problems",
         "replans",
         "stale",
@@ -379,6 +381,7 @@ class SignalMap(Mapping[str, Signal]):
         critical_points: Mapping[str, tuple[float, float]] | None = None,
         disobeying: Mapping[str, str] | None = None,
         held_for: Mapping[str, str] | None = None,
+        lost: frozenset[str] = frozenset(),
     ) -> None:
         self._signals = dict(signals)
         self.problems: tuple[InvalidReport, ...] = tuple(problems)
@@ -391,6 +394,9 @@ class SignalMap(Mapping[str, Signal]):
         STOP; every robot in conflict with them is held)."""
         self.held_for: dict[str, str] = dict(held_for or {})
         """Robots held because a robot they conflict with is disobeying: id -> its id."""
+        self.lost = lost
+        """Robots told STOP and held as occupants where they stand: seen farther from their
+        own paths than ``CoordinatorConfig.path_lost`` allows."""
 
     def __getitem__(self, key: str) -> Signal:
         return self._signals[key]

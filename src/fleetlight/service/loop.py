@@ -325,6 +325,8 @@ class ServiceLoop:
                 reasons[rid] = "no complete report yet (pose and plan)"
         for rid in result.stale:
             reasons.setdefault(rid, "stale: no report for longer than stale_after")
+        for rid in result.lost:
+            reasons.setdefault(rid, "off its path: held where it stands until back on it")
         changed = frozenset(rid for rid, s in signals.items() if self._signals.get(rid) is not s)
         self._signals = signals
         self.episodes.observe({rid: signals[rid] for rid in changed}, now)
