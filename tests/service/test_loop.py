@@ -104,7 +104,68 @@ def test_only_fresh_and_changed_signals_are_due_between_periodic_ticks(rig):
     t.report("a", 0.01, 0.0, EAST, at=clock.t)
     second = loop.cycle()
     assert second.due() == {"a"}  # b's signal did not change and b sent nothing
-    assert loop.cycle(full=True).due() == {"a", "b"}
+    clock.t += 0.01
+    assert loop.cycle(full=True).due() == set()  # both went out 0.01 and 0.02 s ago
+    clock.t += 0.04
+    assert loop.cycle(full=True).due() == {"a", "b"}  # half a period (0.05 s) and more
+
+
+def test_a_signal_not_sent_for_a_period_is_kept_alive_on_any_cycle(rig):
+    loop, t, clock = rig
+    t.report("a", 0.0, 0.0, EAST, at=clock.t)
+    t.report("b", 2.0, -2.0, NORTH, at=clock.t)
+    loop.cycle()
+    for _ in range(9):  # a reports, b is silent: b's signal is not due for 0.09 s
+        clock.t += 0.01
+        t.report("a", 0.0, 0.0, EAST, at=clock.t)
+        tick = loop.cycle()
+        assert tick.due() == {"a"}
+    clock.t += 0.01
+    t.report("a", 0.0, 0.0, EAST, at=clock.t)
+    tick = loop.cycle()
+    assert tick.kept == {"b"}  # a period: kept alive
+    assert tick.due() == {"a", "b"}
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_every_signal_goes_out_at_least_every_period_and_a_half(seed):
+    """Over 2,000 cycles at random times, with robots reporting at random (some never
+    after the first time), the gaps between a robot's publications stay within a period
+    while cycles come often, and within 1.5 periods whatever the cycles."""
+    rng = np.random.default_rng(seed)
+    clock = Clock()
+    t = MemoryTransport()
+    loop = ServiceLoop(Coordinator(), [t], clock=clock, config=ServiceConfig(rate_hz=10))
+    loop.open()
+    rids = [f"r{i}" for i in range(8)]
+    rates = rng.uniform(0.0, 1.0, len(rids)) * (np.arange(len(rids)) % 3 > 0)
+    for k, rid in enumerate(rids):
+        t.report(rid, 10.0 * k, 0.0, np.array([[10.0 * k, 0.0], [10.0 * k, 5.0]]), at=clock.t)
+    next_full = clock.t
+    last: dict[str, float] = {}
+    worst = 0.0
+    for _ in range(2_000):
+        before = clock.t
+        clock.t = min(next_full, clock.t + float(rng.exponential(0.02)))
+        full = clock.t >= next_full
+        if full:
+            next_full = clock.t + 0.1
+        for k, rid in enumerate(rids):
+            if rng.random() < rates[k] * 0.2:
+                t.report(
+                    rid, 10.0 * k, 0.0, np.array([[10.0 * k, 0.0], [10.0 * k, 5.0]]), at=clock.t
+                )
+        tick = loop.cycle(full=full)
+        for rid in tick.due():
+            if rid in last:
+                gap = clock.t - last[rid]
+                assert gap <= 0.1 + (clock.t - before) + 1e-9  # the first cycle past a period
+                worst = max(worst, gap)
+            last[rid] = clock.t
+    assert set(last) == set(rids)
+    assert worst <= 0.15 + 1e-9
+    for rid in rids:  # and nobody waits longer at the end either
+        assert clock.t - last[rid] <= 0.15 + 1e-9
 
 
 def test_a_conflict_holds_one_robot(rig):

@@ -4,9 +4,14 @@ node collects every robot's pose and path and answers STOP or GO").
 Each cycle takes the newest input of every robot from the transports' :class:`Inbox`,
 calls :meth:`Coordinator.update` once, and hands the :class:`Tick` to every transport.
 A cycle runs as soon as input arrives (so a report's signal goes out within one update,
-not one period), and at least every ``1 / rate_hz`` seconds, when every signal is
-republished: lock topics with a timeout (twist_mux) need a steady stream, so a dead
-service means STOP on every robot.
+not one period), and at least every ``1 / rate_hz`` seconds. Lock topics with a timeout
+(twist_mux) need a steady stream, so a dead service means STOP on every robot: a robot's
+signal goes out whenever it reports or its signal changes, and is republished once it
+has not gone out for a period (on any cycle), or for half a period at a periodic cycle.
+So every robot hears its signal at least every period while input flows, and at
+least every 1.5 periods in a quiet loop; the keep-alive is spread over the cycles
+instead of every robot at once on the periodic one (at 100 robots reporting at 10 Hz,
+the periodic publication of all of them was 4 ms of a cycle, ten times a second).
 """
 
 from __future__ import annotations
@@ -40,8 +45,9 @@ class ServiceConfig:
     """How the loop runs (the ``[service]`` table of a config file)."""
 
     rate_hz: float = 10.0
-    """Minimum update rate; every signal is republished at this rate (>= 5 Hz for
-    twist_mux locks)."""
+    """Minimum update rate; every robot's signal goes out at least this often while
+    input flows, and at least every 1.5 periods when none does (>= 5 Hz for twist_mux
+    locks)."""
     status_every: float = 5.0
     """Seconds between status lines in the log (0: none)."""
     latency_window: int = 10_000
@@ -174,6 +180,8 @@ class ServiceLoop:
         self.last: Tick | None = None
         self._refused: dict[str, InvalidReport] = {}
         self._signals: dict[str, Signal] = {}
+        self._sent_at: dict[str, float] = {}
+        """When each robot's signal last went out (was due), on the loop's clock."""
         self.episodes = SignalEpisodes()
         """Signal changes, STOP episodes and short STOP pulses per robot, as sent."""
         self._opened = False
@@ -339,7 +347,9 @@ class ServiceLoop:
             changed=changed,
             full=full,
             reasons=reasons,
+            kept=self._kept(signals, now, full),
         )
+        self._sent_at.update(dict.fromkeys(tick.due(), now))
         self._send(tick)
         sent = self.clock()
         latencies = [sent - a.received for a in arrivals]
@@ -384,6 +394,16 @@ class ServiceLoop:
         )
 
     # -- helpers -------------------------------------------------------------------------
+    def _kept(self, signals: dict[str, Signal], now: float, full: bool) -> frozenset[str]:
+        """The robots whose signal is republished now to keep it alive: not sent for a
+        period, or at a periodic cycle for half of one (robots never sent are due)."""
+        sent = self._sent_at
+        for rid in [r for r in sent if r not in signals]:
+            del sent[rid]
+        period = 1.0 / self.config.rate_hz
+        since = now - (0.5 * period if full else period)
+        return frozenset(rid for rid in signals if sent.get(rid, -math.inf) <= since)
+
     def _known(self) -> set[str]:
         known = set(self.coordinator.robot_ids) | set(self._refused)
         for t in self.transports:

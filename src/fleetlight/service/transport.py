@@ -120,17 +120,22 @@ class Tick:
     changed: frozenset[str] = frozenset()
     """Robots whose signal differs from the previous tick's."""
     full: bool = False
-    """A periodic tick: republish every robot's signal (keep-alive for lock timeouts)."""
+    """A periodic tick (at the loop's ``rate_hz``): zones and other views are republished."""
     final: bool = False
     """The service is stopping: every signal is STOP."""
     reasons: Mapping[str, str] = field(default_factory=dict)
     """Why a robot is held at STOP by the service itself (not by a conflict)."""
+    kept: frozenset[str] | None = None
+    """Robots whose signal is republished on this tick to keep it alive (lock topics
+    with a timeout): the loop's choice, those not published for about a period. None
+    (a tick built by hand): every robot on a full tick."""
 
     def due(self) -> frozenset[str]:
-        """Robots whose signal should be published on this tick."""
-        if self.full or self.final:
+        """Robots whose signal should be published on this tick: every robot on the final
+        tick; else the fresh, the changed and the kept-alive ones."""
+        if self.final or (self.full and self.kept is None):
             return frozenset(self.signals)
-        return (self.fresh | self.changed) & frozenset(self.signals)
+        return (self.fresh | self.changed | (self.kept or frozenset())) & frozenset(self.signals)
 
 
 @runtime_checkable

@@ -4,12 +4,13 @@ In, per robot namespace ``<ns>``: ``/<ns>/plan`` (nav_msgs/Path) and ``/<ns>/amc
 (PoseWithCovarianceStamped) or ``/<ns>/odom`` (Odometry). Robots are those listed in the
 config plus, with ``discover`` on, every namespace seen publishing either topic.
 
-Out: ``/<ns>/pause_navigation`` (std_msgs/Bool, true = STOP) for a twist_mux lock,
-republished on every periodic tick of the service loop (10 Hz by default; twist_mux
-needs >= 5 Hz with a lock timeout) and at once when a robot's report arrives or its
-signal changes; ``/fleetlight/zones`` (visualization_msgs/MarkerArray) on periodic ticks,
-latched (transient-local, keep-last 1: a viewer that subscribes transient-local later
-gets the current zones at once); with ``guidance = true``, the traffic guidance costmaps
+Out: ``/<ns>/pause_navigation`` (std_msgs/Bool, true = STOP) for a twist_mux lock, at
+once when a robot's report arrives or its signal changes, and republished whenever the
+service loop keeps it alive (``Tick.kept``: not sent for a period, 10 Hz by default;
+twist_mux needs >= 5 Hz with a lock timeout); ``/fleetlight/zones``
+(visualization_msgs/MarkerArray) on periodic ticks, latched (transient-local, keep-last
+1: a viewer that subscribes transient-local later gets the current zones at once);
+with ``guidance = true``, the traffic guidance costmaps
 ``/fleetlight/guidance/{px,nx,py,ny}`` (nav_msgs/OccupancyGrid, latched, on periodic
 ticks; the message: :mod:`fleetlight.adapters.ros2.guidance`), counted from the plans and
 poses received;
