@@ -209,7 +209,14 @@ def test_the_entry_table_keeps_the_live_rows_in_rebuilt_order(ops: list[tuple[in
                     np.full(size, a),
                     np.full(size, b),
                     np.arange(size),
-                    {"sa": arr, "sb": z, "end_a": z, "end_b": z, "start_a": z, "start_b": z},
+                    {
+                        "sa": arr,
+                        "sb": -arr[::-1],
+                        "end_a": 2 * arr,
+                        "end_b": arr + 0.5,
+                        "start_a": z,
+                        "start_b": z,
+                    },
                     np.zeros((size, 4)),
                 )
                 model.append((a, b, sa))
@@ -226,11 +233,57 @@ def test_the_entry_table_keeps_the_live_rows_in_rebuilt_order(ops: list[tuple[in
             for g in np.unique(groups).tolist():
                 lo, m = int(table.gstart[g]), int(table.gsize[g])
                 assert table.alive[lo : lo + m].all()
+                # each block's bounds are its rows' (kept through appends and compaction)
+                rows = slice(lo, lo + m)
+                sa, sb = table.sa[rows], table.sb[rows]
+                want = [sa.min(), sa.max(), sb.min(), sb.max()]
+                want += [table.end_a[rows].max(), table.end_b[rows].max()]
+                assert table.gbound[g].tolist() == want
     finally:
         entries._MIN_DEAD = entries_mod_min
 
 
 # -- kernels against their references -------------------------------------------------
+
+
+def test_progress_is_worked_out_again_for_exactly_what_changed() -> None:
+    """``SegmentTable.progress_offset`` redoes only slots whose position or block changed
+    since its last call: over many calls that move some robots, give some new paths,
+    drop some and squeeze out the holes, it equals the numpy reference every time, and
+    what it returns is the caller's to change."""
+    rng = np.random.default_rng(11)
+    seg = SegmentTable([_geom(rng) for _ in range(80)])
+    pos = rng.uniform(-5, 45, (seg.n, 2))
+    redone: list[int] = []
+    kernel = _kernels.progress_offset
+
+    def counting(px, *args):  # type: ignore[no-untyped-def]
+        redone.append(len(px))
+        return kernel(px, *args)
+
+    segments_kernels = pytest.MonkeyPatch()
+    segments_kernels.setattr(_kernels, "progress_offset", counting)
+    try:
+        for step in range(40):
+            moved = rng.choice(seg.n, size=int(rng.integers(0, 6)), replace=False)
+            pos[moved] += rng.normal(0, 1, (len(moved), 2))
+            changed = rng.choice(seg.n, size=int(rng.integers(0, 3)), replace=False)
+            for k in changed.tolist():
+                seg.drop(k)
+                if rng.uniform() < 0.7:
+                    seg.put(k, _geom(rng))
+            seg.compact()
+            redone.clear()
+            arc, off = seg.progress_offset(pos)
+            ref_arc, ref_off = seg.progress_offset_reference(pos)
+            assert np.array_equal(arc, ref_arc)
+            assert np.array_equal(off, ref_off)
+            if step:
+                assert redone == ([len(set(moved.tolist()) | set(changed.tolist()))]
+                                  if len(moved) or len(changed) else [])  # fmt: skip
+            arc[:] = -1.0  # the caller's copy: the next call is not misled
+    finally:
+        segments_kernels.undo()
 
 
 def test_the_progress_kernel_equals_numpy_bit_for_bit() -> None:
@@ -283,26 +336,57 @@ def test_the_entry_pass_kernel_equals_numpy(own_times: bool) -> None:
         ref = index._entry_pass(*args)
         e = index._entries
         m = e.used
-        got = [np.empty(m, dtype=bool), np.empty(m, dtype=bool), np.empty(m), np.empty(m)]
+        # rows the kernel skips keep what was there: NaN (a bool's True: never a hit's
+        # row, since the rows of the blocks with a hit are all written)
+        got = [np.ones(m, dtype=bool), np.ones(m, dtype=bool), np.full(m, np.nan),
+               np.full(m, np.nan)]  # fmt: skip
         groups = np.empty(e.n_blocks, dtype=np.int64)
         latched = e.latched.copy()
         n_hit = _kernels.entry_pass(
             e.a, e.b, e.sa, e.sb, e.end_a, e.end_b, e.alive, latched,
             index.segments.occupant, progress, vmax, 3.0, latch, *got, e.gstart, e.gsize,
-            groups, timed.arrays() if timed else TimeTables.none(n),
+            e.gbound, groups, timed.arrays() if timed else TimeTables.none(n),
         )  # fmt: skip
         live = e.alive
         assert (step >= 2) == (not live.all())
         assert np.array_equal(groups[:n_hit], np.unique(e.group[ref[1]]))
         assert 0 < n_hit < e.n_blocks
-        for x, y in zip(got, ref, strict=True):  # every live row (dead ones are not read)
-            assert np.array_equal(x[live], y[live])
+        read = np.isin(e.group, groups[:n_hit])  # the rows read afterwards (regions)
+        for x, y in zip(got, ref, strict=True):
+            assert np.array_equal(x[read], y[read])
+        skipped = live & np.isnan(got[2])
+        assert skipped.any()  # blocks told by their bounds that no row of them can hit
+        assert not ref[1][skipped].any()
+        if own_times:  # robots with their own times are skipped too
+            assert (timed.has[e.a] | timed.has[e.b])[skipped].any()
         if latch:
             assert np.array_equal(latched[live], ref[1][live])
         if own_times:  # the tables were read: some times are not the nominal estimate
             nominal = np.maximum(e.sa - progress[e.a], 0.0) / vmax[e.a]
             assert (got[2] != nominal)[live].any()
         e.set_latched(ref[1])
+
+
+@pytest.mark.parametrize("own_times", [False, True])
+def test_blocks_skipped_by_their_bounds_never_hold_a_hit(own_times: bool) -> None:
+    """Over many progress draws and thresholds (some rows' time gaps right at the
+    threshold), the kernel finds the very blocks with a hit the numpy pass finds."""
+    rng = np.random.default_rng(3)
+    index = ConflictIndex()
+    index.set_paths({f"r{i}": _geom(rng, 25.0, occupants=False) for i in range(50)})
+    e, n = index._entries, index.n_slots
+    for _ in range(60):
+        progress = rng.uniform(0, 10, n)
+        vmax = rng.choice([0.5, 1.0, 2.0], n)
+        timed = _time_tables(rng, n, vmax) if own_times else None
+        # a threshold equal to some row's gap: that row is not timely, its neighbours may be
+        gaps = np.abs(np.maximum(e.sa - progress[e.a], 0) / vmax[e.a]
+                      - np.maximum(e.sb - progress[e.b], 0) / vmax[e.b])  # fmt: skip
+        threshold = float(rng.choice(gaps)) if rng.uniform() < 0.5 else float(rng.uniform(0.1, 6))
+        args = (progress, np.ones(n), vmax, threshold, NominalSpeedArrival(), False, None)
+        ref = index._entry_pass(*(*args[:-1], timed))
+        groups = index._hits(*(*args[:-1], timed))[4]
+        assert np.array_equal(groups, np.unique(e.group[ref[1]]))
 
 
 def test_the_region_kernel_equals_numpy_bit_for_bit() -> None:

@@ -178,6 +178,52 @@ def _own_time(
     return max(t, 0.0)
 
 
+_OWN_TIME_MARGIN = 1e-6
+"""Seconds: with a robot's own arrival times, a block is skipped only this much beyond
+the threshold (interpolated times rise with the arc length to within a few ulps)."""
+
+
+@njit_inlined
+def _cannot_hit(
+    bound: FloatArray,
+    pa: float,
+    pb: float,
+    va: float,
+    vb: float,
+    threshold: float,
+    i: int,
+    j: int,
+    timed: TimedArrays,
+) -> bool:
+    """No row of a block (bounds ``bound``, see ``EntryTable.gbound``) of two moving
+    robots ``i`` at ``pa`` and ``j`` at ``pb`` is both ahead of them and timely: one of
+    them has passed every row, or the two arrival times are ``threshold`` apart at every
+    row. A row's time lies between those at the block's least and greatest arc length:
+    floating point subtraction, ``max`` and division by a positive speed keep that order
+    exactly, and a robot's own table (times that never go back, ``RobotReport``
+    checks it) keeps it to a few ulps, hence ``_OWN_TIME_MARGIN`` there."""
+    if not (bound[4] > pa and bound[5] > pb):
+        return True
+    has, base, start, end, first, count, xp, fp = timed
+    r1_lo, r1_hi = max(bound[0] - pa, 0.0), max(bound[1] - pa, 0.0)
+    r2_lo, r2_hi = max(bound[2] - pb, 0.0), max(bound[3] - pb, 0.0)
+    margin = 0.0
+    if has[i]:
+        t1_lo = _own_time(r1_lo, va, base[i], start[i], end[i], xp, fp, first[i], count[i])
+        t1_hi = _own_time(r1_hi, va, base[i], start[i], end[i], xp, fp, first[i], count[i])
+        margin = _OWN_TIME_MARGIN
+    else:
+        t1_lo, t1_hi = r1_lo / va, r1_hi / va
+    if has[j]:
+        t2_lo = _own_time(r2_lo, vb, base[j], start[j], end[j], xp, fp, first[j], count[j])
+        t2_hi = _own_time(r2_hi, vb, base[j], start[j], end[j], xp, fp, first[j], count[j])
+        margin = _OWN_TIME_MARGIN
+    else:
+        t2_lo, t2_hi = r2_lo / vb, r2_hi / vb
+    apart = threshold + margin
+    return bool(t1_lo - t2_hi >= apart or t2_lo - t1_hi >= apart)
+
+
 @njit
 def entry_pass(
     a: IntArray,
@@ -199,6 +245,7 @@ def entry_pass(
     tb: FloatArray,
     gstart: IntArray,
     gsize: IntArray,
+    gbound: FloatArray,
     hit_groups: IntArray,
     timed: TimedArrays,
 ) -> int:
@@ -211,9 +258,13 @@ def entry_pass(
     replace the estimate (:func:`_own_time`).
 
     A block's rows share their two robots, so what is read of the robots is read once
-    per block (1.5x faster than row by row, measured side by side). A dropped block (its
-    rows die together) is skipped: its rows are left as they were, since only the rows
-    of blocks with a hit are read afterwards (``regions``)."""
+    per block (1.5x faster than row by row, measured side by side). Only the rows of
+    blocks with a hit are read afterwards (``regions``), so a block none of whose rows
+    can hit is skipped, its rows left as they were: a dropped block (its rows die
+    together), and, for two moving robots, a block one of them has passed or whose
+    arrival times lie ``threshold`` apart whatever the row, told by its bounds
+    (``gbound``, :func:`_cannot_hit`) unless a row of it is latched. At 1,000 robots
+    that is two thirds of the rows."""
     has, base, start, end, first, count, xp, fp = timed
     hits = 0
     for g in range(len(gstart)):
@@ -226,6 +277,14 @@ def entry_pass(
         oa, ob = occupant[i], occupant[j]
         va, vb = max_speed[i], max_speed[j]
         own_a, own_b = has[i], has[j]
+        if not (oa or ob) and _cannot_hit(gbound[g], pa, pb, va, vb, threshold, i, j, timed):
+            if not latch:
+                continue
+            held = False
+            for e in range(lo, hi):
+                held = held or latched[e]
+            if not held:
+                continue
         any_hit = False
         for e in range(lo, hi):
             act = (oa or end_a[e] > pa) and (ob or end_b[e] > pb)

@@ -443,6 +443,7 @@ class ConflictIndex:
                 tb,
                 entries.gstart,
                 entries.gsize,
+                entries.gbound,
                 hit_groups,
                 timed.arrays() if timed else TimeTables.none(len(progress)),
             )

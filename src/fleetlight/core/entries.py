@@ -42,6 +42,7 @@ class EntryTable:
         self._bstart = np.zeros(0, dtype=np.int64)
         self._bsize = np.zeros(0, dtype=np.int64)
         self._bpair = np.zeros((0, 2), dtype=np.int64)
+        self._bbound = np.zeros((0, 6))
         self._of_slot: dict[int, set[int]] = {}
 
     # -- views over the used rows --------------------------------------------------------
@@ -119,6 +120,14 @@ class EntryTable:
     def gsize(self) -> IntArray:
         return self._bsize[: self.n_blocks]
 
+    @property
+    def gbound(self) -> FloatArray:
+        """(blocks, 6) per block, over its rows: the least and greatest ``sa``, the least
+        and greatest ``sb``, the greatest ``end_a`` and ``end_b`` (rows never change once
+        appended): a block none of whose rows can be in conflict is told by these alone
+        (``_kernels.entry_pass``)."""
+        return self._bbound[: self.n_blocks]
+
     def set_latched(self, hit: BoolArray) -> None:
         self._cols["latched"][: self.used] = hit
 
@@ -180,9 +189,9 @@ class EntryTable:
         need = self.n_blocks + blocks
         if need > len(self._bstart):
             cap = max(need, 2 * len(self._bstart), 256)
-            for name in ("_bstart", "_bsize", "_bpair"):
+            for name in ("_bstart", "_bsize", "_bpair", "_bbound"):
                 old = getattr(self, name)
-                new = np.zeros((cap, *old.shape[1:]), dtype=np.int64)
+                new = np.zeros((cap, *old.shape[1:]), dtype=old.dtype)
                 new[: self.n_blocks] = old[: self.n_blocks]
                 setattr(self, name, new)
 
@@ -219,6 +228,14 @@ class EntryTable:
         self._bsize[g0 : g0 + k] = np.diff(np.concatenate((starts, [m])))
         self._bpair[g0 : g0 + k, 0] = a[starts]
         self._bpair[g0 : g0 + k, 1] = b[starts]
+        bound = self._bbound[g0 : g0 + k]
+        sa, sb = floats["sa"], floats["sb"]
+        bound[:, 0] = np.minimum.reduceat(sa, starts)
+        bound[:, 1] = np.maximum.reduceat(sa, starts)
+        bound[:, 2] = np.minimum.reduceat(sb, starts)
+        bound[:, 3] = np.maximum.reduceat(sb, starts)
+        bound[:, 4] = np.maximum.reduceat(floats["end_a"], starts)
+        bound[:, 5] = np.maximum.reduceat(floats["end_b"], starts)
         for g, pa, pb in zip(
             range(g0, g0 + k), a[starts].tolist(), b[starts].tolist(), strict=True
         ):
@@ -246,10 +263,12 @@ class EntryTable:
         group[:] = new_id[group]
         sizes = self._bsize[:nb][bkeep]
         pairs = self._bpair[:nb][bkeep]
+        bounds = self._bbound[:nb][bkeep]
         k = len(sizes)
         self._bsize[:k] = sizes
         self._bstart[:k] = np.concatenate(([0], np.cumsum(sizes)[:-1]))
         self._bpair[:k] = pairs
+        self._bbound[:k] = bounds
         self.n_blocks = k
         self._of_slot = {s: {int(new_id[g]) for g in gs} for s, gs in self._of_slot.items()}
 

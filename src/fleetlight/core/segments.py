@@ -50,6 +50,10 @@ class SegmentTable:
         self.counts = np.zeros(0, dtype=np.int64)
         self.radius = np.zeros(0)
         self.occupant = np.zeros(0, dtype=bool)
+        self.version = np.zeros(0, dtype=np.int64)
+        """Per slot: bumped whenever its block is put or dropped."""
+        self._memo: tuple[FloatArray, IntArray, FloatArray, FloatArray] | None = None
+        """The last :meth:`progress_offset`: positions, versions, arc lengths, offsets."""
         self.ensure_slots(len(geoms))
         for k, g in enumerate(geoms):
             if g is not None:
@@ -95,6 +99,7 @@ class SegmentTable:
             self.counts = np.r_[self.counts, np.zeros(grow, dtype=np.int64)]
             self.radius = np.r_[self.radius, np.zeros(grow)]
             self.occupant = np.r_[self.occupant, np.zeros(grow, dtype=bool)]
+            self.version = np.r_[self.version, np.zeros(grow, dtype=np.int64)]
 
     def _reserve(self, rows: int) -> None:
         need = self.used + rows
@@ -124,6 +129,7 @@ class SegmentTable:
         self.counts[slot] = m
         self.radius[slot] = geom.radius
         self.occupant[slot] = geom.occupant
+        self.version[slot] += 1
         self.used = hi
         self.live += m
         return np.arange(lo, hi, dtype=np.int64)
@@ -135,6 +141,7 @@ class SegmentTable:
         self.counts[slot] = 0
         self.radius[slot] = 0.0
         self.occupant[slot] = False
+        self.version[slot] += 1
         self.live -= m
         return np.arange(lo, lo + m, dtype=np.int64)
 
@@ -164,10 +171,24 @@ class SegmentTable:
 
     def progress_offset(self, positions: FloatArray) -> tuple[FloatArray, FloatArray]:
         """:meth:`progress`, and how far each slot's position lies from its own path (the
-        nearest segment; 0 for empty slots)."""
+        nearest segment; 0 for empty slots).
+
+        Worked out again only for the slots whose position or block changed since the
+        last call (a slot's answer depends on nothing else): a service update where a
+        few of 100 robots reported costs those few, not the fleet's segments."""
         from fleetlight.core import _kernels
 
-        pos = np.asarray(positions, dtype=np.float64)
+        pos = np.array(positions, dtype=np.float64)
+        memo = self._memo
+        if memo is not None and len(memo[1]) == self.n:
+            stale = (self.version != memo[1]) | (pos != memo[0]).any(axis=1)
+            if not stale.all():
+                arc, off = memo[2].copy(), memo[3].copy()
+                if stale.any():
+                    ks = np.flatnonzero(stale)
+                    arc[ks], off[ks] = self._progress_offset(pos[ks], ks)
+                self._memo = (pos, self.version.copy(), arc, off)
+                return arc.copy(), off.copy()
         arc, off = _kernels.progress_offset(
             pos[:, 0],
             pos[:, 1],
@@ -180,7 +201,25 @@ class SegmentTable:
             self._c0,
             self._c1,
         )
-        return arc, off
+        self._memo = (pos, self.version.copy(), arc, off)
+        return arc.copy(), off.copy()
+
+    def _progress_offset(self, pos: FloatArray, ks: IntArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`progress_offset` of slots ``ks`` at ``pos`` (one row each)."""
+        from fleetlight.core import _kernels
+
+        return _kernels.progress_offset(
+            pos[:, 0],
+            pos[:, 1],
+            self.starts[ks],
+            self.counts[ks],
+            self._a[:, 0],
+            self._a[:, 1],
+            self._b[:, 0],
+            self._b[:, 1],
+            self._c0,
+            self._c1,
+        )
 
     def points_at(self, slots: IntArray, arcs: FloatArray) -> FloatArray:
         """(m, 2): the point at arc length ``arcs[i]`` along slot ``slots[i]``'s path,
