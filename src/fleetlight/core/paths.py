@@ -311,22 +311,26 @@ class TimeTables:
         self._vmax = np.asarray(max_speed, dtype=np.float64)
         self._first = np.zeros(n, dtype=np.int64)  # where each table lies in _cum
         self._count = np.zeros(n, dtype=np.int64)
-        cums, times = [], []
-        base = 0.0
-        row = 0
-        for k in sorted(paths):
-            p = paths[k]
-            self.has[k] = True
-            self._base[k] = base
-            self._start[k] = p.start
-            self._end[k] = float(p.cum[-1])
-            self._first[k], self._count[k] = row, len(p.cum)
-            cums.append(p.cum + base)
-            times.append(p.times - now)
-            base += float(p.cum[-1]) + 1.0
-            row += len(p.cum)
-        self._cum = np.concatenate(cums) if cums else np.zeros(1)
-        self._times = np.concatenate(times) if times else np.zeros(1)
+        if not paths:
+            self._cum, self._times = np.zeros(1), np.zeros(1)
+            return
+        # by slot, each table's arc lengths shifted past the previous one's end (+ 1);
+        # the same sums as one table after the other, all tables in a few numpy calls
+        ks = sorted(paths)
+        ps = [paths[k] for k in ks]
+        slots = np.array(ks, dtype=np.int64)
+        ends = np.array([p.cum[-1] for p in ps], dtype=np.float64)
+        counts = np.array([len(p.cum) for p in ps], dtype=np.int64)
+        base = np.zeros(len(ps))
+        np.cumsum(ends[:-1] + 1.0, out=base[1:])
+        self.has[slots] = True
+        self._base[slots] = base
+        self._start[slots] = [p.start for p in ps]
+        self._end[slots] = ends
+        self._first[slots] = np.cumsum(counts) - counts
+        self._count[slots] = counts
+        self._cum = np.concatenate([p.cum for p in ps]) + np.repeat(base, counts)
+        self._times = np.concatenate([p.times for p in ps]) - now
 
     def __bool__(self) -> bool:
         return bool(self.has.any())
