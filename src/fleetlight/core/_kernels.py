@@ -1112,12 +1112,25 @@ def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArr
         e = s + 1
         while e < k and tile_of[order[e]] == tile_of[order[s]]:
             e += 1
-        idx = order[s:e]
-        sub = lo[idx]
         # sweep along the axis the boxes spread over more (fewer overlaps along it)
-        x = 1 if np.ptp(sub[:, 1]) > np.ptp(sub[:, 0]) else 0
+        lo0, hi0, lo1, hi1 = np.inf, -np.inf, np.inf, -np.inf
+        for u in range(s, e):
+            i = order[u]
+            lo0, hi0 = min(lo0, lo[i, 0]), max(hi0, lo[i, 0])
+            lo1, hi1 = min(lo1, lo[i, 1]), max(hi1, lo[i, 1])
+        x = 1 if hi1 - lo1 > hi0 - lo0 else 0
         y = 1 - x
-        idx = idx[np.argsort(sub[:, x], kind="mergesort")]
+        # the tile's boxes by lower edge along x, in place (a stable insertion sort: a
+        # tile holds a few boxes, and sorting it apart allocated per tile)
+        for u in range(s + 1, e):
+            i = order[u]
+            key = lo[i, x]
+            v = u - 1
+            while v >= s and lo[order[v], x] > key:
+                order[v + 1] = order[v]
+                v -= 1
+            order[v + 1] = i
+        idx = order[s:e]
         for u in range(e - s):
             i = idx[u]
             for v in range(u + 1, e - s):

@@ -284,21 +284,15 @@ def holds(
         m.occupant,
         jam,
     )
-    followers = order.tolist()
-    at = stop_at.tolist()
-    held_list = is_held.tolist()
-    pairs = flat.tolist()
-    bounds = off.tolist()
-    held: set[int] = set()
-    waits: dict[int, list[int]] = {}
-    stops: dict[int, float] = {}
-    for i, f in enumerate(followers):
-        if at[i] != at[i]:  # NaN: an occupant, no stop of its own
-            continue
-        if held_list[i]:
-            held.add(f)
-            waits[f] = pairs[bounds[i] : bounds[i + 1]]
-        stops[f] = at[i]
+    own = ~np.isnan(stop_at)  # NaN: an occupant, no stop of its own
+    stops: dict[int, float] = dict(zip(order[own].tolist(), stop_at[own].tolist(), strict=True))
+    at_held = np.flatnonzero(own & is_held)
+    pairs, bounds = flat.tolist(), off.tolist()
+    held_l: list[int] = order[at_held].tolist()
+    held: set[int] = set(held_l)
+    waits: dict[int, list[int]] = {
+        f: pairs[bounds[i] : bounds[i + 1]] for f, i in zip(held_l, at_held.tolist(), strict=True)
+    }
     return held, waits, stops
 
 
