@@ -204,24 +204,26 @@ def _cannot_hit(
     checks it) keeps it to a few ulps, hence ``_OWN_TIME_MARGIN`` there."""
     if not (bound[4] > pa and bound[5] > pb):
         return True
-    has, base, start, end, first, count, xp, fp = timed
-    r1_lo, r1_hi = max(bound[0] - pa, 0.0), max(bound[1] - pa, 0.0)
-    r2_lo, r2_hi = max(bound[2] - pb, 0.0), max(bound[3] - pb, 0.0)
-    margin = 0.0
-    if has[i]:
-        t1_lo = _own_time(r1_lo, va, base[i], start[i], end[i], xp, fp, first[i], count[i])
-        t1_hi = _own_time(r1_hi, va, base[i], start[i], end[i], xp, fp, first[i], count[i])
-        margin = _OWN_TIME_MARGIN
-    else:
-        t1_lo, t1_hi = r1_lo / va, r1_hi / va
-    if has[j]:
-        t2_lo = _own_time(r2_lo, vb, base[j], start[j], end[j], xp, fp, first[j], count[j])
-        t2_hi = _own_time(r2_hi, vb, base[j], start[j], end[j], xp, fp, first[j], count[j])
-        margin = _OWN_TIME_MARGIN
-    else:
-        t2_lo, t2_hi = r2_lo / vb, r2_hi / vb
-    apart = threshold + margin
+    t1_lo, t1_hi = _time_bounds(bound[0], bound[1], pa, va, i, timed)
+    t2_lo, t2_hi = _time_bounds(bound[2], bound[3], pb, vb, j, timed)
+    apart = threshold + (_OWN_TIME_MARGIN if timed[0][i] or timed[0][j] else 0.0)
     return bool(t1_lo - t2_hi >= apart or t2_lo - t1_hi >= apart)
+
+
+@njit_inlined
+def _time_bounds(
+    s_lo: float, s_hi: float, p: float, v: float, k: int, timed: TimedArrays
+) -> tuple[float, float]:
+    """Robot ``k``'s arrival times (at ``p``, nominal speed ``v``) at arc lengths ``s_lo``
+    and ``s_hi``: the entry pass's own arithmetic, its table where it reported one."""
+    has, base, start, end, first, count, xp, fp = timed
+    r_lo, r_hi = max(s_lo - p, 0.0), max(s_hi - p, 0.0)
+    if has[k]:
+        return (
+            _own_time(r_lo, v, base[k], start[k], end[k], xp, fp, first[k], count[k]),
+            _own_time(r_hi, v, base[k], start[k], end[k], xp, fp, first[k], count[k]),
+        )
+    return r_lo / v, r_hi / v
 
 
 @njit

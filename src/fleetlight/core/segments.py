@@ -176,8 +176,6 @@ class SegmentTable:
         Worked out again only for the slots whose position or block changed since the
         last call (a slot's answer depends on nothing else): a service update where a
         few of 100 robots reported costs those few, not the fleet's segments."""
-        from fleetlight.core import _kernels
-
         pos = np.array(positions, dtype=np.float64)
         memo = self._memo
         if memo is not None and len(memo[1]) == self.n:
@@ -186,33 +184,26 @@ class SegmentTable:
                 arc, off = memo[2].copy(), memo[3].copy()
                 if stale.any():
                     ks = np.flatnonzero(stale)
-                    arc[ks], off[ks] = self._progress_offset(pos[ks], ks)
+                    arc[ks], off[ks] = self._progress_offset(
+                        pos[ks], self.starts[ks], self.counts[ks]
+                    )
                 self._memo = (pos, self.version.copy(), arc, off)
                 return arc.copy(), off.copy()
-        arc, off = _kernels.progress_offset(
-            pos[:, 0],
-            pos[:, 1],
-            self.starts,
-            self.counts,
-            self._a[:, 0],
-            self._a[:, 1],
-            self._b[:, 0],
-            self._b[:, 1],
-            self._c0,
-            self._c1,
-        )
+        arc, off = self._progress_offset(pos, self.starts, self.counts)
         self._memo = (pos, self.version.copy(), arc, off)
         return arc.copy(), off.copy()
 
-    def _progress_offset(self, pos: FloatArray, ks: IntArray) -> tuple[FloatArray, FloatArray]:
-        """:meth:`progress_offset` of slots ``ks`` at ``pos`` (one row each)."""
+    def _progress_offset(
+        self, pos: FloatArray, starts: IntArray, counts: IntArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The kernel over the blocks ``starts``, ``counts``, one position each."""
         from fleetlight.core import _kernels
 
         return _kernels.progress_offset(
             pos[:, 0],
             pos[:, 1],
-            self.starts[ks],
-            self.counts[ks],
+            starts,
+            counts,
             self._a[:, 0],
             self._a[:, 1],
             self._b[:, 0],
