@@ -324,6 +324,45 @@ def test_inbox_keeps_the_newest_item_per_robot():
     assert box.posted == 3
 
 
+def test_deferred_input_is_handled_by_the_drain_in_order_and_a_failure_stays_alone(caplog):
+    box = Inbox()
+    t = MemoryTransport()
+    t.inbox = box
+    assert not box.wait(0.0)
+    box.defer(lambda: t.report("a", 0.0, 0.0, EAST, at=1.0))
+    box.defer(lambda: 1 / 0)  # one message's handling fails: logged, the rest go on
+    box.defer(lambda: t.report("a", 1.0, 0.0, EAST, at=2.0))
+    box.defer(lambda: t.report("b", 0.0, 0.0, EAST, at=2.5))
+    assert box.wait(0.0)  # deferred work wakes the loop
+    assert box.posted == 0  # nothing runs on the deferring thread
+    items = box.drain()
+    assert [(i.report.robot_id, i.report.position) for i in items] == [
+        ("a", (1.0, 0.0)),  # in the order deferred: a's newer report wins
+        ("b", (0.0, 0.0)),
+    ]
+    assert "deferred input handling failed" in caplog.text
+    assert box.drain() == []
+    assert not box.wait(0.0)
+
+
+def test_a_deferring_thread_wakes_a_waiting_loop():
+    box = Inbox()
+    t = MemoryTransport()
+    t.inbox = box
+    woke = threading.Event()
+
+    def waiter():
+        if box.wait(10.0):
+            woke.set()
+
+    th = threading.Thread(target=waiter)
+    th.start()
+    box.defer(lambda: t.report("a", 0.0, 0.0, EAST, at=1.0))
+    th.join(timeout=10)
+    assert woke.is_set()
+    assert [i.report.robot_id for i in box.drain()] == ["a"]
+
+
 def test_stats_line(rig):
     loop, t, clock = rig
     t.report("a", 0.0, 0.0, EAST, at=clock.t)

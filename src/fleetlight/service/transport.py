@@ -9,6 +9,7 @@ when to republish) stays inside the transport; the loop only sees reports and si
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections.abc import Callable, Mapping
@@ -18,6 +19,8 @@ from typing import Protocol, runtime_checkable
 from fleetlight.core.types import InvalidReport, RobotReport, Signal, SignalMap, Zone
 
 __all__ = ["Arrival", "Inbox", "Refusal", "Tick", "Transport"]
+
+log = logging.getLogger("fleetlight.service")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -71,6 +74,7 @@ class Inbox:
         """The loop's clock: transports stamp reports and arrivals with it."""
         self._cond = threading.Condition()
         self._items: dict[str, Item] = {}
+        self._deferred: list[Callable[[], None]] = []
         self.posted = 0
         """Items posted so far (including those a newer item replaced)."""
 
@@ -82,12 +86,25 @@ class Inbox:
             self.posted += 1
             self._cond.notify_all()
 
-    def wait(self, timeout: float) -> bool:
-        """Block until something is posted or ``timeout`` seconds pass; True if items wait."""
+    def defer(self, work: Callable[[], None]) -> None:
+        """Queue ``work`` for the thread that drains: the next :meth:`drain` runs it, in
+        the order deferred, before it takes the items (which ``work`` may post).
+
+        For a transport whose middleware calls back on threads of its own, once per
+        message: its callback only stamps the arrival and defers the decoding, so the
+        callbacks hold the interpreter for microseconds instead of taking it from the
+        loop's update for the whole decoding of every message."""
         with self._cond:
-            if not self._items and timeout > 0:
+            self._deferred.append(work)
+            self._cond.notify_all()
+
+    def wait(self, timeout: float) -> bool:
+        """Block until something is posted or deferred, or ``timeout`` seconds pass; True
+        if something waits."""
+        with self._cond:
+            if not self._items and not self._deferred and timeout > 0:
                 self._cond.wait(timeout)
-            return bool(self._items)
+            return bool(self._items or self._deferred)
 
     def wake(self) -> None:
         """Wake a waiting loop without posting (used to stop it)."""
@@ -95,6 +112,14 @@ class Inbox:
             self._cond.notify_all()
 
     def drain(self) -> list[Item]:
+        """Run the deferred work, then take the newest item of every robot."""
+        with self._cond:
+            work, self._deferred = self._deferred, []
+        for w in work:
+            try:
+                w()
+            except Exception:  # one message must not stop the others (or the loop)
+                log.exception("deferred input handling failed")
         with self._cond:
             items = list(self._items.values())
             self._items.clear()

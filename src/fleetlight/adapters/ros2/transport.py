@@ -35,6 +35,7 @@ import logging
 import math
 import threading
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -264,11 +265,20 @@ class Ros2Transport:
         self._on_sample(key, payload, pose, ODOMETRY if pose == "odom" else AMCL_POSE)
 
     def _on_sample(self, key: str, payload: bytes, name: str, typename: str) -> None:
+        """On a Zenoh thread: stamp the arrival; the decoding runs on the loop's thread
+        (``Inbox.defer``), so that 1,000 messages a second do not each take the
+        interpreter from the loop's update for their whole decoding."""
         inbox = self._inbox
         if inbox is None:
             return
         received = inbox.clock()
         self.received += 1
+        inbox.defer(partial(self._take_sample, inbox, key, payload, name, typename, received))
+
+    def _take_sample(
+        self, inbox: Inbox, key: str, payload: bytes, name: str, typename: str, received: float
+    ) -> None:
+        """One message, decoded and posted (on the thread that drains the inbox)."""
         try:
             k = parse_topic_keyexpr(key)
         except KeyExprError:
