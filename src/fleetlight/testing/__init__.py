@@ -387,7 +387,9 @@ def check_transport(
       the robot and a field with a reason, and the other robot's input still arrives,
       as does the refused robot's next good report;
     * ``send`` publishes STOP and GO to a robot it knows, STOP to all on the final tick,
-      and a tick naming a robot it never heard of neither fails nor adds that robot;
+      and a tick naming a robot it never heard of neither fails nor adds that robot
+      (between ticks the inbox is drained, as the service loop drains it: a transport
+      may do its input work there, ``Inbox.defer``);
     * ``close`` can be called twice.
 
     Raises :class:`TransportViolation` naming the broken promise.
@@ -459,32 +461,31 @@ def check_transport(
                 fresh=frozenset(signals), changed=frozenset(signals), final=final,
             )  # fmt: skip
 
+        def heard(want: Signal, t: Tick) -> bool:
+            return _heard(peer, a, want, transport, t, timeout, every, inbox.drain)
+
         for want in (Signal.STOP, Signal.GO):
-            ok = _heard(peer, a, want, transport, tick({a: want, b: Signal.STOP}), timeout, every)
+            ok = heard(want, tick({a: want, b: Signal.STOP}))
             _expect(ok, f"{a} did not hear {want.name} within {timeout} s")
         transport.send(tick({a: Signal.GO, b: Signal.GO, "never-heard-of": Signal.GO}))
         _expect("never-heard-of" not in transport.robots(), "a tick added a robot unheard of")
         final = tick({a: Signal.STOP, b: Signal.STOP}, final=True)
-        _expect(_heard(peer, a, Signal.STOP, transport, final, timeout, every),
-                f"{a} did not hear STOP on the final tick")  # fmt: skip
+        _expect(heard(Signal.STOP, final), f"{a} did not hear STOP on the final tick")
     finally:
         transport.close()
     transport.close()
 
 
 def _heard(
-    peer: TransportPeer,
-    rid: str,
-    want: Signal,
-    transport: Transport,
-    tick: Tick,
-    timeout: float,
-    every: float,
-) -> bool:
-    """Send ``tick`` (again, with ``now`` advanced) until ``rid`` hears ``want``."""
+    peer: TransportPeer, rid: str, want: Signal, transport: Transport, tick: Tick,
+    timeout: float, every: float, drain: Callable[[], object],
+) -> bool:  # fmt: skip
+    """Send ``tick`` (again, with ``now`` advanced) until ``rid`` hears ``want``,
+    draining the inbox before each, as the loop does between its ticks."""
     end = time.monotonic() + timeout
     start = time.monotonic()
     while True:
+        drain()
         transport.send(replace(tick, now=tick.now + time.monotonic() - start))
         heard = peer.heard(rid)
         if heard and heard[-1] is want:

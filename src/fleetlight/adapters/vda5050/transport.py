@@ -1,11 +1,12 @@
 """The VDA 5050 transport of the service loop: robots on an MQTT broker (paho-mqtt 2.x).
 
 A thin shell around the pure :class:`~.fleet.Vda5050Fleet` (what is read, refused,
-re-stamped and sent, and why: see :mod:`.fleet`): paho's callbacks hand it each message
-with the mailbox's clock and post the items it returns; :meth:`Vda5050Transport.send`
-hands it each tick with the clocks and publishes the messages it returns. One lock keeps
-paho's thread and the loop's apart; items are posted under it, so that a newer report
-from paho's thread cannot slip in between and be replaced in the inbox by an older one.
+re-stamped and sent, and why: see :mod:`.fleet`): paho's callbacks stamp each message
+with the mailbox's clock and defer it to the thread that drains the mailbox, which hands
+it to the fleet and posts the items it returns; :meth:`Vda5050Transport.send` hands the
+fleet each tick with the clocks and publishes the messages it returns. One lock keeps
+the fleet's callers apart; items are posted under it, so that a newer report cannot
+slip in between and be replaced in the inbox by an older one.
 
 paho runs its network loop in its own thread (``loop_start``) and reconnects on its own
 (``reconnect_delay_set``); every subscription is renewed on each connect.
@@ -17,6 +18,7 @@ import threading
 import time
 import uuid
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import paho.mqtt.client as mqtt
@@ -215,19 +217,29 @@ class Vda5050Transport:
         )
 
     def _on_message(self, client: mqtt.Client, userdata: Any, msg: mqtt.MQTTMessage) -> None:
-        try:
-            self.receive(msg.topic, msg.payload)
-        except Exception:  # a fault here must not kill paho's network thread
-            log.exception("failed to handle a message on %s", msg.topic)
-
-    def receive(self, topic_name: str, payload: bytes | bytearray) -> None:
-        """Handle one message as if it arrived on ``topic_name`` (paho calls this)."""
+        """On paho's thread: stamp the arrival; the decoding and checking run on the
+        thread that drains the inbox (``Inbox.defer``), so that thousands of states a
+        second do not each take the interpreter from the loop's update."""
         inbox = self._inbox
         if inbox is None:
             return
-        received = inbox.clock()
-        with self._lock:
-            self._post(self._fleet.receive(topic_name, payload, received=received))
+        try:
+            inbox.defer(partial(self._take, msg.topic, msg.payload, inbox.clock()))
+        except Exception:  # a fault here must not kill paho's network thread
+            log.exception("failed to take a message on %s", msg.topic)
+
+    def receive(self, topic_name: str, payload: bytes | bytearray) -> None:
+        """Handle one message at once, as if it arrived on ``topic_name`` now."""
+        inbox = self._inbox
+        if inbox is not None:
+            self._take(topic_name, payload, inbox.clock())
+
+    def _take(self, topic_name: str, payload: bytes | bytearray, received: float) -> None:
+        try:
+            with self._lock:
+                self._post(self._fleet.receive(topic_name, payload, received=received))
+        except Exception:
+            log.exception("failed to handle a message on %s", topic_name)
 
     # -- bytes out -----------------------------------------------------------------------
     def _post(self, items: list[Item]) -> None:
