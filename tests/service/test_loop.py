@@ -345,6 +345,20 @@ def test_deferred_input_is_handled_by_the_drain_in_order_and_a_failure_stays_alo
     assert not box.wait(0.0)
 
 
+def test_deferred_work_past_the_bound_drops_the_oldest(monkeypatch, caplog):
+    from fleetlight.service import transport as tr
+
+    monkeypatch.setattr(tr, "MAX_DEFERRED", 3)
+    box = Inbox()
+    ran: list[int] = []
+    for k in range(5):
+        box.defer(lambda k=k: ran.append(k))
+    box.drain()
+    assert ran == [2, 3, 4]  # the newest kept
+    assert box.dropped == 2
+    assert caplog.text.count("not draining its inbox") == 1  # said once
+
+
 def test_a_deferring_thread_wakes_a_waiting_loop():
     box = Inbox()
     t = MemoryTransport()

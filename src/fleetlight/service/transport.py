@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -21,6 +22,10 @@ from fleetlight.core.types import InvalidReport, RobotReport, Signal, SignalMap,
 __all__ = ["Arrival", "Inbox", "Refusal", "Tick", "Transport"]
 
 log = logging.getLogger("fleetlight.service")
+
+MAX_DEFERRED = 100_000
+"""Deferred messages an :class:`Inbox` holds at most (about a minute of 200 AGVs at
+10 Hz): past it the oldest are dropped, so a stuck loop cannot grow without bound."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -74,9 +79,12 @@ class Inbox:
         """The loop's clock: transports stamp reports and arrivals with it."""
         self._cond = threading.Condition()
         self._items: dict[str, Item] = {}
-        self._deferred: list[Callable[[], None]] = []
+        self._deferred: deque[Callable[[], None]] = deque(maxlen=MAX_DEFERRED)
         self.posted = 0
         """Items posted so far (including those a newer item replaced)."""
+        self.dropped = 0
+        """Deferred work dropped unrun, the oldest first, past ``MAX_DEFERRED`` waiting
+        (a loop that stopped draining: the newest input is kept)."""
 
     def post(self, item: Item) -> None:
         rid = item.report.robot_id if isinstance(item, Arrival) else item.robot_id
@@ -95,6 +103,13 @@ class Inbox:
         callbacks hold the interpreter for microseconds instead of taking it from the
         loop's update for the whole decoding of every message."""
         with self._cond:
+            if len(self._deferred) == MAX_DEFERRED:
+                if not self.dropped:
+                    log.warning(
+                        "the loop is not draining its inbox: over %d messages wait;"
+                        " the oldest are dropped", MAX_DEFERRED,
+                    )  # fmt: skip
+                self.dropped += 1
             self._deferred.append(work)
             self._cond.notify_all()
 
@@ -114,7 +129,8 @@ class Inbox:
     def drain(self) -> list[Item]:
         """Run the deferred work, then take the newest item of every robot."""
         with self._cond:
-            work, self._deferred = self._deferred, []
+            work = list(self._deferred)
+            self._deferred.clear()
         for w in work:
             try:
                 w()
