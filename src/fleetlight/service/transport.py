@@ -2,9 +2,11 @@
 
 A transport turns what its robots send into :class:`Arrival` items (a report) or
 :class:`Refusal` items (a message it could not use, naming robot and field), posts them to
-the loop's :class:`Inbox` from whatever thread its middleware calls back on, and publishes
-each :class:`Tick` the loop hands it. Everything middleware-specific (topics, encodings,
-when to republish) stays inside the transport; the loop only sees reports and signals.
+the loop's :class:`Inbox` from whatever thread its middleware calls back on (or defers the
+decoding to the loop's thread, :meth:`Inbox.defer`, as the ROS 2 and VDA 5050 transports
+do), and publishes each :class:`Tick` the loop hands it. Everything middleware-specific
+(topics, encodings, when to republish) stays inside the transport; the loop only sees
+reports and signals.
 """
 
 from __future__ import annotations
