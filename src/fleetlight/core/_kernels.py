@@ -284,7 +284,9 @@ def entry_pass(
                 continue
             held = False
             for e in range(lo, hi):
-                held = held or latched[e]
+                if latched[e]:
+                    held = True
+                    break
             if not held:
                 continue
         any_hit = False
