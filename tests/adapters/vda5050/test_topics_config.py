@@ -117,3 +117,34 @@ def test_broker_urls(url: str, host: str, port: int, tls: bool) -> None:
 def test_bad_broker_urls(url: str) -> None:
     with pytest.raises(ValueError, match="broker URL"):
         parse_broker_url(url)
+
+
+def test_link_is_up_only_once_the_broker_took_the_subscriptions() -> None:
+    """A robot's message published between CONNACK and SUBACK may be lost: ``connected``
+    waits for the SUBACK of the subscriptions sent on connecting (not another's)."""
+    from paho.mqtt.reasoncodes import ReasonCode
+
+    from fleetlight.adapters.vda5050.transport import Vda5050Transport
+
+    class Client:
+        def __init__(self) -> None:
+            self.topics: list[tuple[str, int]] = []
+
+        def subscribe(self, subs: list[tuple[str, int]]) -> tuple[int, int]:
+            self.topics = subs
+            return 0, 7
+
+    t = Vda5050Transport("mqtt://127.0.0.1:1")
+    client = Client()
+    ok = ReasonCode(2, identifier=0)  # CONNACK: success
+    granted = ReasonCode(9, identifier=1)  # SUBACK: QoS 1 granted
+    t._on_connect(client, None, None, ok, None)  # type: ignore[arg-type]
+    assert "vda5050/v3/+/+/state" in [s for s, _ in client.topics]
+    assert t.connects == 1
+    assert not t.connected.is_set()
+    assert not t.link().connected
+    t._on_subscribe(client, None, 6, [granted], None)  # type: ignore[arg-type]
+    assert not t.connected.is_set()
+    t._on_subscribe(client, None, 7, [granted] * len(client.topics), None)  # type: ignore[arg-type]
+    assert t.connected.is_set()
+    assert t.link().connected

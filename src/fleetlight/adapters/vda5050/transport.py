@@ -63,7 +63,9 @@ class Vda5050Transport:
         self._inbox: Inbox | None = None
         self._client: mqtt.Client | None = None
         self.connected = threading.Event()
-        """Set while the broker link is up (after the subscriptions went out)."""
+        """Set while the broker link is up and the broker has acknowledged the
+        subscriptions: from then on no message a robot publishes is missed."""
+        self._subscribing: int | None = None  # the SUBSCRIBE's message id, until its SUBACK
         self.connects = 0
         """Successful connections so far (1 + reconnects)."""
 
@@ -115,6 +117,7 @@ class Vda5050Transport:
             client.tls_set(ca_certs=cfg.ca_file, certfile=cfg.cert_file, keyfile=cfg.key_file)
         client.reconnect_delay_set(min_delay=1, max_delay=2)
         client.on_connect = self._on_connect
+        client.on_subscribe = self._on_subscribe
         client.on_disconnect = self._on_disconnect
         client.on_message = self._on_message
         self._client = client
@@ -200,10 +203,28 @@ class Vda5050Transport:
         )
         makers = cfg.manufacturers or (None,)
         subs = [(subscription(cfg.interface, major, n, m), cfg.qos) for n in names for m in makers]
-        client.subscribe(subs)
+        _, self._subscribing = client.subscribe(subs)
         self.connects += 1
-        self.connected.set()
         log.info("connected to %s:%s (%d subscriptions)", self.url.host, self.url.port, len(subs))
+
+    def _on_subscribe(
+        self, client: mqtt.Client, userdata: Any, mid: int, reasons: Any, props: Any
+    ) -> None:
+        """The broker took the subscriptions: only now is the link up. A robot's message
+        published before this moment may not have reached us."""
+        if mid != self._subscribing:
+            return
+        refused = [r for r in reasons if getattr(r, "is_failure", False)]
+        if refused:
+            log.warning(
+                "broker %s:%s refused %d of %d subscriptions (%s)",
+                self.url.host,
+                self.url.port,
+                len(refused),
+                len(reasons),
+                refused[0],
+            )
+        self.connected.set()
 
     def _on_disconnect(
         self, client: mqtt.Client, userdata: Any, flags: Any, reason: Any, props: Any
