@@ -698,3 +698,62 @@ def test_entries_are_ordered_as_lexsort_orders_them_whichever_sort_is_used() -> 
     ia, ib = pairs // m, pairs % m
     assert np.array_equal(_pair_order(ra, rb, ia, ib), np.lexsort((ib, ia, rb, ra)))
     assert len(_pair_order(*(np.zeros(0, dtype=np.int64),) * 4)) == 0
+
+
+def test_the_clusters_kernel_equals_numpy() -> None:
+    """``cluster_pairs`` (``_kernels.clusters_of``) against its numpy reference: labels,
+    members and boxes bit for bit, with equal values of either sign of zero and NaNs
+    among the boxes (numpy's minimum / maximum decide which one stays)."""
+    rng = np.random.default_rng(15)
+    merged = 0
+    for t in range(600):
+        n = int(rng.integers(2, 80))
+        m = int(rng.integers(1, 3 * n))
+        names = [f"r{int(x):03d}" if x % 7 else None for x in rng.permutation(n)]
+        live = np.array([nm is not None for nm in names])  # free slots are in no pair
+        a, b = rng.integers(0, n, m), rng.integers(0, n, m)
+        keep = (a != b) & live[a] & live[b]
+        a, b = a[keep], b[keep]
+        if t % 2:
+            boxes = rng.choice([-1.0, -0.0, 0.0, 1.0, 2.5, np.nan], size=(len(a), 4))
+        else:
+            boxes = rng.normal(size=(len(a), 4))
+        rank = clustering._id_rank(names)
+        got = clustering.cluster_pairs(a, b, boxes, n, names, rank=rank)
+        ref = clustering.cluster_pairs_reference(a, b, boxes, n, names, rank=rank)
+        assert np.array_equal(got.label, ref.label)
+        assert got.members == ref.members
+        assert got.boxes.tobytes() == ref.boxes.tobytes()
+        merged += sum(len(c) > 2 for c in got.members)
+    assert merged > 100  # clusters of more than one pair were formed
+    empty = clustering.cluster_pairs(
+        np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 4)), 3, list("abc")
+    )
+    assert empty.members == ()
+    assert empty.label.tolist() == [-1, -1, -1]
+
+
+def test_the_future_pairs_kernel_equals_numpy() -> None:
+    """``future_conflicts`` of a few candidates (``_kernels.future_pairs``) against the
+    numpy path at the same size: the same pairs in the same order, with standing robots
+    (zero-length segments) and groups."""
+    from fleetlight.core.resolution import _DENSE_MAX, future_conflicts, future_conflicts_reference
+
+    rng = np.random.default_rng(16)
+    found = 0
+    for t in range(400):
+        k = int(rng.integers(1, _DENSE_MAX + 1))
+        slots = np.sort(rng.choice(300, k, replace=False))
+        owner = np.repeat(slots, rng.integers(1, 5, k))
+        m = len(owner)
+        p0 = rng.uniform(0, float(rng.choice([2.0, 8.0, 30.0])), (m, 2))
+        p1 = p0 + rng.normal(0, 1, (m, 2))
+        if t % 3 == 0:
+            still = rng.random(m) < 0.3
+            p1[still] = p0[still]
+        radius = rng.uniform(0.1, 0.6, 300)
+        group = rng.integers(0, 3, k)
+        got = future_conflicts(owner, p0, p1, slots, group, radius)
+        assert got == future_conflicts_reference(owner, p0, p1, slots, group, radius)
+        found += len(got)
+    assert found > 1000

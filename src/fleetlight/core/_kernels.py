@@ -17,7 +17,8 @@ two agree bit for bit:
 * :func:`segment_closest` and its users :func:`segment_rows` (near segment pairs) and
   :func:`future_hits` (the paper queues' future paths) - ``geometry.segment_segment``
   per pair; :func:`blocks_ahead` and :func:`block_min_distance` - "stands in the way"
-  tests; :func:`tile_components` - precedence zones within a tile;
+  tests; :func:`tile_components` - precedence zones within a tile; :func:`clusters_of` -
+  the paper's clusters (``clustering.cluster_pairs``);
 * :func:`segments_near` - whether a replanned path takes a latched stretch's route
   (``conflicts._segments_near``, for ``ConflictIndex`` carrying latches).
 
@@ -683,19 +684,57 @@ def resample_with_length(path: FloatArray, max_segment: float) -> tuple[FloatArr
 
 
 @njit
-def take_zone_ids(
-    cand_zone: IntArray, cand_prev: IntArray, n_zones: int, n_prev_ids: int
-) -> IntArray:
-    """Greedy over candidates (zone, previous id) in preference order: each zone takes
-    the first previous id not yet taken (-1: none)."""
+def zone_ids_by_serial(
+    zone_of: IntArray,
+    serial: IntArray,
+    n_zones: int,
+    prev_zone: IntArray,
+    prev_serial: IntArray,
+    next_id: int,
+) -> tuple[IntArray, int]:
+    """``clustering.assign_zone_ids_by_serial``: count the robots (serials) each zone
+    shares with each previous zone; over those (zone, previous id) candidates by most
+    shared robots, then the lower previous id, then zone order, each zone takes the first
+    previous id not yet taken; zones left get fresh ids from ``next_id``."""
     ids = np.full(n_zones, -1, dtype=np.int64)
-    taken = np.zeros(n_prev_ids, dtype=np.bool_)
-    for m in range(len(cand_zone)):
-        z, p = cand_zone[m], cand_prev[m]
-        if ids[z] < 0 and not taken[p]:
-            ids[z] = p
-            taken[p] = True
-    return ids
+    if len(prev_zone) and len(zone_of):
+        order = np.argsort(prev_serial, kind="mergesort")
+        ps, pz = prev_serial[order], prev_zone[order]
+        width = pz.max() + 1
+        lo = np.searchsorted(ps, serial, side="left")
+        hi = np.searchsorted(ps, serial, side="right")
+        code = np.empty((hi - lo).sum(), dtype=np.int64)
+        t = 0
+        for m in range(len(serial)):
+            for u in range(lo[m], hi[m]):
+                code[t] = zone_of[m] * width + pz[u]
+                t += 1
+        code.sort()
+        # (zone, previous id) candidates, each with its count of shared robots
+        cz = np.empty(len(code), dtype=np.int64)
+        cp = np.empty(len(code), dtype=np.int64)
+        shared = np.zeros(len(code), dtype=np.int64)
+        k = -1
+        for u in range(len(code)):
+            if u == 0 or code[u] != code[u - 1]:
+                k += 1
+                cz[k], cp[k] = code[u] // width, code[u] % width
+            shared[k] += 1
+        k += 1
+        # preference: by zone (the codes' order), then stably by previous id, then by count
+        by_prev = np.argsort(cp[:k], kind="mergesort")
+        pref = by_prev[np.argsort(-shared[:k][by_prev], kind="mergesort")]
+        taken = np.zeros(width, dtype=np.bool_)
+        for u in pref:
+            z, q = cz[u], cp[u]
+            if ids[z] < 0 and not taken[q]:
+                ids[z] = q
+                taken[q] = True
+    for z in range(n_zones):
+        if ids[z] < 0:
+            ids[z] = next_id
+            next_id += 1
+    return ids, next_id
 
 
 @njit
@@ -1150,3 +1189,140 @@ def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArr
     for m in range(k):
         out[m] = _root(parent, m)
     return out
+
+
+@njit
+def clusters_of(
+    a: IntArray, b: IntArray, boxes: FloatArray, n: int, rank: IntArray
+) -> tuple[IntArray, IntArray, IntArray, FloatArray]:
+    """``clustering.cluster_pairs`` in one pass: the components of the conflict graph
+    (edges ``a``-``b`` over ``n`` slots), numbered in order of their smallest ``rank``
+    (unique per slot), each one's slots ascending, and the bounding box of its pairs'
+    ``boxes`` (min and max over its pairs in their order, as numpy's ``reduceat``).
+
+    Returns each slot's cluster (-1: in no pair), the members (cluster after cluster),
+    each cluster's first member in them (and the total, last), and the boxes."""
+    parent = np.arange(n)
+    involved = np.zeros(n, dtype=np.bool_)
+    for i in range(len(a)):
+        involved[a[i]] = True
+        involved[b[i]] = True
+        ri, rj = _root(parent, a[i]), _root(parent, b[i])
+        if ri != rj:
+            parent[max(ri, rj)] = min(ri, rj)
+    # every component's smallest rank, at its root (a root is its smallest slot: involved)
+    first = np.full(n, np.iinfo(np.int64).max, dtype=np.int64)
+    root = np.full(n, -1, dtype=np.int64)
+    nc = 0
+    for s in range(n):
+        if involved[s]:
+            r = _root(parent, s)
+            root[s] = r
+            if r == s:
+                nc += 1
+            first[r] = min(first[r], rank[s])
+    roots = np.empty(nc, dtype=np.int64)
+    k = 0
+    for s in range(n):
+        if root[s] == s:
+            roots[k] = s
+            k += 1
+    cluster = np.full(n, -1, dtype=np.int64)
+    by_rank = np.argsort(first[roots])
+    for c in range(nc):
+        cluster[roots[by_rank[c]]] = c
+    label = np.full(n, -1, dtype=np.int64)
+    offsets = np.zeros(nc + 1, dtype=np.int64)
+    for s in range(n):
+        if root[s] >= 0:
+            label[s] = cluster[root[s]]
+            offsets[label[s] + 1] += 1
+    for c in range(nc):
+        offsets[c + 1] += offsets[c]
+    members = np.empty(offsets[nc], dtype=np.int64)
+    fill = offsets[:nc].copy()
+    for s in range(n):
+        c = label[s]
+        if c >= 0:
+            members[fill[c]] = s
+            fill[c] += 1
+    out = np.empty((nc, 4))
+    seen = np.zeros(nc, dtype=np.bool_)
+    for i in range(len(a)):
+        c = label[a[i]]
+        if not seen[c]:
+            seen[c] = True
+            for q in range(4):
+                out[c, q] = boxes[i, q]
+            continue
+        for q in range(2):  # as numpy's minimum / maximum reduce here: the later of
+            lo, hi = out[c, q], out[c, q + 2]  # equal values (0.0, -0.0) wins, a NaN stays
+            if not (lo < boxes[i, q] or math.isnan(lo)):
+                out[c, q] = boxes[i, q]
+            if not (hi > boxes[i, q + 2] or math.isnan(hi)):
+                out[c, q + 2] = boxes[i, q + 2]
+    return label, members, offsets, out
+
+
+@njit
+def future_pairs(
+    pos: IntArray,
+    cnt: IntArray,
+    p0: FloatArray,
+    p1: FloatArray,
+    radius: FloatArray,
+    group: IntArray,
+) -> tuple[IntArray, IntArray]:
+    """``resolution.future_conflicts`` for a few candidates, in one pass: pairs (i, j),
+    i < j, in the same ``group``, whose future boxes (their segments' rows from
+    ``pos[i]`` to the next candidate's, padded by ``radius[i]``) overlap, closed, and
+    whose futures (``cnt[i]`` rows each) come closer than the sum of their radii
+    (:func:`future_hits`). Pairs in row order, as ``np.nonzero`` gives them."""
+    k, m = len(pos), len(p0)
+    lo = np.empty((k, 2))
+    hi = np.empty((k, 2))
+    for i in range(k):
+        s = pos[i]
+        e = pos[i + 1] if i + 1 < k else m
+        if e <= s:  # as numpy's reduceat: then the row at the index alone
+            e = s + 1
+        for q in range(2):
+            a, b = min(p0[s, q], p1[s, q]), max(p0[s, q], p1[s, q])
+            for u in range(s + 1, e):
+                a = min(a, min(p0[u, q], p1[u, q]))
+                b = max(b, max(p0[u, q], p1[u, q]))
+            lo[i, q], hi[i, q] = a - radius[i], b + radius[i]
+    qi = np.empty(k * (k - 1) // 2, dtype=np.int64)
+    qj = np.empty_like(qi)
+    n = 0
+    for i in range(k):
+        for j in range(i + 1, k):
+            if group[i] != group[j]:
+                continue
+            if not (lo[i, 0] <= hi[j, 0] and lo[i, 1] <= hi[j, 1]):
+                continue
+            if not (lo[j, 0] <= hi[i, 0] and lo[j, 1] <= hi[i, 1]):
+                continue
+            r = radius[i] + radius[j]
+            hit = False
+            for u in range(pos[i], pos[i] + cnt[i]):
+                for v in range(pos[j], pos[j] + cnt[j]):
+                    d = segment_distance(
+                        p0[u, 0],
+                        p0[u, 1],
+                        p1[u, 0],
+                        p1[u, 1],
+                        p0[v, 0],
+                        p0[v, 1],
+                        p1[v, 0],
+                        p1[v, 1],
+                    )
+                    if d < r:
+                        hit = True
+                        break
+                if hit:
+                    break
+            if hit:
+                qi[n], qj[n] = i, j
+                n += 1
+    return qi[:n], qj[:n]

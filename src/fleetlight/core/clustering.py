@@ -43,6 +43,9 @@ def cluster_pairs(
     """Connected components of the conflict graph (edges a-b), clusters ordered by their
     smallest robot id so that the result does not depend on slot numbering. ``rank``:
     each slot's place in id order, if the caller keeps it (else worked out from ``names``).
+    Each cluster's box bounds its pairs' ``boxes``. One kernel pass
+    (``_kernels.clusters_of``; a dozen numpy calls in :func:`cluster_pairs_reference`,
+    which cost more than the work for the few pairs of a small fleet).
 
     >>> import numpy as np
     >>> c = cluster_pairs(np.array([0, 1]), np.array([1, 2]),
@@ -50,6 +53,28 @@ def cluster_pairs(
     >>> c.members, c.boxes.tolist(), c.label.tolist()
     (((0, 1, 2),), [[0.0, 0.0, 3.0, 3.0]], [0, 0, 0, -1])
     """
+    if len(a) == 0:
+        return Clusters(label=np.full(n, -1, dtype=np.int64), boxes=np.zeros((0, 4)), members=())
+    if rank is None:
+        rank = _id_rank(names)
+    label, flat, offsets, out = _kernels.clusters_of(
+        np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64), boxes, n, rank
+    )
+    slots, cut = flat.tolist(), offsets.tolist()
+    members = tuple(tuple(slots[cut[c] : cut[c + 1]]) for c in range(len(cut) - 1))
+    return Clusters(label=label, boxes=out, members=members)
+
+
+def cluster_pairs_reference(
+    a: IntArray,
+    b: IntArray,
+    boxes: FloatArray,
+    n: int,
+    names: Sequence[str | None],
+    rank: IntArray | None = None,
+) -> Clusters:
+    """:func:`cluster_pairs` in numpy (the reference ``_kernels.clusters_of`` is tested
+    against)."""
     label = np.full(n, -1, dtype=np.int64)
     if len(a) == 0:
         return Clusters(label=label, boxes=np.zeros((0, 4)), members=())
@@ -158,35 +183,18 @@ def assign_zone_ids_by_serial(
 ) -> tuple[IntArray, int]:
     """:func:`assign_zone_ids` over arrays: this update's zone of every member and its
     robot's serial (unique for the robot's lifetime in the index), and the same for the
-    previous zones (their ids). The same ids as :func:`assign_zone_ids`, without a
-    Python loop over members.
+    previous zones (their ids). The same ids as :func:`assign_zone_ids`, in one kernel
+    pass (``_kernels.zone_ids_by_serial``).
 
     >>> ids, nxt = assign_zone_ids_by_serial(np.array([0, 0, 1, 1]), np.array([1, 2, 8, 9]), 2,
     ...     np.array([7, 7]), np.array([2, 3]), 8)
     >>> ids.tolist(), nxt
     ([7, 8], 9)
     """
-    ids = np.full(n_zones, -1, dtype=np.int64)
-    if len(prev_zone) and len(zone_of):
-        order = np.argsort(prev_serial, kind="stable")
-        ps, pz = prev_serial[order], prev_zone[order]
-        lo = np.searchsorted(ps, serial, side="left")
-        cnt = np.searchsorted(ps, serial, side="right") - lo
-        total = int(cnt.sum())
-        if total:
-            zi = np.repeat(zone_of, cnt)
-            pos = np.repeat(lo - (np.cumsum(cnt) - cnt), cnt) + np.arange(total)
-            pi = pz[pos]
-            width = int(pz.max()) + 1
-            code, overlap = np.unique(zi * width + pi, return_counts=True)
-            cz, cp = code // width, code % width
-            # preference: most shared robots, then the lower previous id, then zone order
-            pref = np.lexsort((cz, cp, -overlap))
-            ids = _kernels.take_zone_ids(cz[pref], cp[pref], n_zones, width)
-    fresh = ids < 0
-    k = int(fresh.sum())
-    ids[fresh] = np.arange(next_id, next_id + k)
-    return ids, next_id + k
+    ids, next_id = _kernels.zone_ids_by_serial(
+        zone_of, serial, n_zones, prev_zone, prev_serial, next_id
+    )
+    return ids, int(next_id)
 
 
 def stop_areas(

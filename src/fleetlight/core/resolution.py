@@ -215,6 +215,9 @@ def policy_from_name(name: str) -> ResolutionPolicy | PrecedencePolicy:
     raise ValueError(f"unknown resolution policy {name!r}; known: 'paper', 'precedence'")
 
 
+_DENSE_MAX = 64
+"""Up to this many candidates, :func:`future_conflicts` tests every pair's boxes (a
+kernel pass, ``_kernels.future_pairs``); a tree or a list of pairs costs more."""
 _GROUP_PAIRS_MAX = 200_000
 """Up to this many pairs of candidates within the same group, :func:`future_conflicts`
 tests them all (one vectorised pass); beyond, a box tree finds the overlapping ones."""
@@ -236,22 +239,58 @@ def future_conflicts(
     """Pairs (i, j), i < j, of ``slots`` (indices into it) in the same ``group`` whose
     future paths come within the sum of their radii.
 
-    Futures are given as clipped segments ``p0 -> p1`` grouped by ``owner`` slot. A
-    box tree finds pairs whose padded future boxes overlap; the exact test runs over
-    all their segment pairs in one vectorised call.
+    Futures are given as clipped segments ``p0 -> p1`` grouped by ``owner`` slot. Pairs
+    whose padded future boxes overlap are found first (for up to ``_DENSE_MAX``
+    candidates every pair, with the exact test, in one kernel pass; beyond, all pairs
+    of a group or a box tree); the exact test runs over their segment pairs in a kernel
+    that stops at the first hit.
     """
     k = len(slots)
     if k < 2:
         return []
     pos = np.searchsorted(owner, slots)
     cnt = np.searchsorted(owner, slots, side="right") - pos
+    if k <= _DENSE_MAX:  # a dense overlap test, in one kernel pass
+        qi, qj = _kernels.future_pairs(pos, cnt, p0, p1, radius[slots], group)
+        return list(zip(qi.tolist(), qj.tolist(), strict=True))
+    return _future_conflicts_numpy(owner, p0, p1, slots, group, radius, pos, cnt)
+
+
+def future_conflicts_reference(
+    owner: np.ndarray,
+    p0: FloatArray,
+    p1: FloatArray,
+    slots: np.ndarray,
+    group: np.ndarray,
+    radius: FloatArray,
+) -> list[tuple[int, int]]:
+    """:func:`future_conflicts` in numpy at any size (the reference
+    ``_kernels.future_pairs`` is tested against)."""
+    if len(slots) < 2:
+        return []
+    pos = np.searchsorted(owner, slots)
+    cnt = np.searchsorted(owner, slots, side="right") - pos
+    return _future_conflicts_numpy(owner, p0, p1, slots, group, radius, pos, cnt)
+
+
+def _future_conflicts_numpy(
+    owner: np.ndarray,
+    p0: FloatArray,
+    p1: FloatArray,
+    slots: np.ndarray,
+    group: np.ndarray,
+    radius: FloatArray,
+    pos: IntArray,
+    cnt: IntArray,
+) -> list[tuple[int, int]]:
+    k = len(slots)
     lo_seg = np.minimum(p0, p1)
     hi_seg = np.maximum(p0, p1)
     lo = np.minimum.reduceat(lo_seg, pos, axis=0)
     hi = np.maximum.reduceat(hi_seg, pos, axis=0)
     r = radius[slots][:, None]
     lo, hi = lo - r, hi + r
-    if k <= 64:  # a dense overlap test is cheaper than building a tree
+    if k <= _DENSE_MAX:  # a dense overlap test is cheaper than building a tree
         ov = (lo[:, None, :] <= hi[None, :, :]).all(-1) & (lo[None, :, :] <= hi[:, None, :]).all(-1)
         qi, qj = np.nonzero(np.triu(ov, 1))
     elif _pairs_in_groups(group) <= _GROUP_PAIRS_MAX:
