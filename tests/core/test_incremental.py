@@ -757,3 +757,35 @@ def test_the_future_pairs_kernel_equals_numpy() -> None:
         assert got == future_conflicts_reference(owner, p0, p1, slots, group, radius)
         found += len(got)
     assert found > 1000
+
+
+def test_the_local_zones_kernel_equals_numpy() -> None:
+    """``local_zones``' zones from the regions' components
+    (``_kernels.zones_of_components``) against the numpy reference: boxes bit for bit,
+    members and their order, with many ties among first robots and boxes."""
+    rng = np.random.default_rng(17)
+    for t in range(400):
+        k, n = int(rng.integers(1, 60)), int(rng.integers(2, 40))
+        if t % 2:  # boxes on a grid, zeros of both signs
+            lo = rng.choice([-1.0, -0.0, 0.0, 1.0], size=(k, 2))
+            hi = lo + rng.choice([0.0, 1.0, 2.0], size=(k, 2))
+            hi[rng.random((k, 2)) < 0.2] = -0.0
+        else:
+            lo = rng.normal(size=(k, 2))
+            hi = lo + rng.uniform(0, 1, (k, 2))
+        labels = rng.integers(0, max(1, k // 3), k)
+        first_of = {int(c): i for i, c in reversed(list(enumerate(labels)))}
+        comp = np.array([first_of[int(c)] for c in labels])  # by smallest region
+        m = int(rng.integers(1, 20))
+        pa = rng.integers(0, n, m)
+        pb = (pa + rng.integers(1, n, m)) % n
+        run_pair = rng.integers(0, m, k)
+        names = [f"r{int(x):02d}" for x in rng.permutation(n)]
+        rank = clustering._id_rank(names)
+        ref = clustering.zones_of_components_reference(lo, hi, comp, run_pair, pa, pb, names, rank)
+        boxes, slots, offsets = _kernels.zones_of_components(
+            lo, hi, comp, pa[run_pair], pb[run_pair], n, rank
+        )
+        assert boxes.tobytes() == ref.boxes.tobytes()
+        assert np.array_equal(slots, ref.slots)
+        assert np.array_equal(offsets, ref.offsets)

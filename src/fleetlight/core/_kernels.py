@@ -1326,3 +1326,82 @@ def future_pairs(
                 qi[n], qj[n] = i, j
                 n += 1
     return qi[:n], qj[:n]
+
+
+@njit
+def zones_of_components(
+    lo: FloatArray,
+    hi: FloatArray,
+    comp: IntArray,
+    a: IntArray,
+    b: IntArray,
+    n: int,
+    rank: IntArray,
+) -> tuple[FloatArray, IntArray, IntArray]:
+    """``clustering.local_zones`` after the regions' components (``comp``): one zone per
+    component, numbered in order of its label; its box bounds its regions' boxes
+    ``lo``-``hi`` (min and max in region order, as numpy's ``reduceat``); its members
+    are the robots ``a``, ``b`` of its regions' pairs (slots below ``n``), ascending.
+    The zones are ordered by their smallest member ``rank``, then their box (stably, as
+    ``np.lexsort``).
+
+    Returns the boxes, the members (zone after zone) and where each zone's begin."""
+    k = len(comp)
+    order = np.argsort(comp, kind="mergesort")
+    zone_of = np.empty(k, dtype=np.int64)
+    nz = 0
+    for u in range(k):
+        if u > 0 and comp[order[u]] != comp[order[u - 1]]:
+            nz += 1
+        zone_of[order[u]] = nz
+    nz += 1
+    box = np.empty((nz, 4))
+    seen = np.zeros(nz, dtype=np.bool_)
+    for u in range(k):
+        i = order[u]
+        z = zone_of[i]
+        if not seen[z]:
+            seen[z] = True
+            box[z, 0], box[z, 1], box[z, 2], box[z, 3] = lo[i, 0], lo[i, 1], hi[i, 0], hi[i, 1]
+            continue
+        for q in range(2):  # as numpy's minimum / maximum reduce here: the later of
+            zl, zh = box[z, q], box[z, q + 2]  # equal values (0.0, -0.0) wins, a NaN stays
+            if not (zl < lo[i, q] or math.isnan(zl)):
+                box[z, q] = lo[i, q]
+            if not (zh > hi[i, q] or math.isnan(zh)):
+                box[z, q + 2] = hi[i, q]
+    # members: every region's two robots, once per zone, ascending
+    code = np.empty(2 * k, dtype=np.int64)
+    for i in range(k):
+        code[2 * i] = zone_of[i] * n + a[i]
+        code[2 * i + 1] = zone_of[i] * n + b[i]
+    code.sort()
+    keep = np.ones(2 * k, dtype=np.bool_)
+    for u in range(1, 2 * k):
+        keep[u] = code[u] != code[u - 1]
+    code = code[keep]
+    mzone, mslot = code // n, code % n
+    offsets = np.searchsorted(mzone, np.arange(nz))
+    first = np.full(nz, np.iinfo(np.int64).max, dtype=np.int64)
+    for u in range(len(mslot)):
+        first[mzone[u]] = min(first[mzone[u]], rank[mslot[u]])
+    # zone order: by first rank, then the box's lo x, lo y, hi x, hi y (stable sorts from
+    # the last key to the first, as np.lexsort)
+    zorder = np.arange(nz)
+    for q in (3, 2, 1, 0):
+        zorder = zorder[np.argsort(box[zorder, q], kind="mergesort")]
+    zorder = zorder[np.argsort(first[zorder], kind="mergesort")]
+    sizes = np.empty(nz, dtype=np.int64)
+    for z in range(nz):
+        end = offsets[z + 1] if z + 1 < nz else len(mslot)
+        sizes[z] = end - offsets[z]
+    out_off = np.empty(nz, dtype=np.int64)
+    slots = np.empty(len(mslot), dtype=np.int64)
+    t = 0
+    for w in range(nz):
+        z = zorder[w]
+        out_off[w] = t
+        for u in range(offsets[z], offsets[z] + sizes[z]):
+            slots[t] = mslot[u]
+            t += 1
+    return box[zorder], slots, out_off

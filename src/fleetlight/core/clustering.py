@@ -321,6 +321,36 @@ def local_zones(
             qi, qj = shapely.STRtree(geoms).query(geoms, predicate="intersects")
         ov = (lo[qi] <= hi[qj]).all(axis=1) & (lo[qj] <= hi[qi]).all(axis=1) & (qi != qj)
         comp = _components(qi[ov].astype(np.int64), qj[ov].astype(np.int64), k)
+    if rank is None:
+        rank = _id_rank(names)
+    # zones in order of their first region, then by first robot and box (one kernel pass;
+    # ``zones_of_components_reference`` in numpy)
+    boxes, slots, out_off = _kernels.zones_of_components(
+        lo, hi, comp, a[run_pair], b[run_pair], len(names), rank
+    )
+    named = [str(names[s]) for s in slots.tolist()]
+    cut = [*out_off.tolist(), len(named)]
+    return LocalZones(
+        boxes=boxes,
+        members=tuple(frozenset(named[cut[z] : cut[z + 1]]) for z in range(len(boxes))),
+        slots=slots,
+        offsets=out_off,
+    )
+
+
+def zones_of_components_reference(
+    lo: FloatArray,
+    hi: FloatArray,
+    comp: IntArray,
+    run_pair: IntArray,
+    a: IntArray,
+    b: IntArray,
+    names: Sequence[str | None],
+    rank: IntArray,
+) -> LocalZones:
+    """:func:`local_zones` after the regions' components, in numpy (the reference
+    ``_kernels.zones_of_components`` is tested against)."""
+    k = len(comp)
     # zones in order of their first region (the order components are labelled in)
     order = np.argsort(comp, kind="stable")
     sc = comp[order]
@@ -336,8 +366,6 @@ def local_zones(
     code = np.unique(np.concatenate((zone_of * n + a[pr], zone_of * n + b[pr])))
     mzone, mslot = code // n, code % n
     offsets = np.searchsorted(mzone, np.arange(nz))
-    if rank is None:
-        rank = _id_rank(names)
     first = np.minimum.reduceat(rank[mslot], offsets)
     zorder = np.lexsort((zhi[:, 1], zhi[:, 0], zlo[:, 1], zlo[:, 0], first))
     boxes = np.hstack([zlo, zhi])[zorder]
