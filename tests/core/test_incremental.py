@@ -254,36 +254,28 @@ def test_progress_is_worked_out_again_for_exactly_what_changed() -> None:
     rng = np.random.default_rng(11)
     seg = SegmentTable([_geom(rng) for _ in range(80)])
     pos = rng.uniform(-5, 45, (seg.n, 2))
-    redone: list[int] = []
-    kernel = _kernels.progress_offset
-
-    def counting(px, *args):  # type: ignore[no-untyped-def]
-        redone.append(len(px))
-        return kernel(px, *args)
-
-    segments_kernels = pytest.MonkeyPatch()
-    segments_kernels.setattr(_kernels, "progress_offset", counting)
-    try:
-        for step in range(40):
-            moved = rng.choice(seg.n, size=int(rng.integers(0, 6)), replace=False)
-            pos[moved] += rng.normal(0, 1, (len(moved), 2))
-            changed = rng.choice(seg.n, size=int(rng.integers(0, 3)), replace=False)
-            for k in changed.tolist():
-                seg.drop(k)
-                if rng.uniform() < 0.7:
-                    seg.put(k, _geom(rng))
-            seg.compact()
-            redone.clear()
-            arc, off = seg.progress_offset(pos)
-            ref_arc, ref_off = seg.progress_offset_reference(pos)
-            assert np.array_equal(arc, ref_arc)
-            assert np.array_equal(off, ref_off)
-            if step:
-                assert redone == ([len(set(moved.tolist()) | set(changed.tolist()))]
-                                  if len(moved) or len(changed) else [])  # fmt: skip
-            arc[:] = -1.0  # the caller's copy: the next call is not misled
-    finally:
-        segments_kernels.undo()
+    for step in range(40):
+        moved = rng.choice(seg.n, size=int(rng.integers(0, 6)), replace=False)
+        pos[moved] += rng.normal(0, 1, (len(moved), 2))
+        changed = rng.choice(seg.n, size=int(rng.integers(0, 3)), replace=False)
+        for k in changed.tolist():
+            seg.drop(k)
+            if rng.uniform() < 0.7:
+                seg.put(k, _geom(rng))
+        seg.compact()
+        arc, off = seg.progress_offset(pos)
+        ref_arc, ref_off = seg.progress_offset_reference(pos)
+        assert np.array_equal(arc, ref_arc)
+        assert np.array_equal(off, ref_off)
+        expected = len(set(moved.tolist()) | set(changed.tolist())) if step else seg.n
+        assert seg.redone == expected
+        arc[:] = -1.0  # the caller's copy: the next call is not misled
+        off[:] = -1.0
+    seg.ensure_slots(seg.n + 3)  # more slots: all worked out again
+    pos = np.vstack([pos, np.zeros((3, 2))])
+    arc, _ = seg.progress_offset(pos)
+    assert seg.redone == seg.n
+    assert np.array_equal(arc, seg.progress_offset_reference(pos)[0])
 
 
 def test_the_progress_kernel_equals_numpy_bit_for_bit() -> None:

@@ -41,6 +41,13 @@ _EPS = 1e-12
 def progress_offset(
     px: FloatArray,
     py: FloatArray,
+    version: IntArray,
+    memo_x: FloatArray,
+    memo_y: FloatArray,
+    memo_version: IntArray,
+    arc: FloatArray,
+    off: FloatArray,
+    full: bool,
     starts: IntArray,
     counts: IntArray,
     ax: FloatArray,
@@ -49,22 +56,30 @@ def progress_offset(
     by: FloatArray,
     c0: FloatArray,
     c1: FloatArray,
-) -> tuple[FloatArray, FloatArray]:
-    """Arc length of each slot's position projected on its own block of segments (the
-    nearest segment, the earliest within 1e-12 of the nearest), and its distance from it;
-    both 0 for empty slots. The same arithmetic as ``geometry.point_segment``, in the
-    same order."""
+) -> int:
+    """Arc length (``arc``) of each slot's position projected on its own block of
+    segments (the nearest segment, the earliest within 1e-12 of the nearest), and its
+    distance from it (``off``); both 0 for empty slots. The same arithmetic as
+    ``geometry.point_segment``, in the same order.
+
+    In place, and only for the slots whose position or block ``version`` differs from
+    the memo (all with ``full``), which is brought up to date. Returns how many slots
+    were worked out."""
     n = len(starts)
-    out = np.zeros(n)
-    off = np.zeros(n)
     dist = np.empty(max(counts.max(), 1) if n else 1)  # one robot's distances, kept
     ts = np.empty(len(dist))
+    redone = 0
     for k in range(n):
+        x, y = px[k], py[k]
+        if not full and version[k] == memo_version[k] and x == memo_x[k] and y == memo_y[k]:
+            continue
+        redone += 1
+        memo_x[k], memo_y[k], memo_version[k] = x, y, version[k]
+        arc[k], off[k] = 0.0, 0.0
         cnt = counts[k]
         if cnt == 0:
             continue
         lo = starts[k]
-        x, y = px[k], py[k]
         dmin = np.inf
         for i in range(lo, lo + cnt):
             abx, aby = bx[i] - ax[i], by[i] - ay[i]
@@ -79,9 +94,9 @@ def progress_offset(
         off[k] = dmin
         for i in range(lo, lo + cnt):
             if dist[i - lo] <= dmin + 1e-12:
-                out[k] = c0[i] + ts[i - lo] * (c1[i] - c0[i])
+                arc[k] = c0[i] + ts[i - lo] * (c1[i] - c0[i])
                 break
-    return out, off
+    return redone
 
 
 @njit

@@ -52,8 +52,12 @@ class SegmentTable:
         self.occupant = np.zeros(0, dtype=bool)
         self.version = np.zeros(0, dtype=np.int64)
         """Per slot: bumped whenever its block is put or dropped."""
-        self._memo: tuple[FloatArray, IntArray, FloatArray, FloatArray] | None = None
-        """The last :meth:`progress_offset`: positions, versions, arc lengths, offsets."""
+        self._memo: tuple[FloatArray, FloatArray, IntArray, FloatArray, FloatArray] | None
+        """The last :meth:`progress_offset`: positions (x, y), versions, arc lengths,
+        offsets; kept up to date in place."""
+        self._memo = None
+        self.redone = 0
+        """Slots the last :meth:`progress_offset` worked out (the others were unchanged)."""
         self.ensure_slots(len(geoms))
         for k, g in enumerate(geoms):
             if g is not None:
@@ -176,34 +180,32 @@ class SegmentTable:
         Worked out again only for the slots whose position or block changed since the
         last call (a slot's answer depends on nothing else): a service update where a
         few of 100 robots reported costs those few, not the fleet's segments."""
-        pos = np.array(positions, dtype=np.float64)
-        memo = self._memo
-        if memo is not None and len(memo[1]) == self.n:
-            stale = (self.version != memo[1]) | (pos != memo[0]).any(axis=1)
-            if not stale.all():
-                arc, off = memo[2].copy(), memo[3].copy()
-                if stale.any():
-                    ks = np.flatnonzero(stale)
-                    arc[ks], off[ks] = self._progress_offset(
-                        pos[ks], self.starts[ks], self.counts[ks]
-                    )
-                self._memo = (pos, self.version.copy(), arc, off)
-                return arc.copy(), off.copy()
-        arc, off = self._progress_offset(pos, self.starts, self.counts)
-        self._memo = (pos, self.version.copy(), arc, off)
-        return arc.copy(), off.copy()
-
-    def _progress_offset(
-        self, pos: FloatArray, starts: IntArray, counts: IntArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """The kernel over the blocks ``starts``, ``counts``, one position each."""
         from fleetlight.core import _kernels
 
-        return _kernels.progress_offset(
+        pos = np.asarray(positions, dtype=np.float64)
+        memo, n = self._memo, self.n
+        full = memo is None or len(memo[2]) != n
+        if memo is None or full:
+            memo = self._memo = (
+                np.zeros(n),
+                np.zeros(n),
+                np.zeros(n, dtype=np.int64),
+                np.zeros(n),
+                np.zeros(n),
+            )
+        mx, my, mver, arc, off = memo
+        self.redone = _kernels.progress_offset(
             pos[:, 0],
             pos[:, 1],
-            starts,
-            counts,
+            self.version,
+            mx,
+            my,
+            mver,
+            arc,
+            off,
+            full,
+            self.starts,
+            self.counts,
             self._a[:, 0],
             self._a[:, 1],
             self._b[:, 0],
@@ -211,6 +213,7 @@ class SegmentTable:
             self._c0,
             self._c1,
         )
+        return arc.copy(), off.copy()
 
     def points_at(self, slots: IntArray, arcs: FloatArray) -> FloatArray:
         """(m, 2): the point at arc length ``arcs[i]`` along slot ``slots[i]``'s path,
