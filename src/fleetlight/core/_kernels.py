@@ -1420,3 +1420,66 @@ def zones_of_components(
             slots[t] = mslot[u]
             t += 1
     return box[zorder], slots, out_off
+
+
+@njit
+def assemble_regions(
+    a: IntArray,
+    b: IntArray,
+    radius: FloatArray,
+    ta: FloatArray,
+    tb: FloatArray,
+    progress: FloatArray,
+    rlo: FloatArray,
+    rhi: FloatArray,
+    rkey: IntArray,
+    rfirst: IntArray,
+    pkey: IntArray,
+    pj: IntArray,
+    plo: FloatArray,
+    phi: FloatArray,
+    ra: FloatArray,
+    rb: FloatArray,
+    ea: FloatArray,
+    eb: FloatArray,
+) -> tuple[
+    IntArray, IntArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+    IntArray,
+]:  # fmt: skip
+    """The fields of a ``ConflictSet`` from :func:`region_pass`'s pairs and regions
+    (``regions._assemble`` after a stable sort of the pairs by key, in one pass): the
+    pairs' boxes and the regions' boxes padded by the larger radius of their two robots,
+    the arrival times of each pair's timeliest entry, where its region begins and ends
+    and how far each robot is from it, and each region's pair."""
+    by_key = np.argsort(pkey, kind="mergesort")
+    p = len(pkey)
+    pa_ = np.empty(p, dtype=np.int64)
+    pb_ = np.empty(p, dtype=np.int64)
+    boxes = np.empty((p, 4))
+    times = np.empty((p, 2))
+    starts = np.empty((p, 2))
+    dist = np.empty((p, 2))
+    ends = np.empty((p, 2))
+    keys = np.empty(p, dtype=np.int64)
+    for u in range(p):
+        q = by_key[u]
+        j = pj[q]
+        x, y = a[j], b[j]
+        pa_[u], pb_[u] = x, y
+        pad = max(radius[x], radius[y])
+        boxes[u, 0], boxes[u, 1] = plo[q, 0] - pad, plo[q, 1] - pad
+        boxes[u, 2], boxes[u, 3] = phi[q, 0] + pad, phi[q, 1] + pad
+        times[u, 0], times[u, 1] = ta[j], tb[j]
+        starts[u, 0], starts[u, 1] = ra[q], rb[q]
+        dist[u, 0], dist[u, 1] = ra[q] - progress[x], rb[q] - progress[y]
+        ends[u, 0], ends[u, 1] = ea[q], eb[q]
+        keys[u] = pkey[q]
+    r = len(rkey)
+    run_boxes = np.empty((r, 4))
+    for v in range(r):
+        f = rfirst[v]
+        pad = max(radius[a[f]], radius[b[f]])
+        run_boxes[v, 0], run_boxes[v, 1] = rlo[v, 0] - pad, rlo[v, 1] - pad
+        run_boxes[v, 2], run_boxes[v, 3] = rhi[v, 0] + pad, rhi[v, 1] + pad
+    run_pair = np.searchsorted(keys, rkey)
+    return pa_, pb_, boxes, times, starts, dist, ends, run_boxes, run_pair

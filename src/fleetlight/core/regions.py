@@ -10,8 +10,9 @@ region covers its whole run, not only the timely entries (boxes of those alone w
 breathe with the estimates from step to step).
 
 :func:`regions` makes one pass over the entries in a compiled kernel
-(``_kernels.region_pass``); :func:`regions_reference` is the same in numpy, and the tests
-check the two agree bit for bit.
+(``_kernels.region_pass``) and one over its pairs and regions
+(``_kernels.assemble_regions``); :func:`regions_reference` is the same in numpy, and the
+tests check the two agree bit for bit.
 """
 
 from __future__ import annotations
@@ -73,13 +74,7 @@ def regions(
         n_slots,
         run_segments,
     )
-    rlo, rhi, rkey, rfirst, pkey, j, lo, hi, ra, rb, ea, eb = out
-    rpad = np.maximum(radius[a[rfirst]], radius[b[rfirst]])[:, None]
-    by_key = np.argsort(pkey, kind="stable")
-    lo, hi, j = lo[by_key], hi[by_key], j[by_key]
-    ra, rb, ea, eb = ra[by_key], rb[by_key], ea[by_key], eb[by_key]
-    return _assemble(a, b, radius, j, lo, hi, ra, rb, ea, eb, ta, tb, progress, rlo, rhi,
-                     rpad, np.searchsorted(pkey[by_key], rkey))  # fmt: skip
+    return RegionArrays(*_kernels.assemble_regions(a, b, radius, ta, tb, progress, *out))
 
 
 def _assemble(
