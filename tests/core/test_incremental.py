@@ -15,7 +15,7 @@ import fleetlight as fl
 from fleetlight.core import _kernels, clustering, entries, regions, segments
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.arrival import NominalSpeedArrival
-from fleetlight.core.conflicts import ConflictIndex, _segments_near, near_segment_pairs
+from fleetlight.core.conflicts import ConflictIndex, ConflictSet, _segments_near, near_segment_pairs
 from fleetlight.core.entries import EntryTable
 from fleetlight.core.geometry import cumulative_length, point_segment, segment_segment
 from fleetlight.core.passing import PairTable, holds, holds_reference
@@ -781,3 +781,83 @@ def test_the_local_zones_kernel_equals_numpy() -> None:
         assert boxes.tobytes() == ref.boxes.tobytes()
         assert np.array_equal(slots, ref.slots)
         assert np.array_equal(offsets, ref.offsets)
+
+
+def test_the_futures_kernel_equals_numpy() -> None:
+    """``SegmentTable.futures`` against its numpy reference: tables with holes, replaced
+    and squeezed blocks, occupants and members chosen at random."""
+    rng = np.random.default_rng(18)
+    rows = 0
+    for t in range(200):
+        n = int(rng.integers(2, 40))
+        seg = SegmentTable([None if rng.uniform() < 0.1 else _geom(rng) for _ in range(n)])
+        for k in rng.choice(seg.n, size=min(3, seg.n), replace=False).tolist():
+            seg.drop(k)
+            if rng.uniform() < 0.5:
+                seg.put(k, _geom(rng))
+        if t % 3 == 0:
+            seg.compact()
+        seg.occupant[:] = (rng.random(seg.n) < 0.2) & (seg.counts > 0)
+        progress, reach = rng.uniform(0, 20, seg.n), rng.uniform(0, 10, seg.n)
+        members = np.flatnonzero(rng.random(seg.n) < 0.6)
+        got = seg.futures(members, progress, reach)
+        ref = seg.futures_reference(members, progress, reach)
+        for x, y in zip(got, ref, strict=True):
+            assert x.dtype == y.dtype
+            assert np.array_equal(x, y)
+        rows += len(got[0])
+    assert rows > 1000
+
+
+def test_the_queue_neighbours_kernel_equals_numpy() -> None:
+    """``queues._neighbours`` (``_kernels.queue_neighbours``) against its numpy
+    reference: the same neighbour sets, built in the same order, for random queues with
+    future pairs and detected conflicts (some of robots that are not candidates)."""
+    from fleetlight.core import queues
+
+    rng = np.random.default_rng(19)
+    linked = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 60))
+        cand = np.sort(rng.choice(n, int(rng.integers(1, n + 1)), replace=False))
+        k = len(cand)
+        cand_lab = rng.integers(0, 3, k)
+        gorder = np.array(sorted(range(k), key=lambda i: (cand_lab[i], i)), dtype=np.int64)
+        zstart = np.searchsorted(cand_lab[gorder], np.arange(4))
+        local = np.empty(k, dtype=np.int64)
+        local[gorder] = np.arange(k) - np.repeat(zstart[:-1], np.diff(zstart))
+        pairs = sorted(
+            {(int(min(i, j)), int(max(i, j))) for i, j in rng.integers(0, k, (k, 2)) if i != j}
+        )
+        fa, fb = rng.integers(0, n + 5, (2, int(rng.integers(0, 2 * n))))
+        found = replace(ConflictSet.empty(), a=fa.astype(np.int64), b=fb.astype(np.int64))
+        got = queues._neighbours(pairs, found, cand, cand_lab, local, gorder)
+        ref = queues._neighbours_reference(pairs, found, cand, cand_lab, local, gorder)
+        assert [list(s) for s in got] == [list(s) for s in ref]
+        linked += sum(map(len, got))
+    assert linked > 1000
+
+
+def test_the_members_kernel_equals_numpy() -> None:
+    """``queues._members_at`` (``_kernels.members_at``) against its numpy reference, with
+    members on the edges of their boxes and stop areas and robots held by name."""
+    from fleetlight.core import queues
+
+    rng = np.random.default_rng(20)
+    for t in range(300):
+        n, c = int(rng.integers(1, 50)), int(rng.integers(1, 6))
+        label = np.where(rng.random(n) < 0.7, rng.integers(0, c, n), -1).astype(np.int64)
+        lo = rng.integers(0, 10, (c, 2)).astype(float)
+        boxes = np.hstack([lo, lo + rng.integers(0, 4, (c, 2))])
+        stops = boxes + np.array([-1.0, -1.0, 1.0, 1.0])
+        pos = rng.integers(-2, 15, (n, 2)).astype(float)  # on edges, often
+        pos[rng.random(n) < 0.5] += rng.normal(0, 0.3, (1, 2))
+        names = [f"r{s:02d}" for s in range(n)]
+        held = [frozenset(rng.choice(names, 2).tolist()) if t % 2 else frozenset()] * c
+        members = tuple(tuple(np.flatnonzero(label == z).tolist()) for z in range(c))
+        clusters = clustering.Clusters(label=label, boxes=boxes, members=members)
+        got = queues._members_at(clusters, stops, pos, names, held)
+        ref = queues._members_at_reference(clusters, stops, pos, names, held)
+        for x, y in zip(got, ref, strict=True):
+            assert x.dtype == y.dtype
+            assert x.tobytes() == y.tobytes()

@@ -1483,3 +1483,143 @@ def assemble_regions(
         run_boxes[v, 2], run_boxes[v, 3] = rhi[v, 0] + pad, rhi[v, 1] + pad
     run_pair = np.searchsorted(keys, rkey)
     return pa_, pb_, boxes, times, starts, dist, ends, run_boxes, run_pair
+
+
+@njit
+def futures(
+    want: BoolArray,
+    progress: FloatArray,
+    reach: FloatArray,
+    starts: IntArray,
+    counts: IntArray,
+    occupant: BoolArray,
+    a: FloatArray,
+    b: FloatArray,
+    c0: FloatArray,
+    c1: FloatArray,
+) -> tuple[IntArray, FloatArray, FloatArray]:
+    """``SegmentTable.futures``: of every slot in ``want``, the segments that reach from
+    its ``progress`` to ``reach`` further (all of an occupant's), clipped to that stretch;
+    slot after slot, in path order. The same arithmetic as ``futures_reference``."""
+    n = len(starts)
+    m = 0
+    for k in range(n):
+        if not want[k]:
+            continue
+        p, q = progress[k], progress[k] + reach[k]
+        for i in range(starts[k], starts[k] + counts[k]):
+            if occupant[k] or (c1[i] >= p and c0[i] <= q):
+                m += 1
+    owner = np.empty(m, dtype=np.int64)
+    p0 = np.empty((m, 2))
+    p1 = np.empty((m, 2))
+    u = 0
+    for k in range(n):
+        if not want[k]:
+            continue
+        p, q = progress[k], progress[k] + reach[k]
+        for i in range(starts[k], starts[k] + counts[k]):
+            if not (occupant[k] or (c1[i] >= p and c0[i] <= q)):
+                continue
+            ln = max(c1[i] - c0[i], 1e-12)
+            t0 = min(max((p - c0[i]) / ln, 0.0), 1.0)
+            t1 = min(max((q - c0[i]) / ln, 0.0), 1.0)
+            owner[u] = k
+            for d in range(2):
+                dd = b[i, d] - a[i, d]
+                p0[u, d] = a[i, d] + dd * t0
+                p1[u, d] = a[i, d] + dd * t1
+            u += 1
+    return owner, p0, p1
+
+
+@njit
+def queue_neighbours(
+    fi: IntArray,
+    fj: IntArray,
+    fa: IntArray,
+    fb: IntArray,
+    cand: IntArray,
+    cand_lab: IntArray,
+    local: IntArray,
+    gorder: IntArray,
+) -> tuple[IntArray, IntArray]:
+    """``queues._neighbours_reference``: each candidate's neighbours in its queue (by
+    place in it), candidates in queue order ``gorder``: the future pairs ``fi``-``fj``
+    (indices into ``cand``) and the detected conflicts ``fa``-``fb`` (slots) of two
+    candidates, both ways, within one queue (``cand_lab``). Returns the neighbours, each
+    candidate's in the order of that list (the pairs, the conflicts, then the same
+    reversed), and where each candidate's begin (with the total, last)."""
+    k = len(cand)
+    size = cand.max() + 1 if k else 0
+    where = np.full(size, -1, dtype=np.int64)
+    for u in range(k):
+        where[cand[u]] = u
+    nf, nc = len(fi), len(fa)
+    da = np.empty(nc, dtype=np.int64)
+    db = np.empty(nc, dtype=np.int64)
+    m = 0
+    for u in range(nc):
+        x, y = fa[u], fb[u]
+        if x < size and y < size and where[x] >= 0 and where[y] >= 0:
+            da[m], db[m] = where[x], where[y]
+            m += 1
+    total = 2 * (nf + m)
+    ei = np.empty(total, dtype=np.int64)
+    ej = np.empty(total, dtype=np.int64)
+    ei[:nf], ej[:nf] = fi, fj
+    ei[nf : nf + m], ej[nf : nf + m] = da[:m], db[:m]
+    ei[nf + m : 2 * nf + m], ej[nf + m : 2 * nf + m] = fj, fi
+    ei[2 * nf + m :], ej[2 * nf + m :] = db[:m], da[:m]
+    place = np.empty(k, dtype=np.int64)
+    for u in range(k):
+        place[gorder[u]] = u
+    cut = np.zeros(k + 1, dtype=np.int64)
+    for t in range(total):
+        if cand_lab[ei[t]] == cand_lab[ej[t]]:
+            cut[place[ei[t]] + 1] += 1
+    for q in range(k):
+        cut[q + 1] += cut[q]
+    nb = np.empty(cut[k], dtype=np.int64)
+    fill = cut[:k].copy()
+    for t in range(total):  # a stable counting sort by the candidate's place
+        if cand_lab[ei[t]] == cand_lab[ej[t]]:
+            q = place[ei[t]]
+            nb[fill[q]] = local[ej[t]]
+            fill[q] += 1
+    return nb, cut
+
+
+@njit
+def members_at(
+    label: IntArray, boxes: FloatArray, stops: FloatArray, pos: FloatArray
+) -> tuple[IntArray, IntArray, BoolArray, BoolArray, FloatArray, BoolArray]:
+    """``queues._members_at_reference`` without the robots held at the last update:
+    every cluster member's slot and cluster (``label``), whether it is inside its zone's
+    stop area and box (closed), its distance to the box's centre, and per cluster
+    whether any member is inside the box."""
+    m = 0
+    for s in range(len(label)):
+        if label[s] >= 0:
+            m += 1
+    mem = np.empty(m, dtype=np.int64)
+    lab = np.empty(m, dtype=np.int64)
+    in_stop = np.empty(m, dtype=np.bool_)
+    in_box = np.empty(m, dtype=np.bool_)
+    dist = np.empty(m)
+    occupied = np.zeros(len(boxes), dtype=np.bool_)
+    u = 0
+    for s in range(len(label)):
+        c = label[s]
+        if c < 0:
+            continue
+        x, y = pos[s, 0], pos[s, 1]
+        mem[u], lab[u] = s, c
+        in_stop[u] = x >= stops[c, 0] and x <= stops[c, 2] and y >= stops[c, 1] and y <= stops[c, 3]
+        inside = x >= boxes[c, 0] and x <= boxes[c, 2] and y >= boxes[c, 1] and y <= boxes[c, 3]
+        in_box[u] = inside
+        cx, cy = (boxes[c, 0] + boxes[c, 2]) / 2, (boxes[c, 1] + boxes[c, 3]) / 2
+        dist[u] = math.hypot(x - cx, y - cy)
+        occupied[c] = occupied[c] or inside
+        u += 1
+    return mem, lab, in_stop, in_box, dist, occupied

@@ -113,7 +113,28 @@ def _members_at(
 ) -> tuple[IntArray, IntArray, BoolArray, BoolArray, FloatArray, BoolArray]:
     """Where each cluster member is: its slot and cluster; inside its zone's stop area
     (or ``held`` there at the last update); inside the box; its distance to the box's
-    centre; and per cluster, whether any member is inside the box (occupied)."""
+    centre; and per cluster, whether any member is inside the box (occupied). One kernel
+    pass (``_kernels.members_at``; :func:`_members_at_reference` in numpy), then the
+    held robots by name."""
+    mem, lab, in_stop, in_box, dist, occupied = _kernels.members_at(
+        clusters.label, clusters.boxes, stops, pos
+    )
+    if any(held):
+        in_stop |= np.array(
+            [str(names[m]) in held[c] for m, c in zip(mem.tolist(), lab.tolist(), strict=True)],
+            dtype=bool,
+        )
+    return mem, lab, in_stop, in_box, dist, occupied
+
+
+def _members_at_reference(
+    clusters: Clusters,
+    stops: FloatArray,
+    pos: FloatArray,
+    names: Sequence[str | None],
+    held: Sequence[frozenset[str]],
+) -> tuple[IntArray, IntArray, BoolArray, BoolArray, FloatArray, BoolArray]:
+    """:func:`_members_at` in numpy (the reference the kernel is tested against)."""
     boxes = clusters.boxes
     mem = np.flatnonzero(clusters.label >= 0)
     lab = clusters.label[mem]
@@ -298,7 +319,31 @@ def _neighbours(
 ) -> tuple[frozenset[int], ...]:
     """Each candidate's neighbours in its queue (by place in the queue), candidates in
     queue order (``gorder``): their future paths conflict (``pairs``, indices into
-    ``cand``), or they are a detected conflict."""
+    ``cand``), or they are a detected conflict. One kernel pass
+    (``_kernels.queue_neighbours``; :func:`_neighbours_reference` in numpy)."""
+    nb, cut = _kernels.queue_neighbours(
+        np.array([i for i, _ in pairs], dtype=np.int64),
+        np.array([j for _, j in pairs], dtype=np.int64),
+        found.a,
+        found.b,
+        cand,
+        cand_lab,
+        local,
+        gorder,
+    )
+    nb_l, cut_l = nb.tolist(), cut.tolist()
+    return tuple(frozenset(nb_l[cut_l[q] : cut_l[q + 1]]) for q in range(len(gorder)))
+
+
+def _neighbours_reference(
+    pairs: Sequence[tuple[int, int]],
+    found: ConflictSet,
+    cand: IntArray,
+    cand_lab: IntArray,
+    local: IntArray,
+    gorder: IntArray,
+) -> tuple[frozenset[int], ...]:
+    """:func:`_neighbours` in numpy (the reference the kernel is tested against)."""
     # Two robots in a detected conflict never both get GO while it stands, whatever
     # their horizons say; without this a waiting robot is released as soon as its
     # horizon clears the other's and then caught again: the signal flickers.

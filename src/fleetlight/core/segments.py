@@ -260,6 +260,27 @@ class SegmentTable:
         owner in slot order (path order within a slot). An occupant's future is its
         position.
         """
+        from fleetlight.core import _kernels
+
+        want = np.zeros(self.n, dtype=bool)
+        want[members] = True
+        return _kernels.futures(
+            want,
+            np.asarray(progress, dtype=np.float64),
+            np.asarray(reach, dtype=np.float64),
+            self.starts,
+            self.counts,
+            self.occupant,
+            self.a,
+            self.b,
+            self.c0,
+            self.c1,
+        )
+
+    def futures_reference(
+        self, members: IntArray, progress: FloatArray, reach: FloatArray
+    ) -> tuple[IntArray, FloatArray, FloatArray]:
+        """:meth:`futures` in numpy (the reference the kernel is tested against)."""
         want = np.zeros(self.n + 1, dtype=bool)  # the extra entry: holes (owner -1)
         want[members] = True
         o = self.owner
