@@ -861,3 +861,27 @@ def test_the_members_kernel_equals_numpy() -> None:
         for x, y in zip(got, ref, strict=True):
             assert x.dtype == y.dtype
             assert x.tobytes() == y.tobytes()
+
+
+def test_the_fleet_arrays_kernel_equals_numpy() -> None:
+    """``Coordinator._fleet``'s arrays (``_kernels.fleet_arrays``) against the numpy
+    reference, with empty slots and robots with and without a max_decel."""
+    from fleetlight.core.policies import fleet_arrays_reference
+
+    rng = np.random.default_rng(21)
+    for _ in range(100):
+        n = int(rng.integers(1, 40))
+        slots = np.sort(rng.choice(n, int(rng.integers(0, n + 1)), replace=False))
+        rows = np.column_stack(
+            [
+                rng.normal(0, 10, (len(slots), 2)),
+                np.where(rng.random(len(slots)) < 0.3, 0.0, rng.uniform(0, 2, len(slots))),
+                rng.uniform(0.5, 2, len(slots)),
+                rng.uniform(0.1, 1, len(slots)),
+                np.where(rng.random(len(slots)) < 0.5, np.nan, rng.uniform(0.5, 3, len(slots))),
+            ]
+        ).reshape(len(slots), 6)
+        args = (n, slots.astype(np.int64), rows, 0.7, 0.5, 0.2, 0.1)
+        got, ref = _kernels.fleet_arrays(*args), fleet_arrays_reference(*args)
+        for x, y in zip(got, ref, strict=True):
+            assert x.tobytes() == y.tobytes()

@@ -1623,3 +1623,41 @@ def members_at(
         occupied[c] = occupied[c] or inside
         u += 1
     return mem, lab, in_stop, in_box, dist, occupied
+
+
+@njit
+def fleet_arrays(
+    n: int,
+    slots: IntArray,
+    rows: FloatArray,
+    brake_time: float,
+    stop_buffer_diameters: float,
+    simplify: float,
+    reaction_time: float,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+           FloatArray, FloatArray]:  # fmt: skip
+    """``Coordinator._fleet``'s arrays by slot from each robot's report (``rows``: x, y,
+    speed, max_speed, radius, max_decel or NaN, at ``slots``): position, speed, max speed,
+    deceleration (max_speed / brake_time without max_decel), stop buffer, path noise,
+    radius and braking reach from max speed (``policies.stop_distance`` with no buffer).
+    Empty slots: zeros, max speed and deceleration 1."""
+    pos = np.zeros((n, 2))
+    speed = np.zeros(n)
+    vmax = np.ones(n)
+    decel = np.ones(n)
+    buffer = np.zeros(n)
+    noise = np.zeros(n)
+    radius = np.zeros(n)
+    two = stop_buffer_diameters * 2
+    for u in range(len(slots)):
+        k = slots[u]
+        pos[k, 0], pos[k, 1] = rows[u, 0], rows[u, 1]
+        speed[k], vmax[k] = rows[u, 2], rows[u, 3]
+        decel[k] = rows[u, 3] / brake_time if math.isnan(rows[u, 5]) else rows[u, 5]
+        buffer[k] = two * rows[u, 4]
+        noise[k], radius[k] = simplify * rows[u, 4], rows[u, 4]
+    reach = np.empty(n)
+    for k in range(n):
+        v = vmax[k]
+        reach[k] = v * v / (2 * decel[k]) + v * reaction_time + 0.0
+    return pos, speed, vmax, decel, buffer, noise, radius, reach

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from fleetlight.core import _kernels
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.accept import Tracked, accept
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
@@ -367,12 +368,6 @@ class Coordinator:
         """This update's fleet as arrays indexed by the conflict index's slots."""
         cfg = self.config
         index = self.state.index
-        n = index.n_slots
-        pos = np.zeros((n, 2))
-        speed = np.zeros(n)
-        vmax = np.ones(n)
-        decel, buffer = np.ones(n), np.zeros(n)
-        noise, radius = np.zeros(n), np.zeros(n)
         robots = self.state.robots
         nan = float("nan")  # no max_decel (a reported one is finite)
         rows = [
@@ -386,16 +381,16 @@ class Coordinator:
             )
             for r in (robots[rid].report for rid in index.slot)
         ]
-        if rows:
-            ks = np.fromiter(index.slot.values(), dtype=np.int64, count=len(rows))
-            cols = np.array(rows, dtype=np.float64).T
-            pos[ks, 0], pos[ks, 1] = cols[0], cols[1]
-            speed[ks], vmax[ks] = cols[2], cols[3]
-            # the same arithmetic as per report: max_speed / brake_time without max_decel,
-            # stop_buffer_diameters * 2 * radius
-            decel[ks] = np.where(np.isnan(cols[5]), cols[3] / cfg.brake_time, cols[5])
-            buffer[ks] = cfg.stop_buffer_diameters * 2 * cols[4]
-            noise[ks], radius[ks] = cfg.simplify * cols[4], cols[4]
+        # by slot, in one kernel pass (``policies.fleet_arrays_reference`` in numpy)
+        pos, speed, vmax, decel, buffer, noise, radius, reach = _kernels.fleet_arrays(
+            index.n_slots,
+            np.fromiter(index.slot.values(), dtype=np.int64, count=len(rows)),
+            np.array(rows, dtype=np.float64).reshape(len(rows), 6),
+            cfg.brake_time,
+            cfg.stop_buffer_diameters,
+            cfg.simplify,
+            cfg.reaction_time,
+        )
         progress, offset = index.segments.progress_offset(pos)
         return Fleet(
             names=index.names,
@@ -406,7 +401,7 @@ class Coordinator:
             segments=index.segments,
             decel=decel,
             stop_buffer=buffer,
-            brake_reach=stop_distance(vmax, decel, 0.0, cfg.reaction_time),
+            brake_reach=reach,
             noise=noise,
             offset=offset,
             radius=radius,

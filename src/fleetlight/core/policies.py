@@ -21,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from fleetlight.core._typing import Box, FloatArray
+from fleetlight.core._typing import Box, FloatArray, IntArray
 from fleetlight.core.clustering import (
     LocalZones,
     cluster_pairs,
@@ -77,6 +77,32 @@ def stop_distance(
 ) -> FloatArray:
     """v^2 / (2 a) + v * reaction + buffer, per robot (length units)."""
     return np.asarray(speed**2 / (2 * decel) + speed * reaction + buffer)
+
+
+def fleet_arrays_reference(
+    n: int,
+    slots: IntArray,
+    rows: FloatArray,
+    brake_time: float,
+    stop_buffer_diameters: float,
+    simplify: float,
+    reaction_time: float,
+) -> tuple[FloatArray, ...]:
+    """``_kernels.fleet_arrays`` in numpy (the reference it is tested against)."""
+    pos = np.zeros((n, 2))
+    speed = np.zeros(n)
+    vmax = np.ones(n)
+    decel, buffer = np.ones(n), np.zeros(n)
+    noise, radius = np.zeros(n), np.zeros(n)
+    if len(rows):
+        cols = rows.T
+        pos[slots, 0], pos[slots, 1] = cols[0], cols[1]
+        speed[slots], vmax[slots] = cols[2], cols[3]
+        decel[slots] = np.where(np.isnan(cols[5]), cols[3] / brake_time, cols[5])
+        buffer[slots] = stop_buffer_diameters * 2 * cols[4]
+        noise[slots], radius[slots] = simplify * cols[4], cols[4]
+    reach = stop_distance(vmax, decel, 0.0, reaction_time)
+    return pos, speed, vmax, decel, buffer, noise, radius, reach
 
 
 class ZoneQueues:
