@@ -726,15 +726,16 @@ def test_the_clusters_kernel_equals_numpy() -> None:
 
 
 def test_the_future_pairs_kernel_equals_numpy() -> None:
-    """``future_conflicts`` of a few candidates (``_kernels.future_pairs``) against the
-    numpy path at the same size: the same pairs in the same order, with standing robots
-    (zero-length segments) and groups."""
+    """``future_conflicts`` (``_kernels.future_pairs``) against the numpy path at the
+    same size: the same pairs in the same order, with standing robots (zero-length
+    segments) and groups; up to ``_DENSE_MAX`` candidates every pair is tested, beyond
+    only those within a group."""
     from fleetlight.core.resolution import _DENSE_MAX, future_conflicts, future_conflicts_reference
 
     rng = np.random.default_rng(16)
     found = 0
     for t in range(400):
-        k = int(rng.integers(1, _DENSE_MAX + 1))
+        k = int(rng.integers(1, _DENSE_MAX + 1)) if t % 2 else int(rng.integers(1, 250))
         slots = np.sort(rng.choice(300, k, replace=False))
         owner = np.repeat(slots, rng.integers(1, 5, k))
         m = len(owner)
@@ -744,7 +745,7 @@ def test_the_future_pairs_kernel_equals_numpy() -> None:
             still = rng.random(m) < 0.3
             p1[still] = p0[still]
         radius = rng.uniform(0.1, 0.6, 300)
-        group = rng.integers(0, 3, k)
+        group = rng.integers(0, 3 if t % 2 else max(1, k // 8), k)
         got = future_conflicts(owner, p0, p1, slots, group, radius)
         assert got == future_conflicts_reference(owner, p0, p1, slots, group, radius)
         found += len(got)

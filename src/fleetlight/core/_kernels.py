@@ -1279,6 +1279,21 @@ def clusters_of(
     return label, members, offsets, out
 
 
+@njit_inlined
+def _futures_hit(
+    i: int, j: int, pos: IntArray, cnt: IntArray, p0: FloatArray, p1: FloatArray, r: float
+) -> bool:
+    """Do the futures of candidates ``i`` and ``j`` come closer than ``r``?"""
+    for u in range(pos[i], pos[i] + cnt[i]):
+        for v in range(pos[j], pos[j] + cnt[j]):
+            d = segment_distance(
+                p0[u, 0], p0[u, 1], p1[u, 0], p1[u, 1], p0[v, 0], p0[v, 1], p1[v, 0], p1[v, 1]
+            )
+            if d < r:
+                return True
+    return False
+
+
 @njit
 def future_pairs(
     pos: IntArray,
@@ -1287,12 +1302,16 @@ def future_pairs(
     p1: FloatArray,
     radius: FloatArray,
     group: IntArray,
+    grouped: bool,
 ) -> tuple[IntArray, IntArray]:
-    """``resolution.future_conflicts`` for a few candidates, in one pass: pairs (i, j),
-    i < j, in the same ``group``, whose future boxes (their segments' rows from
-    ``pos[i]`` to the next candidate's, padded by ``radius[i]``) overlap, closed, and
-    whose futures (``cnt[i]`` rows each) come closer than the sum of their radii
-    (:func:`future_hits`). Pairs in row order, as ``np.nonzero`` gives them."""
+    """``resolution.future_conflicts`` in one pass: pairs (i, j), i < j, in the same
+    ``group``, whose future boxes (their segments' rows from ``pos[i]`` to the next
+    candidate's, padded by ``radius[i]``) overlap, closed, and whose futures (``cnt[i]``
+    rows each) come closer than the sum of their radii (:func:`future_hits`).
+
+    Every pair in row order, as ``np.nonzero`` gives them; or with ``grouped``, only the
+    pairs within a group, group after group in a stable sort by ``group`` (as
+    ``clustering.pairs_within`` gives them)."""
     k, m = len(pos), len(p0)
     lo = np.empty((k, 2))
     hi = np.empty((k, 2))
@@ -1307,37 +1326,29 @@ def future_pairs(
                 a = min(a, min(p0[u, q], p1[u, q]))
                 b = max(b, max(p0[u, q], p1[u, q]))
             lo[i, q], hi[i, q] = a - radius[i], b + radius[i]
-    qi = np.empty(k * (k - 1) // 2, dtype=np.int64)
-    qj = np.empty_like(qi)
+    order = np.argsort(group, kind="mergesort") if grouped else np.arange(k)
+    end = np.full(k, k, dtype=np.int64)  # past the last of each one's group, in order
+    if grouped:
+        for u in range(k - 2, -1, -1):
+            same = group[order[u]] == group[order[u + 1]]
+            end[u] = end[u + 1] if same else u + 1
+    qi = np.empty(16, dtype=np.int64)
+    qj = np.empty(16, dtype=np.int64)
     n = 0
-    for i in range(k):
-        for j in range(i + 1, k):
+    for u in range(k):
+        i = order[u]
+        for w in range(u + 1, end[u]):
+            j = order[w]
             if group[i] != group[j]:
                 continue
             if not (lo[i, 0] <= hi[j, 0] and lo[i, 1] <= hi[j, 1]):
                 continue
             if not (lo[j, 0] <= hi[i, 0] and lo[j, 1] <= hi[i, 1]):
                 continue
-            r = radius[i] + radius[j]
-            hit = False
-            for u in range(pos[i], pos[i] + cnt[i]):
-                for v in range(pos[j], pos[j] + cnt[j]):
-                    d = segment_distance(
-                        p0[u, 0],
-                        p0[u, 1],
-                        p1[u, 0],
-                        p1[u, 1],
-                        p0[v, 0],
-                        p0[v, 1],
-                        p1[v, 0],
-                        p1[v, 1],
-                    )
-                    if d < r:
-                        hit = True
-                        break
-                if hit:
-                    break
-            if hit:
+            if _futures_hit(i, j, pos, cnt, p0, p1, radius[i] + radius[j]):
+                if n == len(qi):
+                    qi = np.concatenate((qi, np.empty(n, dtype=np.int64)))
+                    qj = np.concatenate((qj, np.empty(n, dtype=np.int64)))
                 qi[n], qj[n] = i, j
                 n += 1
     return qi[:n], qj[:n]

@@ -240,18 +240,22 @@ def future_conflicts(
     future paths come within the sum of their radii.
 
     Futures are given as clipped segments ``p0 -> p1`` grouped by ``owner`` slot. Pairs
-    whose padded future boxes overlap are found first (for up to ``_DENSE_MAX``
-    candidates every pair, with the exact test, in one kernel pass; beyond, all pairs
-    of a group or a box tree); the exact test runs over their segment pairs in a kernel
-    that stops at the first hit.
+    whose padded future boxes overlap are found first, then the exact test runs over
+    their segment pairs, stopping at the first hit: for up to ``_DENSE_MAX`` candidates
+    over every pair, beyond over the pairs within a group (up to ``_GROUP_PAIRS_MAX`` of
+    them), each in one kernel pass; in a jam, where groups are huge, a box tree finds
+    the overlapping boxes.
     """
     k = len(slots)
     if k < 2:
         return []
     pos = np.searchsorted(owner, slots)
     cnt = np.searchsorted(owner, slots, side="right") - pos
-    if k <= _DENSE_MAX:  # a dense overlap test, in one kernel pass
-        qi, qj = _kernels.future_pairs(pos, cnt, p0, p1, radius[slots], group)
+    if k <= _DENSE_MAX or _pairs_in_groups(group) <= _GROUP_PAIRS_MAX:
+        # every pair, or every pair within a group, in one kernel pass
+        qi, qj = _kernels.future_pairs(
+            pos, cnt, p0, p1, radius[slots], np.asarray(group, dtype=np.int64), k > _DENSE_MAX
+        )
         return list(zip(qi.tolist(), qj.tolist(), strict=True))
     return _future_conflicts_numpy(owner, p0, p1, slots, group, radius, pos, cnt)
 
