@@ -886,3 +886,23 @@ def test_the_fleet_arrays_kernel_equals_numpy() -> None:
         got, ref = _kernels.fleet_arrays(*args), fleet_arrays_reference(*args)
         for x, y in zip(got, ref, strict=True):
             assert x.tobytes() == y.tobytes()
+
+
+def test_the_stop_areas_kernel_equals_numpy() -> None:
+    """``stop_areas`` (``_kernels.stop_areas``) against its numpy reference: by margin or
+    by diameters, with and without the members' braking reach."""
+    rng = np.random.default_rng(22)
+    for t in range(300):
+        z, n = int(rng.integers(1, 12)), 40
+        sizes = rng.integers(1, 6, z)
+        slots = rng.integers(0, n, int(sizes.sum()))
+        offsets = np.concatenate(([0], np.cumsum(sizes)[:-1])).astype(np.int64)
+        lo = rng.normal(0, 10, (z, 2))
+        boxes = np.hstack([lo, lo + rng.uniform(0, 3, (z, 2))])
+        radius = rng.choice([0.2, 0.3, 0.5], n)
+        reach = rng.uniform(0, 2, n) if t % 2 else None
+        margin = float(rng.uniform(0, 1)) if t % 3 == 0 else None
+        kw = {"stop_margin": margin, "stop_margin_diameters": 1.5, "reach": reach}
+        got = clustering.stop_areas(boxes, slots, offsets, radius, **kw)
+        ref = clustering.stop_areas_reference(boxes, slots, offsets, radius, **kw)
+        assert got.tobytes() == ref.tobytes()

@@ -1672,3 +1672,42 @@ def fleet_arrays(
         v = vmax[k]
         reach[k] = v * v / (2 * decel[k]) + v * reaction_time + 0.0
     return pos, speed, vmax, decel, buffer, noise, radius, reach
+
+
+@njit
+def stop_areas(
+    boxes: FloatArray,
+    slots: IntArray,
+    offsets: IntArray,
+    radius: FloatArray,
+    margin: float,
+    diameters: float,
+    reach: FloatArray,
+) -> FloatArray:
+    """``clustering.stop_areas``: each zone's box padded by ``margin`` (NaN: by
+    ``diameters`` diameters of its largest member, from ``radius``), and by no less than
+    its members' largest ``reach`` (if given: one per slot). Members ``slots``, zone after
+    zone from ``offsets``, as numpy's ``reduceat`` reads them."""
+    z = len(boxes)
+    out = np.empty((z, 4))
+    two = diameters * 2
+    for c in range(z):
+        s = offsets[c]
+        e = offsets[c + 1] if c + 1 < z else len(slots)
+        if e <= s:  # as reduceat: the member at the offset alone
+            e = s + 1
+        if math.isnan(margin):
+            big = radius[slots[s]]
+            for u in range(s + 1, e):
+                big = max(big, radius[slots[u]])
+            m = two * big
+        else:
+            m = margin
+        if len(reach):
+            far = reach[slots[s]]
+            for u in range(s + 1, e):
+                far = max(far, reach[slots[u]])
+            m = max(m, far)
+        out[c, 0], out[c, 1] = boxes[c, 0] + -m, boxes[c, 1] + -m
+        out[c, 2], out[c, 3] = boxes[c, 2] + m, boxes[c, 3] + m
+    return out

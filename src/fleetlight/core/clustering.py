@@ -218,6 +218,31 @@ def stop_areas(
     """
     if not len(boxes):
         return np.zeros((0, 4))
+    return _kernels.stop_areas(
+        boxes,
+        np.asarray(slots, dtype=np.int64),
+        np.asarray(offsets, dtype=np.int64),
+        radius,
+        np.nan if stop_margin is None else float(stop_margin),
+        float(stop_margin_diameters),
+        np.zeros(0) if reach is None else np.asarray(reach, dtype=np.float64),
+    )
+
+
+def stop_areas_reference(
+    boxes: FloatArray,
+    slots: IntArray,
+    offsets: IntArray,
+    radius: FloatArray,
+    *,
+    stop_margin: float | None,
+    stop_margin_diameters: float,
+    reach: FloatArray | None = None,
+) -> FloatArray:
+    """:func:`stop_areas` in numpy (the reference ``_kernels.stop_areas`` is tested
+    against)."""
+    if not len(boxes):
+        return np.zeros((0, 4))
     if stop_margin is not None:
         margin = np.full(len(boxes), stop_margin)
     else:
