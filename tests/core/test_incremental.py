@@ -777,7 +777,7 @@ def test_the_local_zones_kernel_equals_numpy() -> None:
         rank = clustering._id_rank(names)
         ref = clustering.zones_of_components_reference(lo, hi, comp, run_pair, pa, pb, names, rank)
         boxes, slots, offsets = _kernels.zones_of_components(
-            lo, hi, comp, pa[run_pair], pb[run_pair], n, rank
+            np.hstack([lo, hi]), comp, pa[run_pair], pb[run_pair], n, rank
         )
         assert boxes.tobytes() == ref.boxes.tobytes()
         assert np.array_equal(slots, ref.slots)
@@ -906,3 +906,24 @@ def test_the_stop_areas_kernel_equals_numpy() -> None:
         got = clustering.stop_areas(boxes, slots, offsets, radius, **kw)
         ref = clustering.stop_areas_reference(boxes, slots, offsets, radius, **kw)
         assert got.tobytes() == ref.tobytes()
+
+
+def test_the_queue_layout_kernel_equals_numpy() -> None:
+    """The paper queues' layout (``_kernels.queue_layout``) against its numpy reference:
+    queue starts, places in the queues and the gathered future segments."""
+    from fleetlight.core import queues
+
+    rng = np.random.default_rng(23)
+    for _ in range(300):
+        n = int(rng.integers(1, 60))
+        cand = np.sort(rng.choice(n, int(rng.integers(1, n + 1)), replace=False))
+        nc = int(rng.integers(1, 5))
+        cand_lab = rng.integers(0, nc, len(cand))
+        gorder = np.array(sorted(range(len(cand)), key=lambda i: (cand_lab[i], -i)), dtype=np.int64)
+        owner = np.repeat(cand, rng.integers(1, 5, len(cand)))
+        p0, p1 = rng.normal(size=(len(owner), 2)), rng.normal(size=(len(owner), 2))
+        args = (gorder, cand_lab, nc, owner, cand, p0, p1)
+        got, ref = _kernels.queue_layout(*args), queues._queue_layout_reference(*args)
+        for x, y in zip(got, ref, strict=True):
+            assert x.dtype == y.dtype
+            assert x.tobytes() == y.tobytes()

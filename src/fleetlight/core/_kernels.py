@@ -39,8 +39,7 @@ _EPS = 1e-12
 
 @njit
 def progress_offset(
-    px: FloatArray,
-    py: FloatArray,
+    pos: FloatArray,
     version: IntArray,
     memo_x: FloatArray,
     memo_y: FloatArray,
@@ -50,10 +49,8 @@ def progress_offset(
     full: bool,
     starts: IntArray,
     counts: IntArray,
-    ax: FloatArray,
-    ay: FloatArray,
-    bx: FloatArray,
-    by: FloatArray,
+    a: FloatArray,
+    b: FloatArray,
     c0: FloatArray,
     c1: FloatArray,
 ) -> int:
@@ -64,13 +61,14 @@ def progress_offset(
 
     In place, and only for the slots whose position or block ``version`` differs from
     the memo (all with ``full``), which is brought up to date. Returns how many slots
-    were worked out."""
+    were worked out. Positions ``pos`` and segment ends ``a``, ``b`` are (n, 2) arrays,
+    C-contiguous: one compiled signature (see :func:`zones_of_components`)."""
     n = len(starts)
     dist = np.empty(max(counts.max(), 1) if n else 1)  # one robot's distances, kept
     ts = np.empty(len(dist))
     redone = 0
     for k in range(n):
-        x, y = px[k], py[k]
+        x, y = pos[k, 0], pos[k, 1]
         if not full and version[k] == memo_version[k] and x == memo_x[k] and y == memo_y[k]:
             continue
         redone += 1
@@ -82,11 +80,12 @@ def progress_offset(
         lo = starts[k]
         dmin = np.inf
         for i in range(lo, lo + cnt):
-            abx, aby = bx[i] - ax[i], by[i] - ay[i]
+            ax, ay = a[i, 0], a[i, 1]
+            abx, aby = b[i, 0] - ax, b[i, 1] - ay
             den = abx * abx + aby * aby
-            t = ((x - ax[i]) * abx + (y - ay[i]) * aby) / max(den, _EPS)
+            t = ((x - ax) * abx + (y - ay) * aby) / max(den, _EPS)
             t = min(max(t, 0.0), 1.0)
-            d = math.hypot(x - (ax[i] + abx * t), y - (ay[i] + aby * t))
+            d = math.hypot(x - (ax + abx * t), y - (ay + aby * t))
             dist[i - lo] = d
             ts[i - lo] = t
             if d < dmin:
@@ -1356,8 +1355,7 @@ def future_pairs(
 
 @njit
 def zones_of_components(
-    lo: FloatArray,
-    hi: FloatArray,
+    boxes: FloatArray,
     comp: IntArray,
     a: IntArray,
     b: IntArray,
@@ -1365,8 +1363,10 @@ def zones_of_components(
     rank: IntArray,
 ) -> tuple[FloatArray, IntArray, IntArray]:
     """``clustering.local_zones`` after the regions' components (``comp``): one zone per
-    component, numbered in order of its label; its box bounds its regions' boxes
-    ``lo``-``hi`` (min and max in region order, as numpy's ``reduceat``); its members
+    component, numbered in order of its label; its box bounds its regions' ``boxes``
+    ((k, 4), C-contiguous: numba's on-disk cache is not safe for processes that compile
+    different signatures of one kernel at once, so each kernel here sees one)
+    (min and max in region order, as numpy's ``reduceat``); its members
     are the robots ``a``, ``b`` of its regions' pairs (slots below ``n``), ascending.
     The zones are ordered by their smallest member ``rank``, then their box (stably, as
     ``np.lexsort``).
@@ -1388,14 +1388,15 @@ def zones_of_components(
         z = zone_of[i]
         if not seen[z]:
             seen[z] = True
-            box[z, 0], box[z, 1], box[z, 2], box[z, 3] = lo[i, 0], lo[i, 1], hi[i, 0], hi[i, 1]
+            for q in range(4):
+                box[z, q] = boxes[i, q]
             continue
         for q in range(2):  # as numpy's minimum / maximum reduce here: the later of
             zl, zh = box[z, q], box[z, q + 2]  # equal values (0.0, -0.0) wins, a NaN stays
-            if not (zl < lo[i, q] or math.isnan(zl)):
-                box[z, q] = lo[i, q]
-            if not (zh > hi[i, q] or math.isnan(zh)):
-                box[z, q + 2] = hi[i, q]
+            if not (zl < boxes[i, q] or math.isnan(zl)):
+                box[z, q] = boxes[i, q]
+            if not (zh > boxes[i, q + 2] or math.isnan(zh)):
+                box[z, q + 2] = boxes[i, q + 2]
     # members: every region's two robots, once per zone, ascending
     code = np.empty(2 * k, dtype=np.int64)
     for i in range(k):
@@ -1711,3 +1712,41 @@ def stop_areas(
         out[c, 0], out[c, 1] = boxes[c, 0] + -m, boxes[c, 1] + -m
         out[c, 2], out[c, 3] = boxes[c, 2] + m, boxes[c, 3] + m
     return out
+
+
+@njit
+def queue_layout(
+    gorder: IntArray,
+    cand_lab: IntArray,
+    nc: int,
+    owner: IntArray,
+    cand: IntArray,
+    p0: FloatArray,
+    p1: FloatArray,
+) -> tuple[IntArray, IntArray, IntArray, FloatArray, FloatArray]:
+    """``queues._queue_layout_reference``: with the candidates in queue order ``gorder``
+    (zone after zone, ``cand_lab`` their zones, ``nc`` zones), where each zone's queue
+    begins (and the total, last), each candidate's place in its queue, and every queue's
+    future segments: the rows of ``p0``-``p1`` each candidate owns (``owner``, sorted),
+    candidate after candidate in queue order, with where each one's begin."""
+    m = len(gorder)
+    zstart = np.searchsorted(cand_lab[gorder], np.arange(nc + 1))
+    local = np.empty(m, dtype=np.int64)
+    for c in range(nc):
+        for u in range(zstart[c], zstart[c + 1]):
+            local[gorder[u]] = u - zstart[c]
+    starts = np.searchsorted(owner, cand)
+    ends = np.searchsorted(owner, cand, side="right")
+    rows = np.zeros(m + 1, dtype=np.int64)
+    for u in range(m):
+        g = gorder[u]
+        rows[u + 1] = rows[u] + ends[g] - starts[g]
+    q0 = np.empty((rows[m], 2))
+    q1 = np.empty((rows[m], 2))
+    for u in range(m):
+        g = gorder[u]
+        for w in range(ends[g] - starts[g]):
+            for d in range(2):
+                q0[rows[u] + w, d] = p0[starts[g] + w, d]
+                q1[rows[u] + w, d] = p1[starts[g] + w, d]
+    return zstart, local, rows, q0, q1

@@ -326,7 +326,8 @@ def local_zones(
     k = len(run_boxes)
     if k == 0:
         return _empty_local()
-    lo, hi = run_boxes[:, :2], run_boxes[:, 2:]
+    # C-contiguous copies: one compiled signature per kernel (``_kernels.zones_of_components``)
+    lo, hi = np.ascontiguousarray(run_boxes[:, :2]), np.ascontiguousarray(run_boxes[:, 2:])
     # Regions merge where they overlap, within tiles of the cap's size: a zone spans at
     # most a tile plus one region, so it stays local however densely regions chain across
     # the map (a tile boundary may split two overlapping regions; never the reverse).
@@ -351,7 +352,12 @@ def local_zones(
     # zones in order of their first region, then by first robot and box (one kernel pass;
     # ``zones_of_components_reference`` in numpy)
     boxes, slots, out_off = _kernels.zones_of_components(
-        lo, hi, comp, a[run_pair], b[run_pair], len(names), rank
+        np.ascontiguousarray(run_boxes, dtype=np.float64),
+        comp,
+        a[run_pair],
+        b[run_pair],
+        len(names),
+        rank,
     )
     named = [str(names[s]) for s in slots.tolist()]
     cut = [*out_off.tolist(), len(named)]

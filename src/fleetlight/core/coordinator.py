@@ -386,10 +386,10 @@ class Coordinator:
             index.n_slots,
             np.fromiter(index.slot.values(), dtype=np.int64, count=len(rows)),
             np.array(rows, dtype=np.float64).reshape(len(rows), 6),
-            cfg.brake_time,
-            cfg.stop_buffer_diameters,
-            cfg.simplify,
-            cfg.reaction_time,
+            float(cfg.brake_time),  # floats whatever the config holds: one signature
+            float(cfg.stop_buffer_diameters),
+            float(cfg.simplify),
+            float(cfg.reaction_time),
         )
         progress, offset = index.segments.progress_offset(pos)
         return Fleet(

@@ -61,7 +61,9 @@ class PathGeometry:
                 pts = simple
         if max_segment <= 0:
             raise ValueError("max_segment must be > 0")
-        pts, cum = _kernels.resample_with_length(np.ascontiguousarray(pts), max_segment)
+        # a writable C copy, whatever came in: one compiled signature (a read-only plan
+        # would be another; see ``_kernels.zones_of_components``)
+        pts, cum = _kernels.resample_with_length(np.array(pts, order="C"), float(max_segment))
         return cls(pts, cum, radius, False)
 
     @classmethod

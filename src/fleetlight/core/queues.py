@@ -208,17 +208,11 @@ def zone_queues(
     # the queues' order: zone after zone, candidates by id within a zone
     order = sorted(range(len(cand_l)), key=lambda i: (lab_l[i], cname[i]))
     gorder = np.array(order, dtype=np.int64)
-    zstart = np.searchsorted(cand_lab[gorder], np.arange(nc + 1)).tolist()
-    local = np.empty(len(order), dtype=np.int64)  # each candidate's place in its queue
-    local[gorder] = np.arange(len(order)) - np.repeat(zstart[:-1], np.diff(zstart))
+    # where each queue begins, each candidate's place in its queue, and every queue's
+    # future segments cut from one gather over all candidates (one kernel pass)
+    zs, local, rows, q0, q1 = _kernels.queue_layout(gorder, cand_lab, nc, owner, cand, p0, p1)
+    zstart: list[int] = zs.tolist()
     neighbours = _neighbours(pairs, found, cand, cand_lab, local, gorder)
-    # every queue's future segments, cut from one gather over all candidates
-    starts = np.searchsorted(owner, cand)
-    lengths = (np.searchsorted(owner, cand, side="right") - starts)[gorder]
-    rows: IntArray = np.zeros(len(order) + 1, dtype=np.int64)
-    rows[1:] = np.cumsum(lengths)
-    take = np.repeat(starts[gorder] - rows[:-1], lengths) + np.arange(int(rows[-1]))
-    q0, q1 = p0[take], p1[take]
     cdist_l: list[float] = dist[in_stop].tolist()
     cin_l: list[bool] = in_box[in_stop].tolist()
     cocc_l: list[bool] = seg.occupant[cand].tolist()
@@ -376,3 +370,24 @@ def inside(xy: FloatArray, boxes: FloatArray) -> BoolArray:
         & (xy[:, 1] >= boxes[:, 1])
         & (xy[:, 1] <= boxes[:, 3])
     )
+
+
+def _queue_layout_reference(
+    gorder: IntArray,
+    cand_lab: IntArray,
+    nc: int,
+    owner: IntArray,
+    cand: IntArray,
+    p0: FloatArray,
+    p1: FloatArray,
+) -> tuple[IntArray, IntArray, IntArray, FloatArray, FloatArray]:
+    """``_kernels.queue_layout`` in numpy (the reference it is tested against)."""
+    zstart = np.searchsorted(cand_lab[gorder], np.arange(nc + 1))
+    local = np.empty(len(gorder), dtype=np.int64)  # each candidate's place in its queue
+    local[gorder] = np.arange(len(gorder)) - np.repeat(zstart[:-1], np.diff(zstart))
+    starts = np.searchsorted(owner, cand)
+    lengths = (np.searchsorted(owner, cand, side="right") - starts)[gorder]
+    rows: IntArray = np.zeros(len(gorder) + 1, dtype=np.int64)
+    rows[1:] = np.cumsum(lengths)
+    take = np.repeat(starts[gorder] - rows[:-1], lengths) + np.arange(int(rows[-1]))
+    return zstart, local, rows, p0[take], p1[take]

@@ -182,7 +182,7 @@ class SegmentTable:
         few of 100 robots reported costs those few, not the fleet's segments."""
         from fleetlight.core import _kernels
 
-        pos = np.asarray(positions, dtype=np.float64)
+        pos = np.ascontiguousarray(positions, dtype=np.float64)
         memo, n = self._memo, self.n
         full = memo is None or len(memo[2]) != n
         if memo is None or full:
@@ -195,8 +195,7 @@ class SegmentTable:
             )
         mx, my, mver, arc, off = memo
         self.redone = _kernels.progress_offset(
-            pos[:, 0],
-            pos[:, 1],
+            pos,
             self.version,
             mx,
             my,
@@ -206,10 +205,8 @@ class SegmentTable:
             full,
             self.starts,
             self.counts,
-            self._a[:, 0],
-            self._a[:, 1],
-            self._b[:, 0],
-            self._b[:, 1],
+            self._a,
+            self._b,
             self._c0,
             self._c1,
         )

@@ -299,7 +299,11 @@ class MoveCosts:
 
 
 def _check(blocked: BoolArray, start: Cell, goal: Cell) -> BoolArray:
-    grid = np.ascontiguousarray(blocked, dtype=np.bool_)
+    # C-contiguous and writable (a copy of a read-only grid): the kernels then have one
+    # compiled signature each. numba's on-disk cache is not safe for processes that
+    # compile different signatures of one kernel at the same time (trials run in
+    # parallel on a fresh install): one may load another's machine code.
+    grid = np.require(blocked, dtype=np.bool_, requirements=["C", "W"])
     if grid.ndim != 2:
         raise ValueError(f"grid must be 2-D, got shape {grid.shape}")
     for name, cell in (("start", start), ("goal", goal)):
