@@ -356,7 +356,7 @@ def test_the_first_run_says_that_it_compiles(
     monkeypatch.setattr(cli_module, "kernels_need_compiling", lambda: True)
     code, _, err = cli(capsys, "run", "-n", "1", "--config", str(tiny))
     assert code == 0
-    assert "compiling the navigation kernels once" in err
+    assert "compiling the navigation and coordinator kernels once" in err
 
 
 @pytest.mark.slow

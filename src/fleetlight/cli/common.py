@@ -87,11 +87,14 @@ KERNELS = (
     ("fleetlight.nav.lidar", "_scan_kernel"),
     ("fleetlight.nav.lidar", "_points_kernel"),
     ("fleetlight.nav.astar", "_astar_kernel"),
+    ("fleetlight.core._kernels", "progress_offset"),
 )
-"""The numba kernels a simulation calls first (their callees compile with them)."""
+"""The numba kernels a simulation calls first (their callees compile with them); the
+coordinator's kernels are in one module, whose cache goes stale as one (its source's
+stamp), so one of them stands for all."""
 COMPILE_NOTE = (
-    "compiling the navigation kernels once (LIDAR, DWA, A*), about a minute on a slow machine;"
-    " later runs start at once"
+    "compiling the navigation and coordinator kernels once (LIDAR, DWA, A*, conflicts and"
+    " zones), a minute or two on a slow machine; later runs start at once"
 )
 
 out = Console(highlight=False)
