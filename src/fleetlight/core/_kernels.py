@@ -1205,6 +1205,24 @@ def tile_components(lo: FloatArray, hi: FloatArray, tile_of: IntArray) -> IntArr
     return out
 
 
+@njit_inlined
+def _take_box(out: FloatArray, c: int, boxes: FloatArray, i: int, seen: BoolArray) -> None:
+    """Grow ``out[c]`` (lo x, lo y, hi x, hi y) to take in ``boxes[i]``, as numpy's
+    ``minimum`` / ``maximum.reduceat`` do here: the later of equal values (0.0, -0.0)
+    wins, a NaN stays; the first box a row takes in (``seen``) is copied."""
+    if not seen[c]:
+        seen[c] = True
+        for q in range(4):
+            out[c, q] = boxes[i, q]
+        return
+    for q in range(2):
+        lo, hi = out[c, q], out[c, q + 2]
+        if not (lo < boxes[i, q] or math.isnan(lo)):
+            out[c, q] = boxes[i, q]
+        if not (hi > boxes[i, q + 2] or math.isnan(hi)):
+            out[c, q + 2] = boxes[i, q + 2]
+
+
 @njit
 def clusters_of(
     a: IntArray, b: IntArray, boxes: FloatArray, n: int, rank: IntArray
@@ -1263,18 +1281,7 @@ def clusters_of(
     out = np.empty((nc, 4))
     seen = np.zeros(nc, dtype=np.bool_)
     for i in range(len(a)):
-        c = label[a[i]]
-        if not seen[c]:
-            seen[c] = True
-            for q in range(4):
-                out[c, q] = boxes[i, q]
-            continue
-        for q in range(2):  # as numpy's minimum / maximum reduce here: the later of
-            lo, hi = out[c, q], out[c, q + 2]  # equal values (0.0, -0.0) wins, a NaN stays
-            if not (lo < boxes[i, q] or math.isnan(lo)):
-                out[c, q] = boxes[i, q]
-            if not (hi > boxes[i, q + 2] or math.isnan(hi)):
-                out[c, q + 2] = boxes[i, q + 2]
+        _take_box(out, label[a[i]], boxes, i, seen)
     return label, members, offsets, out
 
 
@@ -1385,18 +1392,7 @@ def zones_of_components(
     seen = np.zeros(nz, dtype=np.bool_)
     for u in range(k):
         i = order[u]
-        z = zone_of[i]
-        if not seen[z]:
-            seen[z] = True
-            for q in range(4):
-                box[z, q] = boxes[i, q]
-            continue
-        for q in range(2):  # as numpy's minimum / maximum reduce here: the later of
-            zl, zh = box[z, q], box[z, q + 2]  # equal values (0.0, -0.0) wins, a NaN stays
-            if not (zl < boxes[i, q] or math.isnan(zl)):
-                box[z, q] = boxes[i, q]
-            if not (zh > boxes[i, q + 2] or math.isnan(zh)):
-                box[z, q + 2] = boxes[i, q + 2]
+        _take_box(box, zone_of[i], boxes, i, seen)
     # members: every region's two robots, once per zone, ascending
     code = np.empty(2 * k, dtype=np.int64)
     for i in range(k):
