@@ -170,6 +170,45 @@ def test_the_spatial_hash_finds_what_the_sorted_grid_finds(tiny_thresholds: None
         }
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_new_entries_kernels_equal_the_numpy_reference(seed: int) -> None:
+    """``entries.new_entries`` (``_kernels.orient_candidates`` and ``entry_columns``
+    around the sort) against its numpy reference, bit for bit, on random candidates of
+    random changed robots, with coordinates of both signs of zero."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 9))
+    geoms = [_geom(rng, side=4.0) for _ in range(n)]
+    for g in geoms:
+        if rng.uniform() < 0.3:  # zeros of both signs, where numpy's min and max differ
+            zero = rng.uniform(size=g.points.shape) < 0.4
+            g.points[zero] = rng.choice([0.0, -0.0], size=int(zero.sum()))
+    seg = SegmentTable(geoms)
+    rows = np.flatnonzero(seg.owner >= 0)
+    is_changed = rng.uniform(size=n) < 0.5
+    is_changed[int(rng.integers(n))] = True
+    query = rows[is_changed[seg.owner[rows]]]
+    m = int(rng.integers(0, 60))
+    qi = rng.choice(query, m)
+    di = rng.choice(rows, m)
+    other = seg.owner[qi] != seg.owner[di]  # pairs of two robots, as the hash gives
+    qi, di = qi[other], di[other]
+    sq, sd = rng.uniform(size=len(qi)), rng.uniform(size=len(qi))
+    sq[rng.uniform(size=len(qi)) < 0.2] = 0.0
+    rank = rng.permutation(n).astype(np.int64)
+    cols = (seg.owner, seg.starts, seg.a, seg.b, seg.c0, seg.c1)
+    got = entries.new_entries(qi, di, sq, sd, is_changed, rank, cols)
+    ref = entries.new_entries_reference(qi, di, sq, sd, is_changed, rank, cols)
+    for x, y in zip(got[:3], ref[:3], strict=True):
+        assert x.dtype == y.dtype
+        assert np.array_equal(x, y)
+    assert list(got[3]) == list(ref[3])
+    for name in ref[3]:
+        assert got[3][name].tobytes() == ref[3][name].tobytes(), name
+    assert got[4].shape == ref[4].shape
+    assert got[4].tobytes() == ref[4].tobytes()
+
+
 def _as_geoms(seg: SegmentTable) -> list[PathGeometry | None]:
     out: list[PathGeometry | None] = []
     for k in range(seg.n):
@@ -197,8 +236,7 @@ def test_the_entry_table_keeps_the_live_rows_in_rebuilt_order(ops: list[tuple[in
             if add:
                 partner = (slot + 1) % 8
                 a, b = min(slot, partner), max(slot, partner)
-                table.drop_slot(a)
-                table.drop_slot(b)
+                table.drop_slots([a, b])  # their own block among them, once
                 model = [m for m in model if a not in m[:2] and b not in m[:2]]
                 size = 1 + int(value) % 3
                 sa = [value + i for i in range(size)]
@@ -227,6 +265,12 @@ def test_the_entry_table_keeps_the_live_rows_in_rebuilt_order(ops: list[tuple[in
             alive = table.alive
             assert table.sa[alive].tolist() == [v for m in model for v in m[2]]
             assert table.live == int(alive.sum())
+            # each slot knows exactly its live blocks (what drop_slots kills next)
+            live_blocks: dict[int, set[int]] = {}
+            for g in np.unique(table.group[alive]).tolist():
+                for k in table._bpair[g].tolist():
+                    live_blocks.setdefault(k, set()).add(g)
+            assert table._of_slot == live_blocks
             # blocks are the pairs' rows, in order
             groups = table.group[alive]
             assert (np.diff(groups) >= 0).all()

@@ -333,6 +333,107 @@ def entry_pass(
 
 
 @njit
+def orient_candidates(
+    qi: IntArray,
+    di: IntArray,
+    sq: FloatArray,
+    sd: FloatArray,
+    owner: IntArray,
+    is_changed: BoolArray,
+    rank: IntArray,
+    starts: IntArray,
+) -> tuple[IntArray, IntArray, FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray]:
+    """The near candidates (query row ``qi``, row ``di``, closest-point parameters ``sq``,
+    ``sd``) as entries of robot a and robot b, a before b by id ``rank``, each pair of two
+    changed robots once (it is found from both sides): the two segment rows, their
+    parameters, the two ranks and the segments' indices along their paths
+    (``entries.new_entries``; ``entries.new_entries_reference`` in numpy)."""
+    n = 0
+    for k in range(len(qi)):
+        oq, od = owner[qi[k]], owner[di[k]]
+        if not (is_changed[od] and rank[od] < rank[oq]):
+            n += 1
+    ga, gb = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    ta, tb = np.empty(n), np.empty(n)
+    ra, rb = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    ia, ib = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    j = 0
+    for k in range(len(qi)):
+        q, d = qi[k], di[k]
+        oq, od = owner[q], owner[d]
+        if is_changed[od] and rank[od] < rank[oq]:
+            continue
+        if rank[oq] > rank[od]:
+            ga[j], gb[j], ta[j], tb[j] = d, q, sd[k], sq[k]
+            sa, sb = od, oq
+        else:
+            ga[j], gb[j], ta[j], tb[j] = q, d, sq[k], sd[k]
+            sa, sb = oq, od
+        ra[j], rb[j] = rank[sa], rank[sb]
+        ia[j], ib[j] = ga[j] - starts[sa], gb[j] - starts[sb]
+        j += 1
+    return ga, gb, ta, tb, ra, rb, ia, ib
+
+
+@njit
+def entry_columns(
+    order: IntArray,
+    ga: IntArray,
+    gb: IntArray,
+    ta: FloatArray,
+    tb: FloatArray,
+    ia: IntArray,
+    owner: IntArray,
+    pa: FloatArray,
+    pb: FloatArray,
+    c0: FloatArray,
+    c1: FloatArray,
+) -> tuple[
+    IntArray, IntArray, IntArray, FloatArray, FloatArray, FloatArray, FloatArray,
+    FloatArray, FloatArray, FloatArray,
+]:  # fmt: skip
+    """The table columns of the oriented entries (:func:`orient_candidates`) in
+    ``order``: both slots, a's segment index, the closest points' arc lengths, the arc
+    lengths at both segments' ends and starts, and the pair of segments' box (``pa``,
+    ``pb``: segment start and end points). ``a if a < b else b`` is numpy's minimum on
+    numbers (equal ones give the second), so boxes are the same to the sign of zero."""
+    m = len(order)
+    a_slot, b_slot = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+    ia_out = np.empty(m, dtype=np.int64)
+    sa, sb = np.empty(m), np.empty(m)
+    end_a, end_b = np.empty(m), np.empty(m)
+    start_a, start_b = np.empty(m), np.empty(m)
+    boxes = np.empty((m, 4))
+    for k in range(m):
+        o = order[k]
+        g, h = ga[o], gb[o]
+        a_slot[k], b_slot[k], ia_out[k] = owner[g], owner[h], ia[o]
+        sa[k] = c0[g] + ta[o] * (c1[g] - c0[g])
+        sb[k] = c0[h] + tb[o] * (c1[h] - c0[h])
+        end_a[k], end_b[k] = c1[g], c1[h]
+        start_a[k], start_b[k] = c0[g], c0[h]
+        for x in range(2):
+            p, q, r, s = pa[g, x], pb[g, x], pa[h, x], pb[h, x]
+            lo_a, hi_a = p if p < q else q, p if p > q else q
+            lo_b, hi_b = r if r < s else s, r if r > s else s
+            boxes[k, x] = lo_a if lo_a < lo_b else lo_b
+            boxes[k, 2 + x] = hi_a if hi_a > hi_b else hi_b
+    return a_slot, b_slot, ia_out, sa, sb, end_a, end_b, start_a, start_b, boxes
+
+
+@njit
+def kill_blocks(alive: BoolArray, bstart: IntArray, bsize: IntArray, blocks: IntArray) -> int:
+    """Mark the rows of ``blocks`` dead (``EntryTable.drop_slots``); returns how many rows
+    that was."""
+    rows = 0
+    for g in blocks:
+        lo, m = bstart[g], bsize[g]
+        alive[lo : lo + m] = False
+        rows += m
+    return rows
+
+
+@njit
 def reach_boxes(
     qi: IntArray,
     di: IntArray,

@@ -26,7 +26,7 @@ import numpy as np
 from fleetlight.core import _kernels
 from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.arrival import ArrivalEstimator, NominalSpeedArrival
-from fleetlight.core.entries import EntryTable, pair_order
+from fleetlight.core.entries import EntryTable, new_entries
 from fleetlight.core.geometry import point_segment
 from fleetlight.core.near_pairs import near_segment_pairs, within_reach
 from fleetlight.core.paths import PathGeometry, TimeTables
@@ -205,8 +205,8 @@ class ConflictIndex:
         seg, grid, entries = self.segments, self._hash, self._entries
         stale = [self.slot[r] for r in removed] + [self.slot[r] for r in changed if r in self.slot]
         carried = self._latched_segments(changed) if carry_latches else {}
+        entries.drop_slots(stale)
         for k in stale:
-            entries.drop_slot(k)
             grid.remove(seg.drop(k))
         if removed or any(rid not in self.slot for rid in changed):
             self._rank = None  # robots came or went
@@ -297,46 +297,10 @@ class ConflictIndex:
             for i in range(0, len(query), _QUERY_CHUNK)
         ]
         qi, di, _, sq, sd = (np.concatenate(x) for x in zip(*found, strict=True))
-        oq, od = seg.owner[qi], seg.owner[di]
-        # (pairs of two robots only) a pair of two changed robots is found from both
-        # sides: keep it once
-        keep = ~(is_changed[od] & (rank[od] < rank[oq]))
-        qi, di, sq, sd, oq, od = qi[keep], di[keep], sq[keep], sd[keep], oq[keep], od[keep]
         if qi.size == 0:
             return
-        # orient every entry a < b by id
-        flip = rank[oq] > rank[od]
-        ga = np.where(flip, di, qi)  # segment row on a's path
-        gb = np.where(flip, qi, di)
-        ta = np.where(flip, sd, sq)  # closest-point parameter along each segment
-        tb = np.where(flip, sq, sd)
-        a_slot, b_slot = seg.owner[ga], seg.owner[gb]
-        # rows of one robot are one block in path order: a row's index in it is path order
-        ia = ga - seg.starts[a_slot]
-        order = pair_order(rank[a_slot], rank[b_slot], ia, gb - seg.starts[b_slot])
-        ga, gb, ta, tb = ga[order], gb[order], ta[order], tb[order]
-        a_slot, b_slot = a_slot[order], b_slot[order]
-        sa_, sb_ = seg.a[ga], seg.b[ga]
-        ta_, tb_ = seg.a[gb], seg.b[gb]
-        lo_a, hi_a = np.minimum(sa_, sb_), np.maximum(sa_, sb_)
-        lo_b, hi_b = np.minimum(ta_, tb_), np.maximum(ta_, tb_)
-        c0, c1 = seg.c0, seg.c1
-        self._entries.append(
-            a_slot,
-            b_slot,
-            ia[order],
-            {
-                "sa": c0[ga] + ta * (c1[ga] - c0[ga]),
-                "sb": c0[gb] + tb * (c1[gb] - c0[gb]),
-                # arc length at the end of each entry's segment: "ahead" = not yet passed
-                "end_a": c1[ga],
-                "end_b": c1[gb],
-                # arc length at the start of each entry's segment: where a region begins
-                "start_a": c0[ga],
-                "start_b": c0[gb],
-            },
-            np.hstack([np.minimum(lo_a, lo_b), np.maximum(hi_a, hi_b)]),
-        )
+        cols = (seg.owner, seg.starts, seg.a, seg.b, seg.c0, seg.c1)
+        self._entries.append(*new_entries(qi, di, sq, sd, is_changed, rank, cols))
         # The table stays grouped by pair (evaluate's runs rely on it): pairs with a
         # changed robot were dropped before, and come back whole, sorted, at the end.
 

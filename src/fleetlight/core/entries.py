@@ -11,10 +11,12 @@ rebuilt table would have: surviving pairs as they were, new pairs after them.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
+from fleetlight.core import _kernels
 from fleetlight.core._typing import BoolArray, FloatArray, IntArray
 
 _FLOATS = ("sa", "sb", "end_a", "end_b", "start_a", "start_b")
@@ -134,21 +136,29 @@ class EntryTable:
     # -- changes -------------------------------------------------------------------------
     def drop_slot(self, slot: int) -> None:
         """Kill every block of ``slot`` (as robot a or b)."""
-        blocks = self._of_slot.pop(slot, None)
-        if not blocks:
+        self.drop_slots([slot])
+
+    def drop_slots(self, slots: Iterable[int]) -> None:
+        """Kill every block of each of ``slots`` (as robot a or b), all in one pass: the
+        same table as dropping them one by one."""
+        of_slot = self._of_slot
+        dropped: set[int] = set()
+        for k in slots:
+            blocks = of_slot.pop(k, None)
+            if blocks:
+                dropped |= blocks  # a block of two dropped robots is in both sets
+        if not dropped:
             return
-        alive = self._cols["alive"]
-        for g in blocks:
-            lo, m = int(self._bstart[g]), int(self._bsize[g])
-            alive[lo : lo + m] = False
-            self.live -= m
-            pa, pb = int(self._bpair[g, 0]), int(self._bpair[g, 1])
-            other = pb if pa == slot else pa
-            peers = self._of_slot.get(other)
-            if peers is not None:
-                peers.discard(g)
-                if not peers:
-                    del self._of_slot[other]
+        gs = np.fromiter(dropped, dtype=np.int64, count=len(dropped))
+        self.live -= _kernels.kill_blocks(self._cols["alive"], self._bstart, self._bsize, gs)
+        pairs = self._bpair[gs]
+        for g, pa, pb in zip(gs.tolist(), pairs[:, 0].tolist(), pairs[:, 1].tolist(), strict=True):
+            for other in (pa, pb):  # the dropped robots' own sets are gone already
+                peers = of_slot.get(other)
+                if peers is not None:
+                    peers.discard(g)
+                    if not peers:
+                        del of_slot[other]
 
     def latched_rows(self, slot: int) -> dict[tuple[int, int], IntArray]:
         """The rows of ``slot``'s live latched entries, by robot pair ``(a, b)`` (slots),
@@ -250,10 +260,10 @@ class EntryTable:
         dead = self.used - self.live
         if dead <= max(self.live, _MIN_DEAD):
             return
-        keep = self.alive.copy()
+        keep = np.flatnonzero(self.alive)  # one index for every column
         m = self.live
         for arr in self._cols.values():
-            arr[:m] = arr[: self.used][keep]
+            arr[:m] = arr[keep]
         self.used = m
         nb = self.n_blocks
         bkeep = np.zeros(nb, dtype=bool)
@@ -270,7 +280,86 @@ class EntryTable:
         self._bpair[:k] = pairs
         self._bbound[:k] = bounds
         self.n_blocks = k
-        self._of_slot = {s: {int(new_id[g]) for g in gs} for s, gs in self._of_slot.items()}
+        ids = new_id.tolist()
+        self._of_slot = {s: {ids[g] for g in gs} for s, gs in self._of_slot.items()}
+
+
+NewEntries = tuple[IntArray, IntArray, IntArray, dict[str, FloatArray], FloatArray]
+"""``EntryTable.append``'s arguments: slots a and b, a's segment index, the float
+columns by name, the boxes."""
+
+
+def new_entries(
+    qi: IntArray,
+    di: IntArray,
+    sq: FloatArray,
+    sd: FloatArray,
+    is_changed: BoolArray,
+    rank: IntArray,
+    segments: tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray, FloatArray],
+) -> NewEntries:
+    """The entries of the near candidates of changed paths (query row ``qi``, row
+    ``di``, closest-point parameters ``sq``, ``sd``), in table order: each entry
+    oriented a < b by id ``rank``, a pair of two changed robots (``is_changed``, by
+    slot) once, sorted by :func:`pair_order`. ``segments``: the segment table's owner,
+    starts (by slot), start and end points, and arc lengths at both ends. Two kernel
+    passes around the sort (:func:`new_entries_reference` in numpy)."""
+    owner, starts, pa, pb, c0, c1 = segments
+    ga, gb, ta, tb, ra, rb, ia, ib = _kernels.orient_candidates(
+        qi, di, sq, sd, owner, is_changed, rank, starts
+    )
+    order = pair_order(ra, rb, ia, ib)
+    a, b, ia, sa, sb, end_a, end_b, start_a, start_b, boxes = _kernels.entry_columns(
+        order, ga, gb, ta, tb, ia, owner, pa, pb, c0, c1
+    )
+    floats = {"sa": sa, "sb": sb, "end_a": end_a, "end_b": end_b}
+    return a, b, ia, {**floats, "start_a": start_a, "start_b": start_b}, boxes
+
+
+def new_entries_reference(
+    qi: IntArray,
+    di: IntArray,
+    sq: FloatArray,
+    sd: FloatArray,
+    is_changed: BoolArray,
+    rank: IntArray,
+    segments: tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray, FloatArray],
+) -> NewEntries:
+    """:func:`new_entries` in numpy (the reference its kernels are tested against)."""
+    owner, starts, pa, pb, c0, c1 = segments
+    oq, od = owner[qi], owner[di]
+    # (pairs of two robots only) a pair of two changed robots is found from both
+    # sides: keep it once
+    keep = ~(is_changed[od] & (rank[od] < rank[oq]))
+    qi, di, sq, sd, oq, od = qi[keep], di[keep], sq[keep], sd[keep], oq[keep], od[keep]
+    # orient every entry a < b by id
+    flip = rank[oq] > rank[od]
+    ga = np.where(flip, di, qi)  # segment row on a's path
+    gb = np.where(flip, qi, di)
+    ta = np.where(flip, sd, sq)  # closest-point parameter along each segment
+    tb = np.where(flip, sq, sd)
+    a_slot, b_slot = owner[ga], owner[gb]
+    # rows of one robot are one block in path order: a row's index in it is path order
+    ia = ga - starts[a_slot]
+    order = pair_order(rank[a_slot], rank[b_slot], ia, gb - starts[b_slot])
+    ga, gb, ta, tb = ga[order], gb[order], ta[order], tb[order]
+    a_slot, b_slot = a_slot[order], b_slot[order]
+    sa_, sb_ = pa[ga], pb[ga]
+    ta_, tb_ = pa[gb], pb[gb]
+    lo_a, hi_a = np.minimum(sa_, sb_), np.maximum(sa_, sb_)
+    lo_b, hi_b = np.minimum(ta_, tb_), np.maximum(ta_, tb_)
+    floats = {
+        "sa": c0[ga] + ta * (c1[ga] - c0[ga]),
+        "sb": c0[gb] + tb * (c1[gb] - c0[gb]),
+        # arc length at the end of each entry's segment: "ahead" = not yet passed
+        "end_a": c1[ga],
+        "end_b": c1[gb],
+        # arc length at the start of each entry's segment: where a region begins
+        "start_a": c0[ga],
+        "start_b": c0[gb],
+    }
+    boxes = np.hstack([np.minimum(lo_a, lo_b), np.maximum(hi_a, hi_b)])
+    return a_slot, b_slot, ia[order], floats, boxes
 
 
 def pair_order(rank_a: IntArray, rank_b: IntArray, ia: IntArray, ib: IntArray) -> IntArray:
@@ -287,4 +376,4 @@ def pair_order(rank_a: IntArray, rank_b: IntArray, ia: IntArray, ib: IntArray) -
     return np.argsort(((rank_a * n + rank_b) * m + ia) * m + ib)
 
 
-__all__ = ["EntryTable", "pair_order"]
+__all__ = ["EntryTable", "NewEntries", "new_entries", "new_entries_reference", "pair_order"]
