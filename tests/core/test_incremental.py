@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 import fleetlight as fl
 from fleetlight.core import _kernels, clustering, entries, regions, segments
+from fleetlight.core import paths as paths_mod
 from fleetlight.core._typing import FloatArray
 from fleetlight.core.arrival import NominalSpeedArrival
 from fleetlight.core.conflicts import ConflictIndex, ConflictSet, _segments_near, near_segment_pairs
@@ -207,6 +208,46 @@ def test_new_entries_kernels_equal_the_numpy_reference(seed: int) -> None:
         assert got[3][name].tobytes() == ref[3][name].tobytes(), name
     assert got[4].shape == ref[4].shape
     assert got[4].tobytes() == ref[4].tobytes()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_paths_simplified_together_equal_one_at_a_time(seed: int) -> None:
+    """``paths.simplified`` (one shapely call for all new paths of an update) gives each
+    path the coordinates of its own ``shapely.simplify`` call: dense and sparse paths,
+    tolerances of 0, two-point paths and lines that collapse."""
+    import shapely
+
+    rng = np.random.default_rng(seed)
+    paths, tols = [], []
+    for _ in range(int(rng.integers(0, 12))):
+        kind = rng.uniform()
+        if kind < 0.15:  # a line folded back onto itself: its simplification may collapse
+            p = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]])
+        elif kind < 0.3:
+            p = rng.uniform(0, 10, (2, 2))
+        else:  # a planner's dense polyline, with noise
+            t = np.linspace(0, 1, int(rng.integers(3, 200)))[:, None]
+            p = rng.uniform(0, 10, (1, 2)) + t * rng.uniform(-10, 10, (1, 2))
+            p = p + rng.normal(0, 0.02, p.shape)
+        paths.append(p)
+        tols.append(float(rng.choice([0.0, 0.01, 0.05, 0.5])))
+
+    def one(p: FloatArray, tol: float) -> FloatArray:  # PathGeometry.of_path's, before
+        if tol > 0 and len(p) > 2:
+            simple = shapely.get_coordinates(
+                shapely.simplify(shapely.linestrings(p), tol, preserve_topology=False)
+            )
+            if len(simple) >= 2:
+                return simple
+        return p
+
+    got = paths_mod.simplified(paths, tols)
+    assert len(got) == len(paths)
+    for g, p, tol in zip(got, paths, tols, strict=True):
+        want = one(p, tol)
+        assert g.shape == want.shape
+        assert g.tobytes() == want.tobytes()
 
 
 def _as_geoms(seg: SegmentTable) -> list[PathGeometry | None]:

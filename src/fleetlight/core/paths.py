@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import shapely
@@ -28,6 +29,35 @@ from fleetlight.core.accept import PathChange, Tracked
 from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.geometry import cumulative_length, point_segment
 from fleetlight.core.types import RobotReport
+
+
+def simplified(paths: Sequence[FloatArray], tolerances: Sequence[float]) -> list[FloatArray]:
+    """Each path without the vertices within its tolerance of the simplified line
+    (Douglas-Peucker, ``shapely.simplify``); a path of two points, a tolerance of 0, or a
+    line that would lose its length, as it came. All paths in three shapely calls: the
+    same coordinates as one call per path, at a fraction of the cost when a hundred
+    plans arrive in one update."""
+    out = [np.asarray(p, dtype=np.float64) for p in paths]
+    todo = [
+        i for i, (p, tol) in enumerate(zip(out, tolerances, strict=True)) if tol > 0 and len(p) > 2
+    ]
+    if not todo:
+        return out
+    lens = [len(out[i]) for i in todo]
+    lines = shapely.linestrings(
+        np.concatenate([out[i] for i in todo]),
+        indices=np.repeat(np.arange(len(todo)), lens),
+    )
+    simple = shapely.simplify(
+        lines, np.array([tolerances[i] for i in todo]), preserve_topology=False
+    )
+    coords, which = shapely.get_coordinates(simple, return_index=True)
+    cut = np.searchsorted(which, np.arange(len(todo) + 1))
+    for k, i in enumerate(todo):
+        lo, hi = cut[k], cut[k + 1]
+        if hi - lo >= 2:
+            out[i] = coords[lo:hi]
+    return out
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -53,17 +83,16 @@ class PathGeometry:
         """Prepare ``path``: drop vertices within ``tolerance`` of the simplified line
         (Douglas-Peucker; dense planner output such as Nav2's 5 cm spacing carries no
         information at footprint scale), then subdivide to ``max_segment``."""
-        pts = np.asarray(path, dtype=np.float64)
-        if tolerance > 0 and len(pts) > 2:
-            line = shapely.simplify(shapely.linestrings(pts), tolerance, preserve_topology=False)
-            simple = shapely.get_coordinates(line)
-            if len(simple) >= 2:
-                pts = simple
+        return cls.of_simplified(simplified([path], [tolerance])[0], radius, max_segment)
+
+    @classmethod
+    def of_simplified(cls, path: FloatArray, radius: float, max_segment: float) -> PathGeometry:
+        """:meth:`of_path` for a path already through :func:`simplified`."""
         if max_segment <= 0:
             raise ValueError("max_segment must be > 0")
         # a writable C copy, whatever came in: one compiled signature (a read-only plan
         # would be another; see ``_kernels.zones_of_components``)
-        pts, cum = _kernels.resample_with_length(np.array(pts, order="C"), float(max_segment))
+        pts, cum = _kernels.resample_with_length(np.array(path, order="C"), float(max_segment))
         return cls(pts, cum, radius, False)
 
     @classmethod
@@ -131,12 +160,13 @@ def refresh_geometry(
     length by robot id), so the window always covers at least the next lookahead
     distance of the path.
     """
-    out: dict[str, PathGeometry] = {}
+    out: dict[str, PathGeometry | None] = {}  # None: a new path's place, filled below
     seen = progress or {}
     inflated: dict[float, float] = {}  # radius -> inflated radius (a fleet has few radii)
     lookahead = config.lookahead
     new = PathChange.NEW
     wide = grown or {}
+    fresh: list[tuple[str, FloatArray, float, float | None]] = []  # paths to prepare
     for rid, t in robots.items():
         r = t.report
         g = previous.get(rid)
@@ -163,17 +193,27 @@ def refresh_geometry(
             if g is None or not g.occupant or tuple(g.points[0]) != r.position:
                 g = PathGeometry.of_occupant(r.position, radius)
         elif g is None or g.occupant or t.change is PathChange.NEW or g.radius != radius:
-            seg = config.max_segment or max(r.radius, 1e-6)
             basis = t.basis if t.basis is not None else r.path
-            g = PathGeometry.of_path(basis, radius, seg, config.simplify * r.radius)
-            if ahead is not None and g.cum[-1] > 2 * ahead:
-                g = g.window(g.arc_of(r.position), 2 * ahead)
+            assert basis is not None  # (a robot without a path is an occupant, above)
+            fresh.append((rid, basis, radius, ahead))
+            out[rid] = g  # a place in the fleet's order; its new geometry comes below
+            continue
         elif ahead is not None and not g.reaches_end:
             p = seen.get(rid)
             if p is not None and p > g.cum[0] + ahead:
                 g = g.window(p, 2 * ahead)
         out[rid] = g
-    return out
+    # every new path simplified at once, then resampled and windowed one by one
+    reports = [robots[rid].report for rid, *_ in fresh]
+    tolerances = [config.simplify * r.radius for r in reports]
+    prepared = simplified([b for _, b, _, _ in fresh], tolerances)
+    for (rid, _, radius, ahead), r, pts in zip(fresh, reports, prepared, strict=True):
+        seg = config.max_segment or max(r.radius, 1e-6)
+        g = PathGeometry.of_simplified(pts, radius, seg)
+        if ahead is not None and g.cum[-1] > 2 * ahead:
+            g = g.window(g.arc_of(r.position), 2 * ahead)
+        out[rid] = g
+    return cast(dict[str, PathGeometry], out)
 
 
 def grown_footprints(
