@@ -200,7 +200,10 @@ the threshold (interpolated times rise with the arc length to within a few ulps)
 
 @njit_inlined
 def _cannot_hit(
-    bound: FloatArray,
+    s_lo_a: float,
+    s_hi_a: float,
+    s_lo_b: float,
+    s_hi_b: float,
     pa: float,
     pb: float,
     va: float,
@@ -208,20 +211,23 @@ def _cannot_hit(
     threshold: float,
     i: int,
     j: int,
+    own: bool,
     timed: TimedArrays,
 ) -> bool:
-    """No row of a block (bounds ``bound``, see ``EntryTable.gbound``) of two moving
-    robots ``i`` at ``pa`` and ``j`` at ``pb`` is both ahead of them and timely: one of
-    them has passed every row, or the two arrival times are ``threshold`` apart at every
-    row. A row's time lies between those at the block's least and greatest arc length:
-    floating point subtraction, ``max`` and division by a positive speed keep that order
-    exactly, and a robot's own table (times that never go back, ``RobotReport``
-    checks it) keeps it to a few ulps, hence ``_OWN_TIME_MARGIN`` there."""
-    if not (bound[4] > pa and bound[5] > pb):
-        return True
-    t1_lo, t1_hi = _time_bounds(bound[0], bound[1], pa, va, i, timed)
-    t2_lo, t2_hi = _time_bounds(bound[2], bound[3], pb, vb, j, timed)
-    apart = threshold + (_OWN_TIME_MARGIN if timed[0][i] or timed[0][j] else 0.0)
+    """No row of a block of two moving robots ``i`` at ``pa`` and ``j`` at ``pb``, ahead
+    of both of them, is timely: the two arrival times are ``threshold`` apart at every
+    row (``s_lo_a`` ... ``s_hi_b``: the least and greatest closest-point arc lengths of
+    the block on both paths, ``EntryTable.gbound``; the caller has checked that some row
+    lies ahead of both). A row's time lies between those at the block's least and
+    greatest arc length: floating point subtraction, ``max`` and division by a positive
+    speed keep that order exactly, and a robot's own table (times that never go back,
+    ``RobotReport`` checks it) keeps it to a few ulps, hence ``_OWN_TIME_MARGIN`` where
+    one of them reported its own times (``own``). Numbers, not array rows, as
+    arguments: in the entry pass's block loop a view or a lookup in ``timed`` per block
+    cost more than the test itself (1.35 against 0.88 ms at 1,000 robots)."""
+    t1_lo, t1_hi = _time_bounds(s_lo_a, s_hi_a, pa, va, i, timed)
+    t2_lo, t2_hi = _time_bounds(s_lo_b, s_hi_b, pb, vb, j, timed)
+    apart = threshold + (_OWN_TIME_MARGIN if own else 0.0)
     return bool(t1_lo - t2_hi >= apart or t2_lo - t1_hi >= apart)
 
 
@@ -294,7 +300,27 @@ def entry_pass(
         oa, ob = occupant[i], occupant[j]
         va, vb = max_speed[i], max_speed[j]
         own_a, own_b = has[i], has[j]
-        if not (oa or ob) and _cannot_hit(gbound[g], pa, pb, va, vb, threshold, i, j, timed):
+        # the block's bounds read as numbers: an array view per block (``gbound[g]``)
+        # costs more than the test (0.56 against 0.12 ms for 5,500 blocks)
+        passed = not (gbound[g, 4] > pa and gbound[g, 5] > pb)  # one passed every row
+        if not (oa or ob) and (
+            passed
+            or _cannot_hit(
+                gbound[g, 0],
+                gbound[g, 1],
+                gbound[g, 2],
+                gbound[g, 3],
+                pa,
+                pb,
+                va,
+                vb,
+                threshold,
+                i,
+                j,
+                own_a or own_b,
+                timed,
+            )
+        ):
             if not latch:
                 continue
             held = False
