@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 from types import ModuleType
 from typing import ClassVar
@@ -13,19 +11,6 @@ import numpy as np
 import pytest
 
 import fleetlight as fl
-
-SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "bench_core.py"
-
-
-@pytest.fixture(scope="module")
-def bc() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("bench_core", SCRIPT)
-    assert spec is not None
-    assert spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _go(fleet: object) -> dict[str, fl.Signal]:

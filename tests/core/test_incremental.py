@@ -917,7 +917,9 @@ def test_the_queue_neighbours_kernel_equals_numpy() -> None:
         )
         fa, fb = rng.integers(0, n + 5, (2, int(rng.integers(0, 2 * n))))
         found = replace(ConflictSet.empty(), a=fa.astype(np.int64), b=fb.astype(np.int64))
-        got = queues._neighbours(pairs, found, cand, cand_lab, local, gorder)
+        nb, cut = queues._neighbours(pairs, found, cand, cand_lab, local, gorder)
+        nb_l, cut_l = nb.tolist(), cut.tolist()
+        got = [frozenset(nb_l[cut_l[q] : cut_l[q + 1]]) for q in range(k)]
         ref = queues._neighbours_reference(pairs, found, cand, cand_lab, local, gorder)
         assert [list(s) for s in got] == [list(s) for s in ref]
         linked += sum(map(len, got))

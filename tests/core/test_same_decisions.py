@@ -17,17 +17,12 @@ through each other and meet that case: 279 times in ``nav2``, 3 in ``trim`` and
 from __future__ import annotations
 
 import hashlib
-import importlib.util
-import sys
-from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pytest
 
 import fleetlight as fl
-
-SCRIPT = Path(__file__).resolve().parents[2] / "bench" / "bench_core.py"
 
 RECORDED = {
     ("quiet", "paper"): "27662004d6d2f932",
@@ -39,17 +34,6 @@ RECORDED = {
     ("replan3", "paper"): "59b30cc387f4398c",
     ("replan3", "precedence"): "d9f03adf4040d258",
 }
-
-
-@pytest.fixture(scope="module")
-def bc() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("bench_core", SCRIPT)
-    assert spec is not None
-    assert spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def trace_hash(bc: ModuleType, workload: str, policy: str, n: int = 60, updates: int = 150) -> str:

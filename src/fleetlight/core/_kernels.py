@@ -1621,6 +1621,19 @@ def assemble_regions(
 
 
 @njit
+def _first_reaching(c1: FloatArray, lo: int, hi: int, p: float) -> int:
+    """The first row in ``lo:hi`` whose ``c1`` is at least ``p`` (``hi`` if none), for
+    ``c1`` non-decreasing there."""
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if c1[mid] >= p:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+@njit
 def futures(
     want: BoolArray,
     progress: FloatArray,
@@ -1635,16 +1648,29 @@ def futures(
 ) -> tuple[IntArray, FloatArray, FloatArray]:
     """``SegmentTable.futures``: of every slot in ``want``, the segments that reach from
     its ``progress`` to ``reach`` further (all of an occupant's), clipped to that stretch;
-    slot after slot, in path order. The same arithmetic as ``futures_reference``."""
+    slot after slot, in path order. The same arithmetic as ``futures_reference``.
+
+    A slot's arc lengths ``c0``/``c1`` grow along its rows (a path's cumulative
+    length), so the segments that reach into the stretch are one run of rows: from
+    the first that ends at or past ``progress`` (a binary search) to the last that
+    starts at or before ``progress + reach``."""
     n = len(starts)
+    first = np.empty(n, dtype=np.int64)
+    last = np.empty(n, dtype=np.int64)
     m = 0
     for k in range(n):
         if not want[k]:
             continue
-        p, q = progress[k], progress[k] + reach[k]
-        for i in range(starts[k], starts[k] + counts[k]):
-            if occupant[k] or (c1[i] >= p and c0[i] <= q):
-                m += 1
+        lo, hi = starts[k], starts[k] + counts[k]
+        if not occupant[k]:
+            p, q = progress[k], progress[k] + reach[k]
+            lo = _first_reaching(c1, lo, hi, p)
+            end = lo
+            while end < hi and c0[end] <= q:
+                end += 1
+            hi = end
+        first[k], last[k] = lo, hi
+        m += hi - lo
     owner = np.empty(m, dtype=np.int64)
     p0 = np.empty((m, 2))
     p1 = np.empty((m, 2))
@@ -1653,9 +1679,7 @@ def futures(
         if not want[k]:
             continue
         p, q = progress[k], progress[k] + reach[k]
-        for i in range(starts[k], starts[k] + counts[k]):
-            if not (occupant[k] or (c1[i] >= p and c0[i] <= q)):
-                continue
+        for i in range(first[k], last[k]):
             ln = max(c1[i] - c0[i], 1e-12)
             t0 = min(max((p - c0[i]) / ln, 0.0), 1.0)
             t1 = min(max((q - c0[i]) / ln, 0.0), 1.0)
@@ -1873,3 +1897,103 @@ def queue_layout(
                 q0[rows[u] + w, d] = p0[starts[g] + w, d]
                 q1[rows[u] + w, d] = p1[starts[g] + w, d]
     return zstart, local, rows, q0, q1
+
+
+@njit
+def paper_walk(
+    start: IntArray,
+    walk: IntArray,
+    occupant: BoolArray,
+    neighbours: IntArray,
+    cut: IntArray,
+    x: FloatArray,
+    y: FloatArray,
+    radius: FloatArray,
+    p0: FloatArray,
+    p1: FloatArray,
+    rows: IntArray,
+) -> tuple[BoolArray, IntArray, IntArray, IntArray, BoolArray, int]:
+    """``resolution.PaperPolicy.resolve`` over every zone of a ``queues.QueueTable`` at
+    once: each zone's candidates (places ``start[c]:start[c + 1]``) walked in the order
+    ``walk``; a candidate gets GO (``go``) unless it is an occupant or one of its
+    ``neighbours`` (places in its queue, from ``cut``) was cleared before it.
+
+    For the candidates held behind a cleared one (``events``, in walk order, zone after
+    zone), from ``ev_cut[e]`` to ``ev_cut[e + 1]`` of ``listed``: the cleared robots it
+    stands in the way of (``blocks``: ``min_distance`` from its position to their future
+    segments ``p0``-``p1``, rows ``rows[q]:rows[q + 1]``, under the two radii), by place
+    ascending; or, where ``only_occupants[e]``, the occupants it waits for. A candidate
+    with neither lists nothing and is not an event. The last value is -1, or the place
+    of a cleared candidate without a future segment (the walk stops there)."""
+    nq = len(occupant)
+    go = np.zeros(nq, dtype=np.bool_)
+    cleared = np.zeros(nq, dtype=np.bool_)
+    events = np.empty(nq, dtype=np.int64)
+    ev_cut = np.zeros(nq + 1, dtype=np.int64)
+    listed = np.empty(max(len(neighbours), 1), dtype=np.int64)
+    only_occupants = np.zeros(nq, dtype=np.bool_)
+    ahead = np.empty(max(len(neighbours), 1), dtype=np.int64)
+    n_ev = 0
+    n_listed = 0
+    for c in range(len(start) - 1):
+        z0 = start[c]
+        for w in range(z0, start[c + 1]):
+            i = walk[w]
+            if occupant[i]:
+                cleared[i] = True
+                continue
+            m = 0
+            for t in range(cut[i], cut[i + 1]):
+                j = neighbours[t]
+                if not cleared[z0 + j]:
+                    continue
+                # kept sorted, once each (as sorted(set) gives), by insertion: few
+                u = m
+                while u > 0 and ahead[u - 1] > j:
+                    u -= 1
+                if u > 0 and ahead[u - 1] == j:
+                    continue
+                for v in range(m, u, -1):
+                    ahead[v] = ahead[v - 1]
+                ahead[u] = j
+                m += 1
+            if m == 0:
+                go[i] = True
+                cleared[i] = True
+                continue
+            got = ahead[:m]
+            first = n_listed
+            for j in got:
+                q = z0 + j
+                if occupant[q]:
+                    continue
+                lo, hi = rows[q], rows[q + 1]
+                d = min_distance(x[i], y[i], p0[lo:hi], p1[lo:hi])
+                if not math.isfinite(d):
+                    return (
+                        go,
+                        events[:n_ev],
+                        ev_cut[: n_ev + 1],
+                        listed[:n_listed],
+                        only_occupants[:n_ev],
+                        q,
+                    )
+                if d < radius[i] + radius[q]:
+                    listed[n_listed] = j
+                    n_listed += 1
+            if n_listed == first:
+                every = True
+                for j in got:
+                    if not occupant[z0 + j]:
+                        every = False
+                        break
+                if not every:
+                    continue
+                only_occupants[n_ev] = True
+                for j in got:
+                    listed[n_listed] = j
+                    n_listed += 1
+            events[n_ev] = i
+            n_ev += 1
+            ev_cut[n_ev] = n_listed
+    return go, events[:n_ev], ev_cut[: n_ev + 1], listed[:n_listed], only_occupants[:n_ev], -1

@@ -32,8 +32,14 @@ from fleetlight.core.config import CoordinatorConfig
 from fleetlight.core.conflicts import ConflictSet
 from fleetlight.core.passing import History, Motion
 from fleetlight.core.precedence import PrecedencePolicy
-from fleetlight.core.queues import Fleet, inside, zone_queues
-from fleetlight.core.resolution import ResolutionPolicy, ZoneDecision, ZoneQueue
+from fleetlight.core.queue_table import LazyQueues, paper_walk
+from fleetlight.core.queues import Fleet, inside, zone_table
+from fleetlight.core.resolution import (
+    PaperPolicy,
+    ResolutionPolicy,
+    ZoneDecision,
+    ZoneQueue,
+)
 from fleetlight.core.state import CoordinatorState
 from fleetlight.core.types import Deadlock, ReplanRequest, Signal, Zone
 
@@ -51,7 +57,7 @@ class Outcome:
     critical: dict[str, float] = field(default_factory=dict)
     """Followers' critical points (arc length along their paths)."""
     waits: tuple[tuple[str, str], ...] = ()
-    queues: list[ZoneQueue] = field(default_factory=list)
+    queues: Sequence[ZoneQueue] = ()
 
 
 class Policy(Protocol):
@@ -132,7 +138,7 @@ class ZoneQueues:
             np.array([k for m in clusters.members for k in m], dtype=np.int64),
             np.array([len(m) for m in clusters.members], dtype=np.int64),
         )
-        zones, queues = zone_queues(
+        zones, table = zone_table(
             clusters,
             found,
             member_ids,
@@ -144,8 +150,47 @@ class ZoneQueues:
             stop_margin_diameters=config.stop_margin_diameters,
             horizon=config.horizon,
             queue_held=config.queue_held,
+            rank=index.rank,
         )
         zoned()
+        if type(self.policy) is PaperPolicy:  # every zone in one pass over the arrays
+            go, replans, deadlocks = paper_walk(table)
+            queues: Sequence[ZoneQueue] = LazyQueues(table)
+            go_l: list[bool] = go.tolist()
+            start: list[int] = table.start.tolist()
+            qnames = table.names
+            cleared: dict[int, frozenset[str]] = {}
+            held: dict[int, frozenset[str]] = {}
+            for c, zone in enumerate(zones):
+                zid = int(zone.zone_id)
+                places = range(start[c], start[c + 1])
+                cleared[zid] = frozenset(qnames[q] for q in places if go_l[q])
+                held[zid] = frozenset(qnames[q] for q in places if not go_l[q])
+            stop = {qnames[q] for q, g in enumerate(go_l) if not g}
+        else:
+            queues = table.queues()
+            stop, replans, deadlocks, cleared, held = self._resolve(zones, queues)
+        state.cleared, state.held = cleared, held
+        order = sorted(range(len(zones)), key=lambda i: int(zones[i].zone_id))
+        return Outcome(
+            zones=[zones[i] for i in order],
+            queues=_in_order(queues, order),
+            stop=stop,
+            replans=replans,
+            deadlocks=deadlocks,
+        )
+
+    def _resolve(
+        self, zones: Sequence[Zone], queues: Sequence[ZoneQueue]
+    ) -> tuple[
+        set[str],
+        list[ReplanRequest],
+        list[Deadlock],
+        dict[int, frozenset[str]],
+        dict[int, frozenset[str]],
+    ]:
+        """Any zone-queue policy, zone by zone: the robots told STOP, the replans and
+        deadlocks, and each zone's robots told GO and STOP."""
         stop: set[str] = set()
         replans: list[ReplanRequest] = []
         deadlocks: list[Deadlock] = []
@@ -163,15 +208,13 @@ class ZoneQueues:
             cleared[zid] = frozenset(r for r, s in decided.items() if s is Signal.GO)
             held[zid] = frozenset(r for r, s in decided.items() if s is Signal.STOP)
             stop |= held[zid]
-        state.cleared, state.held = cleared, held
-        order = sorted(range(len(zones)), key=lambda i: int(zones[i].zone_id))
-        return Outcome(
-            zones=[zones[i] for i in order],
-            queues=[queues[i] for i in order],
-            stop=stop,
-            replans=replans,
-            deadlocks=deadlocks,
-        )
+        return stop, replans, deadlocks, cleared, held
+
+
+def _in_order(queues: Sequence[ZoneQueue], order: Sequence[int]) -> Sequence[ZoneQueue]:
+    if isinstance(queues, LazyQueues):
+        return LazyQueues(queues.table, tuple(order))
+    return [queues[i] for i in order]
 
 
 class Precedence:

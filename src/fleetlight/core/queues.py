@@ -6,6 +6,7 @@ inflated by a margin. A zone's queue holds the cluster's robots inside the stop 
 those the zone held at the last update: boxes shrink as robots pass, and a held robot
 must not be let go and caught again a moment later). Two candidates are in each other's
 way if their future paths over the horizon conflict or they are a detected conflict.
+:func:`zone_table` gives every zone's queue as arrays (``queue_table.QueueTable``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from fleetlight.core import _kernels
 from fleetlight.core._typing import BoolArray, Box, FloatArray, IntArray
 from fleetlight.core.clustering import Clusters, stop_areas
 from fleetlight.core.conflicts import ConflictSet
-from fleetlight.core.resolution import Candidate, ZoneQueue, future_conflicts
+from fleetlight.core.queue_table import QueueTable
+from fleetlight.core.resolution import future_conflicts
 from fleetlight.core.segments import SegmentTable
 from fleetlight.core.types import Zone
 
@@ -152,7 +154,7 @@ def _members_at_reference(
     return mem, lab, in_stop, in_box, dist, occupied
 
 
-def zone_queues(
+def zone_table(
     clusters: Clusters,
     found: ConflictSet,
     member_ids: Sequence[frozenset[str]],
@@ -165,17 +167,19 @@ def zone_queues(
     stop_margin_diameters: float,
     horizon: float,
     queue_held: bool = False,
-) -> tuple[list[Zone], list[ZoneQueue]]:
-    """The zones of ``clusters`` with their stop areas, and each zone's queue.
+    rank: IntArray,
+) -> tuple[list[Zone], QueueTable]:
+    """The zones of ``clusters`` with their stop areas, and every zone's queue.
 
     A robot is queued where it is inside its zone's stop area, or was held in that zone
     (by id) at the last update; with ``queue_held``, held in any zone at the last update
-    (a zone that split or changed id when a plan changed)."""
+    (a zone that split or changed id when a plan changed). ``rank``: each slot's place
+    in robot-id order (``ConflictIndex.rank``)."""
     seg = fleet.segments
     pos, names = fleet.position, fleet.names
     nc = len(clusters.members)
     if nc == 0:
-        return [], []
+        return [], QueueTable.empty()
     boxes = clusters.boxes
     # A robot outside the stop area must be able to stop before the box: the margin is
     # at least the stopping distance of the cluster's fastest-braking-limited robot.
@@ -200,107 +204,54 @@ def zone_queues(
     owner, p0, p1 = seg.futures(cand, fleet.progress, reach)
     pairs = future_conflicts(owner, p0, p1, cand, cand_lab, seg.radius)
 
-    # every candidate's values as Python objects once (numpy scalar indexing per field
-    # and candidate cost more than the rest of the loop)
-    cand_l: list[int] = cand.tolist()
-    lab_l: list[int] = cand_lab.tolist()
-    cname = [str(names[k]) for k in cand_l]
     # the queues' order: zone after zone, candidates by id within a zone
-    order = sorted(range(len(cand_l)), key=lambda i: (lab_l[i], cname[i]))
-    gorder = np.array(order, dtype=np.int64)
+    gorder = np.lexsort((rank[cand], cand_lab)).astype(np.int64)
     # where each queue begins, each candidate's place in its queue, and every queue's
     # future segments cut from one gather over all candidates (one kernel pass)
     zs, local, rows, q0, q1 = _kernels.queue_layout(gorder, cand_lab, nc, owner, cand, p0, p1)
+    nb, cut = _neighbours(pairs, found, cand, cand_lab, local, gorder)
+    qslot = cand[gorder]
+    qnames = [str(names[k]) for k in qslot.tolist()]
     zstart: list[int] = zs.tolist()
-    neighbours = _neighbours(pairs, found, cand, cand_lab, local, gorder)
-    cdist_l: list[float] = dist[in_stop].tolist()
-    cin_l: list[bool] = in_box[in_stop].tolist()
-    cocc_l: list[bool] = seg.occupant[cand].tolist()
-    crad_l: list[float] = seg.radius[cand].tolist()
-    # positions as two flat lists: no list per candidate for the collector to track
-    cx_l: list[float] = pos[cand, 0].tolist()
-    cy_l: list[float] = pos[cand, 1].tolist()
-    rows_l: list[int] = rows.tolist()
+    committed_l: list[bool] = []
+    for c in range(nc):
+        before = cleared_before.get(zone_ids[c])
+        if before:
+            committed_l.extend(qnames[q] in before for q in range(zstart[c], zstart[c + 1]))
+        else:
+            committed_l.extend([False] * (zstart[c + 1] - zstart[c]))
+    committed = np.array(committed_l, dtype=bool)
+    qpos = pos[qslot]
+    table = QueueTable(
+        names=qnames,
+        start=zs,
+        distance=dist[in_stop][gorder],
+        inside_box=in_box[in_stop][gorder],
+        occupant=seg.occupant[qslot],
+        committed=committed,
+        radius=seg.radius[qslot],
+        x=np.ascontiguousarray(qpos[:, 0]),
+        y=np.ascontiguousarray(qpos[:, 1]),
+        neighbours=nb,
+        cut=cut,
+        p0=q0,
+        p1=q1,
+        rows=rows,
+    )
     boxes_t: list[Box] = list(zip(*boxes.T.tolist(), strict=True))
     stops_t: list[Box] = list(zip(*stops.T.tolist(), strict=True))
     occupied_l: list[bool] = occupied.tolist()
-    zones: list[Zone] = []
-    queues: list[ZoneQueue] = []
-    for c in range(nc):
-        zones.append(
-            Zone(
-                zone_id=zone_ids[c],
-                box=boxes_t[c],
-                stop_area=stops_t[c],
-                robot_ids=member_ids[c],
-                occupied=occupied_l[c],
-            )
+    zones = [
+        Zone(
+            zone_id=zone_ids[c],
+            box=boxes_t[c],
+            stop_area=stops_t[c],
+            robot_ids=member_ids[c],
+            occupied=occupied_l[c],
         )
-        z0, z1 = zstart[c], zstart[c + 1]
-        idx = order[z0:z1]
-        before = cleared_before.get(zone_ids[c], frozenset())
-        cands = tuple(
-            _candidate(
-                cname[i],
-                cdist_l[i],
-                cin_l[i],
-                cocc_l[i],
-                cname[i] in before,
-                crad_l[i],
-                (cx_l[i], cy_l[i]),
-            )
-            for i in idx
-        )
-        r0, r1 = rows_l[z0], rows_l[z1]
-        queues.append(
-            ZoneQueue(
-                candidates=cands,
-                neighbours=neighbours[z0:z1],
-                segments=(q0[r0:r1], q1[r0:r1], rows[z0 : z1 + 1] - r0),
-            )
-        )
-    return zones, queues
-
-
-_new = object.__new__
-_CANDIDATE_FIELDS = (
-    "robot_id",
-    "distance",
-    "inside_box",
-    "occupant",
-    "committed",
-    "radius",
-    "position",
-)
-if tuple(Candidate.__dataclass_fields__) != _CANDIDATE_FIELDS or hasattr(
-    Candidate, "__post_init__"
-):  # pragma: no cover - a guard for whoever changes Candidate
-    raise ImportError("queues._candidate must follow Candidate's fields")
-_set_id, _set_dist, _set_in, _set_occ, _set_comm, _set_rad, _set_pos = (
-    getattr(Candidate, f).__set__ for f in _CANDIDATE_FIELDS
-)
-
-
-def _candidate(
-    robot_id: str,
-    distance: float,
-    inside_box: bool,
-    occupant: bool,
-    committed: bool,
-    radius: float,
-    position: tuple[float, float],
-) -> Candidate:
-    """``Candidate(robot_id=..., ...)``, filled through its slots (hundreds of
-    candidates an update; Candidate has no checks to run)."""
-    c: Candidate = _new(Candidate)
-    _set_id(c, robot_id)
-    _set_dist(c, distance)
-    _set_in(c, inside_box)
-    _set_occ(c, occupant)
-    _set_comm(c, committed)
-    _set_rad(c, radius)
-    _set_pos(c, position)
-    return c
+        for c in range(nc)
+    ]
+    return zones, table
 
 
 def _neighbours(
@@ -310,11 +261,12 @@ def _neighbours(
     cand_lab: IntArray,
     local: IntArray,
     gorder: IntArray,
-) -> tuple[frozenset[int], ...]:
+) -> tuple[IntArray, IntArray]:
     """Each candidate's neighbours in its queue (by place in the queue), candidates in
     queue order (``gorder``): their future paths conflict (``pairs``, indices into
-    ``cand``), or they are a detected conflict. One kernel pass
-    (``_kernels.queue_neighbours``; :func:`_neighbours_reference` in numpy)."""
+    ``cand``), or they are a detected conflict; as a list and where each candidate's
+    begin (:attr:`QueueTable.neighbours`). One kernel pass
+    (``_kernels.queue_neighbours``; :func:`_neighbours_reference` in numpy, as sets)."""
     nb, cut = _kernels.queue_neighbours(
         np.array([i for i, _ in pairs], dtype=np.int64),
         np.array([j for _, j in pairs], dtype=np.int64),
@@ -325,8 +277,7 @@ def _neighbours(
         local,
         gorder,
     )
-    nb_l, cut_l = nb.tolist(), cut.tolist()
-    return tuple(frozenset(nb_l[cut_l[q] : cut_l[q + 1]]) for q in range(len(gorder)))
+    return nb, cut
 
 
 def _neighbours_reference(

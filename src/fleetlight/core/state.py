@@ -10,6 +10,7 @@ beside them.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,7 +58,7 @@ class Snapshot:
     signals: SignalMap = field(default_factory=lambda: SignalMap({}))
     told: dict[str, Signal] = field(default_factory=dict)
     """``signals`` as a plain dict (the next update looks every robot up in it)."""
-    queues: list[ZoneQueue] = field(default_factory=list)
+    queues: Sequence[ZoneQueue] = ()
     waits: tuple[tuple[str, str], ...] = ()
 
 
