@@ -23,6 +23,7 @@ from numba.core.dispatcher import Dispatcher
 import fleetlight as fl
 from fleetlight.core import _kernels
 from fleetlight.nav import astar
+from fleetlight.sim import _contact_kernel
 from fleetlight.sim import Mode, Scenario, Simulation
 
 for policy in ("paper", "precedence"):
@@ -57,7 +58,7 @@ for policy in ("paper", "precedence"):
     c.update(reports, now=0.0)
     assert len(c.state.last.found.run_boxes) == 1, policy
 seen = {}
-for mod in (_kernels, astar):
+for mod in (_kernels, astar, _contact_kernel):
     for name, f in vars(mod).items():
         if isinstance(f, Dispatcher) and len(f.signatures) > 1:
             seen[f"{mod.__name__}.{name}"] = [str(s) for s in f.signatures]

@@ -44,3 +44,35 @@ def test_robots_of_different_sizes_take_the_smallest_gap_not_the_nearest_centre(
     tracker = ContactTracker(world, radius)
     tracker.check(xy)
     assert tracker.min_separation[0] == pytest.approx(1.5)
+
+
+@pytest.mark.parametrize("mixed", [False, True])
+def test_the_compiled_check_counts_what_numpy_counts(mixed: bool) -> None:
+    """``ContactTracker.check`` (``_contact_kernel``) against ``check_reference`` on the
+    paper's map: the same events, per robot counts, pairs in contact and, bit for bit,
+    separations, for robots that brush each other, the obstacles and the map's edge,
+    of one size or of several."""
+    world = World.paper()
+    rng = np.random.default_rng(7 if mixed else 8)
+    n = 12
+    radius = rng.uniform(0.8, 2.0, n) if mixed else np.full(n, 1.5)
+    fast, ref = ContactTracker(world, radius), ContactTracker(world, radius)
+    xy = rng.uniform(0, world.width, size=(n, 2))
+    for _ in range(400):
+        xy = np.clip(xy + rng.normal(0, 0.8, size=xy.shape), -1, world.width + 1)
+        view = np.column_stack((xy, np.zeros(n)))[:, :2]  # strided, as the simulator's
+        fast.check(view)
+        ref.check_reference(view)
+        assert fast.robot_events == ref.robot_events
+        assert fast.obstacle_events == ref.obstacle_events
+        np.testing.assert_array_equal(fast.per_robot, ref.per_robot)
+        assert fast.min_separation.tobytes() == ref.min_separation.tobytes()
+        np.testing.assert_array_equal(fast._touching, ref._touching)
+        np.testing.assert_array_equal(fast._obstacle_contact, ref._obstacle_contact)
+    assert ref.robot_events > 5
+    assert ref.obstacle_events > 5
+
+
+def test_a_bad_radius_is_refused_when_the_tracker_is_made() -> None:
+    with pytest.raises(ValueError, match="radius must be finite and > 0"):
+        ContactTracker(World.paper(), np.array([1.0, 0.0]))

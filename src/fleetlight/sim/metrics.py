@@ -15,8 +15,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fleetlight.core._typing import BoolArray, FloatArray, IntArray
+from fleetlight.sim._contact_kernel import obstacle_contacts, robot_contacts
 from fleetlight.sim.results import Mode, RobotRecord, TrialResult
-from fleetlight.sim.world import World
+from fleetlight.sim.world import World, _check_radius
 
 __all__ = ["ContactTracker", "DeadlockDetector", "RobotTotals", "trial_result"]
 
@@ -38,6 +39,7 @@ class ContactTracker:
     """
 
     __slots__ = (
+        "_boxes",
         "_obstacle_contact",
         "_radius",
         "_touching",
@@ -51,8 +53,11 @@ class ContactTracker:
 
     def __init__(self, world: World, radius: FloatArray) -> None:
         n = radius.shape[0]
+        if n:
+            _check_radius(radius)
         self._world = world
-        self._radius = radius
+        self._radius = np.ascontiguousarray(radius, dtype=np.float64)
+        self._boxes = np.ascontiguousarray(world.boxes, dtype=np.float64).reshape(-1, 4)
         self._uniform = bool(n == 0 or np.ptp(radius) == 0)
         self._touching = np.zeros(0, dtype=np.int64)
         """Pairs in contact at the last check, as i * n + j with i < j, sorted."""
@@ -64,17 +69,41 @@ class ContactTracker:
         """Per robot: smallest centre distance to any other robot minus both radii, cells."""
 
     def check(self, xy: FloatArray) -> None:
-        """Record the contacts of positions ``xy`` (n, 2); count those that just began."""
+        """Record the contacts of positions ``xy`` (n, 2); count those that just began.
+        Compiled (``_contact_kernel``) up to :data:`_DENSE_MAX` robots or for mixed
+        sizes; the same counts as :meth:`check_reference`."""
+        n = xy.shape[0]
+        pos = np.ascontiguousarray(xy, dtype=np.float64)
+        if n > 1:
+            if n <= _DENSE_MAX or not self._uniform:
+                touching, new = robot_contacts(
+                    pos, self._radius, self.min_separation, self._touching, self.per_robot
+                )
+                self.robot_events += new
+            else:
+                touching = self._sparse(pos)
+                self._count_new(touching, n)
+            self._touching = touching
+        w = self._world
+        hit, new_hit = obstacle_contacts(
+            pos,
+            self._radius,
+            self._boxes,
+            float(w.width),
+            float(w.height),
+            self._obstacle_contact,
+            self.per_robot,
+        )
+        self.obstacle_events += new_hit
+        self._obstacle_contact = hit
+
+    def check_reference(self, xy: FloatArray) -> None:
+        """:meth:`check` in numpy (the reference its kernels are tested against)."""
         n = xy.shape[0]
         if n > 1:
             dense = n <= _DENSE_MAX or not self._uniform
             touching = self._dense(xy) if dense else self._sparse(xy)
-            new = np.setdiff1d(touching, self._touching, assume_unique=True)
-            if len(new):
-                rows, cols = new // n, new % n
-                self.robot_events += len(new)
-                np.add.at(self.per_robot, rows, 1)
-                np.add.at(self.per_robot, cols, 1)
+            self._count_new(touching, n)
             self._touching = touching
         hit = self._world.discs_collide(xy, self._radius)
         new_hit = hit & ~self._obstacle_contact
@@ -82,6 +111,14 @@ class ContactTracker:
             self.obstacle_events += int(new_hit.sum())
             self.per_robot += new_hit
         self._obstacle_contact = hit
+
+    def _count_new(self, touching: IntArray, n: int) -> None:
+        new = np.setdiff1d(touching, self._touching, assume_unique=True)
+        if len(new):
+            rows, cols = new // n, new % n
+            self.robot_events += len(new)
+            np.add.at(self.per_robot, rows, 1)
+            np.add.at(self.per_robot, cols, 1)
 
     def _dense(self, xy: FloatArray) -> IntArray:
         n = xy.shape[0]
