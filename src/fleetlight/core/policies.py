@@ -153,7 +153,9 @@ class ZoneQueues:
             rank=index.rank,
         )
         zoned()
-        if type(self.policy) is PaperPolicy:  # every zone in one pass over the arrays
+        # the paper's own policy: every zone in one pass over the arrays; any other (a
+        # subclass of it too, which may override resolve) zone by zone, as objects
+        if type(self.policy) is PaperPolicy:
             go, replans, deadlocks = paper_walk(table)
             queues: Sequence[ZoneQueue] = LazyQueues(table)
             go_l: list[bool] = go.tolist()

@@ -171,10 +171,11 @@ def paper_walk(
         return (x[obstacle] - r, y[obstacle] - r, x[obstacle] + r, y[obstacle] + r)
 
     asked: dict[str, ReplanRequest] = {}  # this zone's
-    for e, i in enumerate(events.tolist()):
+    ev_l: list[int] = events.tolist()
+    for e, i in enumerate(ev_l):
         c = zone_l[i]
         z0 = start[c]
-        if e and zone_l[events[e - 1]] != c:
+        if e and zone_l[ev_l[e - 1]] != c:
             replans.extend(asked[r] for r in sorted(asked))
             asked = {}
         rid = names[i]
@@ -226,7 +227,7 @@ _CANDIDATE_FIELDS = (
 if tuple(Candidate.__dataclass_fields__) != _CANDIDATE_FIELDS or hasattr(
     Candidate, "__post_init__"
 ):  # pragma: no cover - a guard for whoever changes Candidate
-    raise ImportError("queues._candidate must follow Candidate's fields")
+    raise ImportError("queue_table._candidate must follow Candidate's fields")
 _set_id, _set_dist, _set_in, _set_occ, _set_comm, _set_rad, _set_pos = (
     getattr(Candidate, f).__set__ for f in _CANDIDATE_FIELDS
 )
