@@ -705,7 +705,10 @@ def test_the_resample_kernel_equals_numpy_bit_for_bit() -> None:
 @given(
     st.lists(st.frozensets(st.integers(0, 15), min_size=1, max_size=5), max_size=8),
     st.dictionaries(
-        st.integers(1, 30), st.frozensets(st.integers(0, 15), min_size=1, max_size=5), max_size=8
+        # ids grow for ever in a long run (never reused): large ones too
+        st.one_of(st.integers(1, 30), st.integers(10**9, 10**12)),
+        st.frozensets(st.integers(0, 15), min_size=1, max_size=5),
+        max_size=8,
     ),
 )
 def test_zone_ids_by_serial_equal_zone_ids_by_name(
@@ -714,10 +717,11 @@ def test_zone_ids_by_serial_equal_zone_ids_by_name(
     from fleetlight.core.clustering import assign_zone_ids, assign_zone_ids_by_serial
 
     name = lambda r: f"r{r:02d}"  # noqa: E731
+    next_id = max(previous, default=30) + 1
     ref, ref_next = assign_zone_ids(
         [frozenset(map(name, c)) for c in clusters],
         {z: frozenset(map(name, m)) for z, m in previous.items()},
-        31,
+        next_id,
     )
     members = [sorted(c) for c in clusters]
     prev = sorted(previous.items())
@@ -727,7 +731,7 @@ def test_zone_ids_by_serial_equal_zone_ids_by_name(
         len(members),
         np.array([z for z, m in prev for _ in m], dtype=np.int64),
         np.array([r for _, m in prev for r in sorted(m)], dtype=np.int64),
-        31,
+        next_id,
     )
     assert got.tolist() == ref
     assert got_next == ref_next

@@ -840,8 +840,12 @@ def zone_ids_by_serial(
     ids = np.full(n_zones, -1, dtype=np.int64)
     if len(prev_zone) and len(zone_of):
         order = np.argsort(prev_serial, kind="mergesort")
-        ps, pz = prev_serial[order], prev_zone[order]
-        width = pz.max() + 1
+        ps = prev_serial[order]
+        # previous ids by rank among themselves (ids are never reused, so they grow
+        # without bound in a long run: ranks keep the codes and ``taken`` small)
+        known = np.unique(prev_zone)
+        pz = np.searchsorted(known, prev_zone[order])
+        width = len(known)
         lo = np.searchsorted(ps, serial, side="left")
         hi = np.searchsorted(ps, serial, side="right")
         code = np.empty((hi - lo).sum(), dtype=np.int64)
@@ -869,7 +873,7 @@ def zone_ids_by_serial(
         for u in pref:
             z, q = cz[u], cp[u]
             if ids[z] < 0 and not taken[q]:
-                ids[z] = q
+                ids[z] = known[q]
                 taken[q] = True
     for z in range(n_zones):
         if ids[z] < 0:
