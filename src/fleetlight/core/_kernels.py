@@ -1917,7 +1917,7 @@ def paper_walk(
     p1: FloatArray,
     rows: IntArray,
 ) -> tuple[BoolArray, IntArray, IntArray, IntArray, BoolArray, int]:
-    """``resolution.PaperPolicy.resolve`` over every zone of a ``queues.QueueTable`` at
+    """``resolution.PaperPolicy.resolve`` over every zone of a ``queue_table.QueueTable`` at
     once: each zone's candidates (places ``start[c]:start[c + 1]``) walked in the order
     ``walk``; a candidate gets GO (``go``) unless it is an occupant or one of its
     ``neighbours`` (places in its queue, from ``cut``) was cleared before it.
