@@ -68,13 +68,8 @@ def accept(
     ``trim_tolerance`` (length): how far a trimmed path's first point may lie from the
     previous path and still count as a trim (a fraction of the radius).
     """
-    # robots not reported this time keep their report, and their path is now the same
-    out = {
-        rid: t
-        if t.change is PathChange.SAME
-        else Tracked(report=t.report, failed=t.failed, basis=t.basis, change=PathChange.SAME)
-        for rid, t in tracked.items()
-    }
+    out = dict(tracked)
+    touched: set[str] = set()  # reported or failed in this update
     problems: list[InvalidReport] = []
     parsed: list[RobotReport] = []
     for item in reports:
@@ -83,13 +78,13 @@ def accept(
             continue
         if isinstance(item, InvalidReport):
             problems.append(item)
-            _fail(out, item.robot_id)
+            _fail(out, touched, item.robot_id)
             continue
         try:
             parsed.append(RobotReport.from_mapping(item))
         except InvalidReport as exc:
             problems.append(exc)
-            _fail(out, exc.robot_id)
+            _fail(out, touched, exc.robot_id)
     ids = [r.robot_id for r in parsed]
     twice: frozenset[str] = frozenset()
     if len(set(ids)) < len(ids):  # only then count (the usual update has no duplicate)
@@ -97,7 +92,7 @@ def accept(
         for rid, k in sorted(counts.items()):
             if k > 1:
                 problems.append(InvalidReport(rid, "robot_id", f"reported {k} times in one update"))
-                _fail(out, rid)
+                _fail(out, touched, rid)
         twice = frozenset(rid for rid, k in counts.items() if k > 1)
     new, same = PathChange.NEW, PathChange.SAME
     make = Tracked.__new__
@@ -115,7 +110,7 @@ def accept(
                 problems.append(
                     InvalidReport(rid, "stamp", f"went backwards: {r.stamp} after {old.stamp}")
                 )
-                _fail(out, rid)
+                _fail(out, touched, rid)
                 continue
             basis = known.basis
             path = r.path
@@ -124,7 +119,7 @@ def accept(
             elif _resent(old, r):
                 change = same
             else:
-                change = path_change(old, basis, r, trim_tolerance * r.radius)
+                change = _changed(old, basis, r, trim_tolerance * r.radius)
                 if change is new:
                     basis = path
         # Tracked(report=r, failed=False, basis=basis, change=change), without the
@@ -135,15 +130,26 @@ def accept(
         put(t, "basis", basis)
         put(t, "change", change)
         out[rid] = t
+        touched.add(rid)
+    # robots not reported this time keep their report, and their path is now the same
+    for rid, known in out.items():
+        if known.change is not same and rid not in touched:
+            t = make(Tracked)
+            put(t, "report", known.report)
+            put(t, "failed", known.failed)
+            put(t, "basis", known.basis)
+            put(t, "change", same)
+            out[rid] = t
     for p in problems:
         log.warning("%s", p)
     return out, problems
 
 
-def _fail(robots: dict[str, Tracked], robot_id: str) -> None:
+def _fail(robots: dict[str, Tracked], touched: set[str], robot_id: str) -> None:
     known = robots.get(robot_id)
     if known is not None:
         robots[robot_id] = replace(known, failed=True, change=PathChange.NEW)
+        touched.add(robot_id)
 
 
 def _resent(old: RobotReport, new: RobotReport) -> bool:
@@ -177,14 +183,20 @@ def path_change(
     >>> path_change(r(base), base, r([(1.5, 1.0), (2, 0), (3, 0)]), 0.1).value
     'new'
     """
+    if _resent(old, new):
+        return PathChange.SAME
+    return _changed(old, basis, new, tolerance)
+
+
+def _changed(old: RobotReport, basis: FloatArray, new: RobotReport, tolerance: float) -> PathChange:
+    """:func:`path_change` for a ``new`` report that does not re-send ``old``'s plan
+    (:func:`_resent` is false: :func:`accept` has asked already)."""
     if old.radius != new.radius:
         return PathChange.NEW
     p = new.path
     assert p is not None
     if old.path_version is not None and new.path_version is not None:
         return PathChange.SAME if old.path_version == new.path_version else PathChange.NEW
-    if _resent(old, new):
-        return PathChange.SAME
     # trimmed: the new path's points after the first are the basis's last points, and
     # the first lies on the basis segment that leads into them
     k = len(p) - 1
