@@ -108,7 +108,9 @@ nav:
       - Guidance, paper world 1-10 report: results/flow/paper-50/report.md
       - Guidance, paper world report: results/flow/paper/report.md
       - ROS 2 split trials: results/ros2-split.md
-  - Performance: performance.md
+  - Performance:
+      - performance.md
+      - The record: performance-history.md
   - API reference:
       - reference/index.md
       - The coordinator: reference/coordinator.md
