@@ -14,7 +14,7 @@ SPEED = 3.0
 
 def report(
     rid: str,
-    path: Sequence[tuple[float, float]],
+    path: Sequence[tuple[float, float]] | None,
     *,
     stamp: float = 0.0,
     position: tuple[float, float] | None = None,
@@ -22,15 +22,18 @@ def report(
     max_speed: float = SPEED,
     intent: str | None = None,
 ) -> fl.RobotReport:
-    """A robot at the start of ``path`` (or at ``position``) driving it at ``max_speed``."""
+    """A robot at the start of ``path`` (or at ``position``) driving it at ``max_speed``;
+    ``path=None``: at its goal, at ``position`` (default the origin)."""
+    if position is None:
+        position = (0.0, 0.0) if path is None else path[0]
     return fl.RobotReport(
         robot_id=rid,
-        position=position if position is not None else path[0],
+        position=position,
         heading=0.0,
         speed=0.0,
         max_speed=max_speed,
         radius=radius,
-        path=list(path),
+        path=None if path is None else list(path),
         stamp=stamp,
         intent=intent,
     )

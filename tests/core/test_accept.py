@@ -17,7 +17,9 @@ import numpy as np
 import pytest
 
 from fleetlight.core.accept import PathChange, Tracked, accept, path_change
-from fleetlight.core.types import InvalidReport, RobotReport
+from fleetlight.core.types import InvalidReport
+
+from .helpers import report
 
 TOL = 0.1
 LINE = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
@@ -25,21 +27,6 @@ LINE = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
 
 def shifted(dy: float) -> np.ndarray:
     return LINE + np.array([0.0, dy])
-
-
-def report(rid: str, path: Any, stamp: float = 0.0, **kw: Any) -> RobotReport:
-    start = (0.0, 0.0) if path is None else tuple(np.asarray(path, dtype=float)[0])
-    return RobotReport(
-        robot_id=rid,
-        position=start,
-        heading=0.0,
-        speed=0.0,
-        max_speed=1.0,
-        radius=0.5,
-        path=path,
-        stamp=stamp,
-        **kw,
-    )
 
 
 def run(tracked: Mapping[str, Tracked], items: Sequence[Any]) -> dict[str, Tracked]:
@@ -100,7 +87,7 @@ def test_duplicates_and_stamps_that_go_backwards() -> None:
     t = run({}, [report("a", LINE, stamp=5.0), report("b", shifted(5), stamp=5.0)])
     out, problems = accept(
         t,
-        [report("a", LINE, stamp=6.0), report("a", LINE, stamp=6.0), report("b", LINE, 4.0)],
+        [report("a", LINE, stamp=6.0), report("a", LINE, stamp=6.0), report("b", LINE, stamp=4.0)],
         trim_tolerance=TOL,
     )
     assert sorted((p.robot_id, p.field) for p in problems) == [("a", "robot_id"), ("b", "stamp")]
